@@ -1,0 +1,6 @@
+add_subdirectory(common)
+foreach(dir photons layer image)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

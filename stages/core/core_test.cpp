@@ -1,0 +1,89 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "stages/core/cli.h"
+#include "stages/core/math.h"
+#include "stages/core/rng.h"
+#include "stages/core/sampling.h"
+
+namespace mg {
+namespace {
+
+TEST(Oct16, RoundTripWithinStatedPrecision) {
+    Rng rng(1, 2);
+    double worst = 0;
+    for (int i = 0; i < 100000; ++i) {
+        Vec3 v = UniformSphere(rng.Uniform(), rng.Uniform());
+        int16_t e[2];
+        EncodeOct16(v, e);
+        Vec3 d = DecodeOct16(e);
+        Vec3d c = Cross(Vec3d(v), Vec3d(d));  // sin of the angle, in double
+        worst = std::max(worst, std::asin(std::min(1.0, Length(c))));
+    }
+    EXPECT_LT(worst * 180 / kPiD, 0.01);  // stated: about 0.006 degrees
+}
+
+TEST(Rng, StreamsAreIndependentOfDrawOrder) {
+    Rng a(7, 100), b(7, 100), c(7, 101);
+    EXPECT_EQ(a.NextU32(), b.NextU32());
+    Rng d(7, 100);
+    EXPECT_NE(d.NextU32(), c.NextU32());
+}
+
+TEST(Sampling, CosineHemisphereMeanCosine) {
+    // E[cos] under pdf cos/pi is 2/3.
+    Rng rng(3, 0);
+    double sum = 0;
+    const int n = 200000;
+    for (int i = 0; i < n; ++i) sum += CosineHemisphere(rng.Uniform(), rng.Uniform()).z;
+    EXPECT_NEAR(sum / n, 2.0 / 3.0, 4 * std::sqrt(1.0 / 18 / n));
+}
+
+TEST(ArgParser, UnknownOptionIsAnError) {
+    ArgParser p("mg-test", "help\n");
+    uint64_t n = 5;
+    p.AddOption("--photons", &n);
+    const char *argv[] = {"mg-test", "--photonz", "3"};
+    EXPECT_THROW(p.Parse(3, argv), UsageError);
+}
+
+TEST(ArgParser, ParsesTypedValuesAndPositionals) {
+    ArgParser p("mg-test", "help\n");
+    uint64_t n = 5;
+    double r = 0;
+    bool quiet = false;
+    std::vector<std::string> pos, list;
+    p.AddOption("--photons", &n);
+    p.AddOption("--radius", &r);
+    p.AddFlag("--quiet", &quiet);
+    p.AddList("--layers", &list);
+    p.AddPositional(&pos, 1, 1);
+    const char *argv[] = {"mg-test", "scene.gltf", "--photons", "1e6", "--radius=0.5",
+                          "--quiet", "--layers", "a", "b"};
+    ASSERT_TRUE(p.Parse(9, argv));
+    EXPECT_EQ(n, 1000000u);
+    EXPECT_DOUBLE_EQ(r, 0.5);
+    EXPECT_TRUE(quiet);
+    EXPECT_EQ(pos, std::vector<std::string>{"scene.gltf"});
+    EXPECT_EQ(list, (std::vector<std::string>{"a", "b"}));
+    EXPECT_TRUE(p.Given("--radius"));
+    EXPECT_FALSE(p.Given("--seed"));
+}
+
+TEST(ArgParser, RejectsNonIntegers) {
+    ArgParser p("mg-test", "help\n");
+    uint64_t n = 5;
+    p.AddOption("--photons", &n);
+    const char *argv[] = {"mg-test", "--photons", "1.5"};
+    EXPECT_THROW(p.Parse(3, argv), UsageError);
+}
+
+TEST(ParseSize, Units) {
+    EXPECT_EQ(ParseSize("512M"), 512ull << 20);
+    EXPECT_EQ(ParseSize("2G"), 2ull << 30);
+    EXPECT_THROW(ParseSize("2X"), UsageError);
+}
+
+}  // namespace
+}  // namespace mg

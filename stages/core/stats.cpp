@@ -1,0 +1,112 @@
+#include "stages/core/stats.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+#include "formats/common/atomic_file.h"
+
+namespace mg {
+
+std::string JsonQuote(const std::string &s) {
+    std::string out = "\"";
+    for (unsigned char c : s) {
+        if (c == '"' || c == '\\') {
+            out += '\\';
+            out += char(c);
+        } else if (c < 0x20) {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\u%04x", c);
+            out += buf;
+        } else {
+            out += char(c);
+        }
+    }
+    return out + "\"";
+}
+
+namespace {
+std::string Number(double v) {
+    if (!std::isfinite(v)) return "null";
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return buf;
+}
+}  // namespace
+
+void JsonObject::SetRaw(const std::string &key, std::string raw) {
+    for (auto &f : fields_)
+        if (f.first == key) {
+            f.second = std::move(raw);
+            return;
+        }
+    fields_.emplace_back(key, std::move(raw));
+}
+
+JsonObject &JsonObject::Set(const std::string &k, double v) { SetRaw(k, Number(v)); return *this; }
+JsonObject &JsonObject::Set(const std::string &k, int64_t v) { SetRaw(k, std::to_string(v)); return *this; }
+JsonObject &JsonObject::Set(const std::string &k, uint64_t v) { SetRaw(k, std::to_string(v)); return *this; }
+JsonObject &JsonObject::Set(const std::string &k, bool v) { SetRaw(k, v ? "true" : "false"); return *this; }
+JsonObject &JsonObject::Set(const std::string &k, const std::string &v) { SetRaw(k, JsonQuote(v)); return *this; }
+JsonObject &JsonObject::Set(const std::string &k, const JsonObject &v) { SetRaw(k, "\x01" + v.ToString(1)); return *this; }
+JsonObject &JsonObject::Set(const std::string &k, const std::vector<std::string> &v) {
+    std::string s = "[";
+    for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + JsonQuote(v[i]);
+    SetRaw(k, s + "]");
+    return *this;
+}
+JsonObject &JsonObject::Set(const std::string &k, const std::vector<double> &v) {
+    std::string s = "[";
+    for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + Number(v[i]);
+    SetRaw(k, s + "]");
+    return *this;
+}
+
+std::string JsonObject::ToString(int indent) const {
+    std::string pad(2 * (indent + 1), ' '), end(2 * indent, ' ');
+    std::string s = "{\n";
+    for (size_t i = 0; i < fields_.size(); ++i) {
+        std::string value = fields_[i].second;
+        if (!value.empty() && value[0] == '\x01') value = value.substr(1);
+        s += pad + JsonQuote(fields_[i].first) + ": " + value + (i + 1 < fields_.size() ? ",\n" : "\n");
+    }
+    return s + end + "}";
+}
+
+void JsonObject::WriteFile(const std::string &path) const {
+    // Nested objects were rendered at indent 1; re-render so nesting depth is right at top.
+    std::string text = ToString(0) + "\n";
+    AtomicOutputFile out(path);
+    out.Write(text.data(), text.size());
+    out.Commit();
+}
+
+namespace {
+uint64_t StatusField(const char *name) {
+    FILE *f = std::fopen("/proc/self/status", "r");
+    if (!f) return 0;
+    char line[256];
+    uint64_t kb = 0;
+    size_t n = std::strlen(name);
+    while (std::fgets(line, sizeof line, f))
+        if (std::strncmp(line, name, n) == 0) {
+            kb = std::strtoull(line + n, nullptr, 10);
+            break;
+        }
+    std::fclose(f);
+    return kb * 1024;
+}
+}  // namespace
+
+uint64_t PeakRssBytes() { return StatusField("VmHWM:"); }
+uint64_t CurrentRssBytes() { return StatusField("VmRSS:"); }
+uint64_t PhysicalMemoryBytes() { return uint64_t(sysconf(_SC_PHYS_PAGES)) * uint64_t(sysconf(_SC_PAGESIZE)); }
+
+double NowSeconds() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace mg

@@ -1,0 +1,42 @@
+#pragma once
+// The machine-readable summary every stage writes with --stats FILE.json: an ordered JSON
+// object of parameters, counts, timings and peak memory. Also: peak RSS and physical memory.
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace mg {
+
+class JsonObject {
+  public:
+    JsonObject &Set(const std::string &key, double v);
+    JsonObject &Set(const std::string &key, int64_t v);
+    JsonObject &Set(const std::string &key, uint64_t v);
+    JsonObject &Set(const std::string &key, int v) { return Set(key, int64_t(v)); }
+    JsonObject &Set(const std::string &key, bool v);
+    JsonObject &Set(const std::string &key, const std::string &v);
+    JsonObject &Set(const std::string &key, const char *v) { return Set(key, std::string(v)); }
+    JsonObject &Set(const std::string &key, const JsonObject &v);
+    JsonObject &Set(const std::string &key, const std::vector<std::string> &v);
+    JsonObject &Set(const std::string &key, const std::vector<double> &v);
+    std::string ToString(int indent = 0) const;
+    // Writes atomically (temporary + rename); "-" is stdout.
+    void WriteFile(const std::string &path) const;
+
+  private:
+    void SetRaw(const std::string &key, std::string raw);
+    std::vector<std::pair<std::string, std::string>> fields_;
+};
+
+std::string JsonQuote(const std::string &s);
+// Peak resident set size of this process so far (VmHWM), in bytes.
+uint64_t PeakRssBytes();
+// Current resident set size (VmRSS), in bytes.
+uint64_t CurrentRssBytes();
+uint64_t PhysicalMemoryBytes();
+
+// Seconds since an arbitrary start, monotonic.
+double NowSeconds();
+
+}  // namespace mg

@@ -1,0 +1,127 @@
+#pragma once
+// The scene as every stage sees it: triangles, Lambertian materials, emission, punctual
+// lights and a camera, loaded from glTF 2.0 by tinygltf (scene_loader.cpp).
+//
+// Geometry is stored in an internal frame recentred on the scene's bounding-box centre:
+// world = internal + origin, with the subtraction done in double precision, so that a scene
+// 10^5 units from the world origin keeps float precision. Files written by the stages store
+// internal-frame positions and record `origin` in their headers.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "stages/core/math.h"
+
+namespace mg {
+
+enum class AlphaMode : uint8_t { kOpaque, kMask, kBlend };
+
+// A decoded image in linear RGB (sRGB-decoded for base colour) plus alpha; wrap = repeat.
+struct Texture {
+    int width = 0, height = 0;
+    std::vector<float> rgba;  // width*height*4, row 0 at v = 0 (glTF convention: top row)
+    Rgb SampleRgb(float u, float v) const;    // bilinear
+    float SampleAlpha(float u, float v) const;  // nearest
+};
+
+struct Material {
+    std::string name;
+    Rgb baseColor{1, 1, 1};    // linear, glTF baseColorFactor (default 1)
+    float baseAlpha = 1;       // baseColorFactor alpha
+    int baseColorTexture = -1; // index into Scene::textures, or -1
+    Rgb emission{0, 0, 0};     // radiance: emissiveFactor x KHR_materials_emissive_strength
+    bool doubleSided = false;  // emission only: every surface reflects on both sides
+    AlphaMode alphaMode = AlphaMode::kOpaque;
+    float alphaCutoff = 0.5f;
+    bool IsEmissive() const { return MaxComponent(emission) > 0; }
+};
+
+enum class LightType : uint8_t { kPoint, kSpot };
+
+// KHR_lights_punctual; intensity read as radiant intensity (W/sr) times colour.
+struct PunctualLight {
+    LightType type = LightType::kPoint;
+    Vec3 position;
+    Vec3 direction{0, 0, -1};  // spot axis (unit), the node's -Z
+    Rgb intensity{0, 0, 0};    // W/sr
+    float cosInner = 1, cosOuter = 0;  // spot only
+    // glTF's recommended falloff: t = clamp((cos - cosOuter)/(cosInner - cosOuter)), t^2.
+    float SpotFalloff(float cosTheta) const;
+    // ALGORITHM.md §1: point 4*pi*I; spot 2*pi*I*((1-cosInner) + (cosInner-cosOuter)/3).
+    Rgb Power() const;
+};
+
+struct Camera {
+    Vec3 position;
+    Vec3 forward{0, 0, -1}, up{0, 1, 0}, right{1, 0, 0};  // orthonormal
+    float yfov = 0.8f;      // radians
+    float aspect = 1.0f;    // width / height, from the file (0 when the file leaves it open)
+    bool fromFile = false;  // false: the default framing of the scene's bounds
+};
+
+struct Scene {
+    std::string path;
+    uint64_t contentHash = 0;  // hash of the .gltf/.glb and every buffer and image it uses
+    Vec3d origin;              // world position of the internal frame's origin
+
+    // Triangles (internal frame). Per-vertex attributes share one index space.
+    std::vector<Vec3> positions;
+    std::vector<Vec3> normals;  // per vertex; zero vectors where the mesh had no NORMAL
+    std::vector<float> uvs;     // 2 per vertex; zeros where the mesh had no TEXCOORD_0
+    std::vector<uint32_t> indices;           // 3 per triangle
+    std::vector<uint32_t> triangleMaterial;  // per triangle
+    std::vector<uint8_t> triangleSmooth;     // per triangle: 1 when vertex normals exist
+
+    std::vector<Material> materials;  // always at least one (a default white material)
+    std::vector<Texture> textures;
+    std::vector<PunctualLight> lights;
+    std::vector<uint32_t> emissiveTriangles;  // triangles whose material emits
+    Camera camera;
+    Bounds3 bounds;  // of all triangles (internal frame)
+
+    // Everything the loader ignored (unsupported extensions, non-triangle primitives, ...),
+    // each listed once.
+    std::vector<std::string> ignored;
+
+    size_t TriangleCount() const { return indices.size() / 3; }
+    float Diagonal() const { return Length(bounds.Diagonal()); }
+    // Self-intersection offset: scales with the scene (never an absolute constant).
+    float RayEpsilon() const { return 1e-5f * std::max(Diagonal(), 1e-30f); }
+
+    Vec3 Vertex(uint32_t tri, int k) const { return positions[indices[3 * tri + k]]; }
+    Vec3 GeometricNormal(uint32_t tri) const;  // unit, counter-clockwise front side
+    float TriangleArea(uint32_t tri) const;
+};
+
+struct LoadOptions {
+    bool quiet = false;  // do not print the "ignored" report to stderr
+};
+
+// Loads a .gltf or .glb. Throws FormatError(path, offset or none, "<json path>: <what>") on
+// malformed input: missing file, bad JSON, buffers/accessors/indices out of range,
+// NaN/Inf positions, unsupported light types. Never crashes.
+Scene LoadScene(const std::string &path, const LoadOptions &options = {});
+
+// A surface point found by a ray.
+struct SurfacePoint {
+    Vec3 p;
+    Vec3 ng;  // unit geometric normal, flipped to face the incoming ray
+    Vec3 ns;  // unit shading normal, in the same hemisphere as ng
+    bool frontFace = true;  // the ray hit the counter-clockwise side
+    uint32_t triangle = 0;
+    uint32_t material = 0;
+    Rgb albedo;    // base colour x texture
+    Rgb emission;  // radiance leaving toward the ray (zero on an emitter's back side)
+};
+
+// Fills a SurfacePoint from a hit (triangle, barycentrics u,v as Embree reports them).
+SurfacePoint MakeSurfacePoint(const Scene &scene, uint32_t triangle, float u, float v,
+                              const Vec3 &rayDir, const Vec3 &hitPoint);
+// Interpolated texture coordinates at barycentrics (u, v).
+void TexCoordsAt(const Scene &scene, uint32_t triangle, float u, float v, float *s, float *t);
+// Base colour times texture at a point (used by the alpha test too).
+Rgb AlbedoAt(const Scene &scene, uint32_t triangle, float u, float v);
+// True when alphaMode MASK cuts the surface away at (u, v).
+bool AlphaCutout(const Scene &scene, uint32_t triangle, float u, float v);
+
+}  // namespace mg

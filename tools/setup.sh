@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Installs exactly what the build needs on Debian 12, and does nothing when it is all there.
+set -euo pipefail
+packages=(cmake g++ make pkg-config python3
+          libembree-dev libtbb-dev libopenexr-dev libopenvdb-dev libboost-iostreams-dev
+          libtinygltf-dev libgtest-dev libpng-dev gnuplot-nox)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  exit 0
+fi
+echo "setup: installing ${missing[*]}" >&2
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO=sudo
+$SUDO apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
