@@ -1,5 +1,5 @@
 add_subdirectory(core)
-foreach(dir scene emit layer render run)
+foreach(dir scene lights emit layer render run)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -1,0 +1,40 @@
+#include "stages/layer/morton_point_grid.h"
+
+#include <algorithm>
+#include <numeric>
+
+namespace mg {
+
+uint64_t SpreadBits3(uint32_t v) {
+    uint64_t x = v & 0x1fffff;
+    x = (x | x << 32) & 0x1f00000000ffffull;
+    x = (x | x << 16) & 0x1f0000ff0000ffull;
+    x = (x | x << 8) & 0x100f00f00f00f00full;
+    x = (x | x << 4) & 0x10c30c30c30c30c3ull;
+    x = (x | x << 2) & 0x1249249249249249ull;
+    return x;
+}
+
+std::vector<uint32_t> MortonPointGrid::Build(const std::vector<Vec3> &points, const Bounds3 &bounds,
+                                             float fineCell) {
+    origin_ = bounds.Empty() ? Vec3() : bounds.lower;
+    fineCell_ = fineCell;
+    std::vector<uint64_t> codes(points.size());
+    for (size_t i = 0; i < points.size(); ++i) {
+        uint32_t c[3];
+        for (int a = 0; a < 3; ++a) {
+            float f = (points[i][a] - origin_[a]) / fineCell;
+            c[a] = f > 0 ? uint32_t(std::min<float>(f, float(kMaxCoord))) : 0;
+        }
+        codes[i] = SpreadBits3(c[0]) | SpreadBits3(c[1]) << 1 | SpreadBits3(c[2]) << 2;
+    }
+    std::vector<uint32_t> order(points.size());
+    std::iota(order.begin(), order.end(), 0u);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](uint32_t a, uint32_t b) { return codes[a] < codes[b]; });
+    codes_.resize(points.size());
+    for (size_t i = 0; i < order.size(); ++i) codes_[i] = codes[order[i]];
+    return order;
+}
+
+}  // namespace mg

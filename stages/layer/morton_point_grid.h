@@ -1,0 +1,61 @@
+#pragma once
+// An in-memory spatial index over points sorted by the Morton code of a fine grid cell.
+// Because a Morton code shifted right by 3l bits is the code of the enclosing cell 2^l times
+// larger, one sort serves queries at every power-of-two coarser cell size: a cell's points
+// are one contiguous range, found by binary search on the sorted codes.
+#include <cstdint>
+#include <vector>
+
+#include "stages/core/math.h"
+
+namespace mg {
+
+class MortonPointGrid {
+  public:
+    // Sorts nothing itself: Build() returns the permutation that sorts `points` (stable, so
+    // ties keep input order) and keeps the sorted codes. The caller reorders its data.
+    std::vector<uint32_t> Build(const std::vector<Vec3> &points, const Bounds3 &bounds,
+                                float fineCell);
+
+    float fineCell() const { return fineCell_; }
+    // Calls f(sortedIndex) for points (in sorted order) within cells overlapping the box of
+    // radius r around p, at grid level l (cell = fineCell * 2^l). The caller tests distance.
+    template <typename F>
+    void ForEachCandidate(const Vec3 &p, float r, int level, F &&f) const;
+
+  private:
+    static constexpr uint32_t kMaxCoord = (1u << 21) - 1;
+    std::vector<uint64_t> codes_;  // sorted
+    Vec3 origin_;
+    float fineCell_ = 1;
+};
+
+uint64_t SpreadBits3(uint32_t v);
+
+template <typename F>
+void MortonPointGrid::ForEachCandidate(const Vec3 &p, float r, int level, F &&f) const {
+    if (codes_.empty()) return;
+    const float cell = fineCell_ * float(1u << level);
+    const uint32_t maxCoord = kMaxCoord >> level;
+    int64_t lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+        float l = (p[a] - r - origin_[a]) / cell, h = (p[a] + r - origin_[a]) / cell;
+        if (!(std::isfinite(l) && std::isfinite(h))) return;
+        lo[a] = std::max<int64_t>(0, int64_t(std::floor(l)));
+        hi[a] = std::min<int64_t>(maxCoord, int64_t(std::floor(h)));
+        if (lo[a] > hi[a]) return;
+    }
+    const int shift = 3 * level;
+    for (int64_t z = lo[2]; z <= hi[2]; ++z)
+        for (int64_t y = lo[1]; y <= hi[1]; ++y)
+            for (int64_t x = lo[0]; x <= hi[0]; ++x) {
+                uint64_t code = SpreadBits3(uint32_t(x)) | SpreadBits3(uint32_t(y)) << 1 |
+                                SpreadBits3(uint32_t(z)) << 2;
+                uint64_t first = code << shift, last = (code + 1) << shift;
+                auto b = std::lower_bound(codes_.begin(), codes_.end(), first);
+                auto e = std::lower_bound(b, codes_.end(), last);
+                for (auto it = b; it != e; ++it) f(uint32_t(it - codes_.begin()));
+            }
+}
+
+}  // namespace mg

@@ -1,0 +1,25 @@
+#pragma once
+// Scenes built in code for closed-form tests: boxes whose answers are known exactly.
+#include <string>
+
+#include "stages/scene/scene.h"
+
+namespace mg::testing {
+
+// An axis-aligned closed box [-h, h]^3 (12 triangles, facing inward), all walls one
+// material with the given albedo and emitted radiance (emitting inward only, the
+// counter-clockwise side). The scene bounds, material table and emissive list are filled in.
+Scene MakeClosedBox(float halfSize, const Rgb &albedo, const Rgb &emission = Rgb(0, 0, 0));
+
+// Adds a quad (two triangles, counter-clockwise when seen from `normal`'s side) with a new
+// material; returns the material index.
+uint32_t AddQuad(Scene *scene, const Vec3 &center, const Vec3 &u, const Vec3 &v,
+                 const Rgb &albedo, const Rgb &emission, bool emissiveDoubleSided = false);
+
+// Recomputes bounds and the emissive-triangle list after edits.
+void FinishScene(Scene *scene);
+
+// Writes a small temporary file path under the test temp dir.
+std::string TempPath(const std::string &name);
+
+}  // namespace mg::testing
