@@ -1,7 +1,4 @@
 // EXR reading and writing through OpenEXR's C++ API (Imf::OutputFile / Imf::InputFile).
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <Iex.h>
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -9,6 +6,8 @@
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
+#include <fcntl.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -35,8 +34,8 @@ void CheckImage(const std::string &path, const Image &image) {
         Fail(path, "cannot write an empty image (" + std::to_string(image.width) + "x" +
                        std::to_string(image.height) + ")");
     if (image.channelNames.size() != image.channels.size())
-        Fail(path, "image has " + std::to_string(image.channelNames.size()) + " channel names but " +
-                       std::to_string(image.channels.size()) + " channels");
+        Fail(path, "image has " + std::to_string(image.channelNames.size()) +
+                       " channel names but " + std::to_string(image.channels.size()) + " channels");
     if (image.channels.empty()) Fail(path, "image has no channels");
     for (size_t i = 0; i < image.channels.size(); ++i) {
         const std::string &name = image.channelNames[i];
@@ -80,7 +79,8 @@ void WriteExr(const std::string &path, const Image &image) {
                 const std::string &name = image.channelNames[i];
                 header.channels().insert(name, Imf::Channel(Imf::FLOAT));
                 // OpenEXR's Slice takes char*, yet only reads through it when writing.
-                char *base = reinterpret_cast<char *>(const_cast<float *>(image.channels[i].data()));
+                char *base =
+                    reinterpret_cast<char *>(const_cast<float *>(image.channels[i].data()));
                 frameBuffer.insert(name, Imf::Slice(Imf::FLOAT, base, sizeof(float),
                                                     sizeof(float) * size_t(image.width)));
             }
@@ -101,6 +101,11 @@ void WriteExr(const std::string &path, const Image &image) {
 }
 
 Image ReadExr(const std::string &path) {
+    // OpenEXR's message for a missing file repeats the path; say it plainly instead.
+    if (std::FILE *probe = std::fopen(path.c_str(), "rb"))
+        std::fclose(probe);
+    else
+        Fail(path, "cannot open: " + std::string(std::strerror(errno)));
     try {
         Imf::InputFile file(path.c_str());
         const Imf::Header &header = file.header();
@@ -119,11 +124,12 @@ Image ReadExr(const std::string &path) {
         if (uint64_t(width) * uint64_t(height) * names.size() > kMaxSamples)
             Fail(path, "image too large: " + std::to_string(width) + "x" + std::to_string(height) +
                            " with " + std::to_string(names.size()) + " channels");
-        std::stable_sort(names.begin(), names.end(), [](const std::string &a, const std::string &b) {
-            return ChannelRank(a) < ChannelRank(b);
-        });
+        std::stable_sort(names.begin(), names.end(),
+                         [](const std::string &a, const std::string &b) {
+                             return ChannelRank(a) < ChannelRank(b);
+                         });
 
-        Image image(int(width), int(height));
+        Image image{int(width), int(height)};
         Imf::FrameBuffer frameBuffer;
         for (const auto &name : names) {
             std::vector<float> &pixels = image.AddChannel(name);

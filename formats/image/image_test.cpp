@@ -1,12 +1,12 @@
 #include "formats/image/image.h"
 
-#include <gtest/gtest.h>
-#include <unistd.h>
-
 #include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfOutputFile.h>
+#include <gtest/gtest.h>
 #include <png.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
@@ -24,7 +24,7 @@ namespace fs = std::filesystem;
 
 // A fresh directory per test, so parallel ctest runs never share files.
 class ImageTest : public ::testing::Test {
-  protected:
+   protected:
     void SetUp() override {
         const auto *info = ::testing::UnitTest::GetInstance()->current_test_info();
         dir_ = fs::path(::testing::TempDir()) /
@@ -59,7 +59,8 @@ Image MakeRenderLikeImage() {
     for (const char *name : names) {
         auto &pixels = image.AddChannel(name);
         for (size_t i = 0; i < pixels.size(); ++i)
-            pixels[i] = float(std::sin(double(i * 31 + size_t(c) * 7))) * std::pow(10.0f, float(c) - 3);
+            pixels[i] =
+                float(std::sin(double(i * 31 + size_t(c) * 7))) * std::pow(10.0f, float(c) - 3);
         ++c;
     }
     (*image.FindChannel("R"))[0] = 1e-40f;  // denormal

@@ -14,9 +14,9 @@ namespace mg {
 
 void WritePng(const std::string &path, int w, int h, const std::vector<uint8_t> &rgb8) {
     if (w <= 0 || h <= 0)
-        throw FormatError(path, FormatError::kNoOffset,
-                          "cannot write an empty PNG (" + std::to_string(w) + "x" +
-                              std::to_string(h) + ")");
+        throw FormatError(
+            path, FormatError::kNoOffset,
+            "cannot write an empty PNG (" + std::to_string(w) + "x" + std::to_string(h) + ")");
     if (rgb8.size() != size_t(w) * size_t(h) * 3)
         throw FormatError(path, FormatError::kNoOffset,
                           "PNG pixels: " + std::to_string(rgb8.size()) + " bytes for " +

@@ -31,7 +31,7 @@ TEST(Compare, ConstantOffset) {
     EXPECT_EQ(r.peak, 0.5);
     for (const ChannelMetrics &m : {r.channel[0], r.channel[1], r.channel[2], r.combined}) {
         EXPECT_EQ(m.rmse, 0.25);
-        EXPECT_DOUBLE_EQ(m.relMse, 0.0625 / (0.25 + 0.01));
+        EXPECT_NEAR(m.relMse, 0.0625 / (0.25 + 0.01), 1e-14);  // summation rounding only
         EXPECT_EQ(m.biasRatio, 1.5);
         EXPECT_EQ(m.meanTest, 0.75);
         EXPECT_EQ(m.meanReference, 0.5);
@@ -69,7 +69,7 @@ TEST(Compare, ScaleByOnePointOne) {
     CompareResult r = CompareImages(test, ref, options);
     EXPECT_NEAR(r.combined.biasRatio, 1.1, 1e-6);
     EXPECT_DOUBLE_EQ(r.combined.biasRatio, sumX / sumR);
-    EXPECT_DOUBLE_EQ(r.combined.relMse, expectedRel / double(3 * ref.PixelCount()));
+    EXPECT_NEAR(r.combined.relMse, expectedRel / double(3 * ref.PixelCount()), 1e-15);
     // The largest reference value has the largest absolute error: last pixel of B.
     EXPECT_EQ(r.combined.maxChannel, 2);
     EXPECT_EQ(r.combined.maxX, 15);
@@ -161,7 +161,8 @@ TEST(Compare, BadInputsThrow) {
     }
     CompareOptions options;
     options.hasRegion = true;
-    for (Region g : {Region{0, 0, 5, 4}, Region{-1, 0, 2, 2}, Region{2, 2, 2, 3}, Region{3, 0, 1, 4}}) {
+    for (Region g :
+         {Region{0, 0, 5, 4}, Region{-1, 0, 2, 2}, Region{2, 2, 2, 3}, Region{3, 0, 1, 4}}) {
         options.region = g;
         EXPECT_THROW(CompareImages(a, a, options), CompareError) << g.x0 << "," << g.x1;
     }

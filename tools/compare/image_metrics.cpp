@@ -33,18 +33,16 @@ std::string RegionText(const Region &r) {
 // Shared checks of CompareImages and RelativeErrorMap; returns the region to use.
 Region CheckInputs(const Image &test, const Image &reference, const CompareOptions &options) {
     if (test.width != reference.width || test.height != reference.height)
-        throw CompareError(CompareSide::kTest, "size " + SizeText(test) +
-                                                   " differs from the reference's " +
-                                                   SizeText(reference));
+        throw CompareError(
+            CompareSide::kTest,
+            "size " + SizeText(test) + " differs from the reference's " + SizeText(reference));
     RequireRgb(test, CompareSide::kTest);
     RequireRgb(reference, CompareSide::kReference);
-    if (!(options.epsilon > 0))
-        throw CompareError(CompareSide::kTest, "epsilon must be positive");
+    if (!(options.epsilon > 0)) throw CompareError(CompareSide::kTest, "epsilon must be positive");
     Region r = options.hasRegion ? options.region : Region{0, 0, test.width, test.height};
     if (r.x0 < 0 || r.y0 < 0 || r.x1 > test.width || r.y1 > test.height)
-        throw CompareError(CompareSide::kTest, "region " + RegionText(r) +
-                                                   " lies outside the " + SizeText(test) +
-                                                   " image");
+        throw CompareError(CompareSide::kTest, "region " + RegionText(r) + " lies outside the " +
+                                                   SizeText(test) + " image");
     if (r.x0 >= r.x1 || r.y0 >= r.y1)
         throw CompareError(CompareSide::kTest, "region " + RegionText(r) + " is empty");
     return r;
@@ -199,8 +197,7 @@ std::string FormatCompareTable(const CompareResult &res, const std::string &test
                   RegionText(res.region).c_str(), (unsigned long long)res.pixels,
                   (unsigned long long)res.validPixels, (unsigned long long)res.excludedPixels);
     s += line;
-    std::snprintf(line, sizeof line,
-                  "NaN/Inf pixels: test %llu/%llu, reference %llu/%llu\n",
+    std::snprintf(line, sizeof line, "NaN/Inf pixels: test %llu/%llu, reference %llu/%llu\n",
                   (unsigned long long)res.testNanPixels, (unsigned long long)res.testInfPixels,
                   (unsigned long long)res.refNanPixels, (unsigned long long)res.refInfPixels);
     s += line;
@@ -213,12 +210,12 @@ std::string FormatCompareTable(const CompareResult &res, const std::string &test
                   "relMSE", "bias", "max|x-r|", "  at (x,y)", "PSNR dB");
     s += line;
     auto row = [&](const char *name, const ChannelMetrics &m) {
-        std::string at = m.maxX < 0 ? "-" : "(" + std::to_string(m.maxX) + "," +
-                                                std::to_string(m.maxY) + ")";
+        std::string at =
+            m.maxX < 0 ? "-" : "(" + std::to_string(m.maxX) + "," + std::to_string(m.maxY) + ")";
         if (m.maxChannel >= 0 && std::string(name) == "combined")
             at += std::string(" ") + kChannelNames[m.maxChannel];
-        std::snprintf(line, sizeof line, "%-9s %12.6g %12.6g %12.6g %12.6g   %-12s %9.3f\n",
-                      name, m.rmse, m.relMse, m.biasRatio, m.maxAbsError, at.c_str(), m.psnr);
+        std::snprintf(line, sizeof line, "%-9s %12.6g %12.6g %12.6g %12.6g   %-12s %9.3f\n", name,
+                      m.rmse, m.relMse, m.biasRatio, m.maxAbsError, at.c_str(), m.psnr);
         s += line;
     };
     for (int c = 0; c < 3; ++c) row(kChannelNames[c], res.channel[c]);

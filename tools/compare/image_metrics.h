@@ -17,12 +17,12 @@ namespace mg {
 enum class CompareSide { kTest, kReference };
 
 class CompareError : public std::runtime_error {
-  public:
+   public:
     CompareError(CompareSide side, const std::string &what)
         : std::runtime_error(what), side_(side) {}
     CompareSide side() const { return side_; }
 
-  private:
+   private:
     CompareSide side_;
 };
 
@@ -43,10 +43,10 @@ struct CompareOptions {
 
 struct ChannelMetrics {
     double rmse = 0;
-    double relMse = 0;      // mean((x - r)^2 / (r^2 + epsilon))
+    double relMse = 0;  // mean((x - r)^2 / (r^2 + epsilon))
     double meanTest = 0;
     double meanReference = 0;
-    double biasRatio = 0;   // meanTest / meanReference (inf or NaN when the reference mean is 0)
+    double biasRatio = 0;  // meanTest / meanReference (inf or NaN when the reference mean is 0)
     double maxAbsError = 0;
     int maxX = -1, maxY = -1;  // image coordinates of the max error; -1 with no valid pixel
     int maxChannel = -1;       // 0, 1, 2 for R, G, B (for the combined metrics)
@@ -56,12 +56,12 @@ struct ChannelMetrics {
 struct CompareResult {
     Region region;
     double epsilon = kDefaultEpsilon;
-    double peak = 0;  // max of the reference's R, G, B over the region's valid pixels
-    uint64_t pixels = 0;          // in the region
-    uint64_t validPixels = 0;     // finite in both images: the metrics' population
+    double peak = 0;           // max of the reference's R, G, B over the region's valid pixels
+    uint64_t pixels = 0;       // in the region
+    uint64_t validPixels = 0;  // finite in both images: the metrics' population
     uint64_t testNanPixels = 0, testInfPixels = 0;  // a pixel with any NaN counts as NaN
     uint64_t refNanPixels = 0, refInfPixels = 0;
-    uint64_t excludedPixels = 0;  // non-finite in either image
+    uint64_t excludedPixels = 0;            // non-finite in either image
     std::array<ChannelMetrics, 3> channel;  // R, G, B
     ChannelMetrics combined;                // over all three channels' values together
 };
