@@ -200,6 +200,20 @@ TEST_F(ImageTest, ExrReadsOffsetDataWindow) {
     EXPECT_EQ(*image.FindChannel("R"), pixels);
 }
 
+TEST_F(ImageTest, ExrReadsHalfChannelsAsFloat) {
+    Imf::Header header(2, 1);
+    header.channels().insert("Y", Imf::Channel(Imf::HALF));
+    std::vector<half> pixels = {half(0.5f), half(-2.0f)};
+    Imf::FrameBuffer fb;
+    fb.insert("Y", Imf::Slice::Make(Imf::HALF, pixels.data(), header.dataWindow()));
+    {
+        Imf::OutputFile out(Path("h.exr").c_str(), header);
+        out.setFrameBuffer(fb);
+        out.writePixels(1);
+    }
+    EXPECT_EQ(*ReadExr(Path("h.exr")).FindChannel("Y"), (std::vector<float>{0.5f, -2.0f}));
+}
+
 // PNG and tone mapping ------------------------------------------------------------------------
 
 TEST(Srgb, KnownValues) {
