@@ -1,8 +1,9 @@
 #pragma once
 // Layer file format v1: one level of the irradiance-estimate mipmap, laid out to be
 // memory-mapped and queried in place from many threads (layout: README.md here).
-// Estimates are sorted by the Morton code of their grid cell (cell size = the layer radius);
-// a hashed table of occupied cells gives fixed-radius queries with no parse step.
+// Estimates are sorted by the Morton code of their grid cell (cell size: kLayerCellSizeFactor
+// times the layer radius, measured in README.md); a hashed table of occupied cells gives
+// fixed-radius and nearest-neighbour queries with no parse step.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -16,13 +17,15 @@ namespace mg {
 constexpr char kLayerMagic[8] = {'M', 'G', 'L', 'A', 'Y', 'E', 'R', '\n'};
 constexpr uint16_t kLayerVersionMajor = 1;
 constexpr uint16_t kLayerVersionMinor = 0;
+// Cell edge = this × the layer radius (unless the grid would exceed 2^21 cells per axis).
+constexpr float kLayerCellSizeFactor = 2.0f;
 
 // 32 bytes on disk, used in place.
 struct LayerEstimate {
-    float position[3];   // internal frame
-    int16_t normal[2];   // octahedral (EncodeOct16)
-    float irradiance[3]; // W/m^2 (scene units^-2), RGB
-    float radius;        // disc radius the estimate covers
+    float position[3];    // internal frame
+    int16_t normal[2];    // octahedral (EncodeOct16)
+    float irradiance[3];  // W/m^2 (scene units^-2), RGB
+    float radius;         // disc radius the estimate covers
     Vec3 Position() const { return {position[0], position[1], position[2]}; }
     Vec3 Normal() const { return DecodeOct16(normal); }
     Rgb Irradiance() const { return {irradiance[0], irradiance[1], irradiance[2]}; }
@@ -31,30 +34,35 @@ static_assert(sizeof(LayerEstimate) == 32, "LayerEstimate is 32 bytes on disk");
 
 struct LayerHeader {
     uint32_t level = 0;
-    float radius = 0;          // r_k
-    uint64_t count = 0;        // estimates
-    Bounds3 bounds;            // of estimate positions (internal frame)
+    float radius = 0;   // r_k
+    uint64_t count = 0; // estimates
+    Bounds3 bounds;     // of estimate positions (internal frame; computed by the writer)
     uint64_t sceneHash = 0;
-    uint64_t parentHash = 0;   // content hash of the photon file (level 0) or previous layer
-    uint64_t contentHash = 0;  // this file's own hash (filled by the writer)
-    Vec3d origin;              // world position of the internal origin
+    uint64_t parentHash = 0;  // content hash of the photon file (level 0) or previous layer
+    uint64_t contentHash = 0; // this file's own hash (filled by the writer)
+    Vec3d origin;             // world position of the internal origin
     float sceneDiagonal = 0;
     // Parameters used.
-    float radius0 = 0;          // r_0
-    float factor = 2;           // r_k = r_0 * factor^k
-    float spacing = 0.25f;      // site spacing as a fraction of r_k
+    float radius0 = 0;     // r_0
+    float factor = 2;      // r_k = r_0 * factor^k
+    float spacing = 0.25f; // site spacing as a fraction of r_k
     float normalThreshold = 0.9f;
     uint64_t emittedPhotons = 0;  // N of the photon file at the root of the chain
 };
 
-// Writes a layer atomically. Sorts `estimates` into cell order, builds the cell table,
-// checksums each section. Returns the content hash written into the header.
+// Writes a layer atomically ("-" = stdout). Sorts `estimates` into cell order, builds the cell
+// table, checksums each section. Returns the content hash written into the header. Throws
+// FormatError on bad input (radius not > 0, non-finite positions, > 2^32-1 estimates).
 uint64_t WriteLayerFile(const std::string &path, LayerHeader header,
                         std::vector<LayerEstimate> estimates);
 
+// Morton code of cell coordinates (21 bits each; x in bit 0).
+inline uint64_t MortonCode3(uint32_t x, uint32_t y, uint32_t z);
+
 // A mapped layer file. Opening checks the header, section table and cell-table checksums
 // and bounds (so queries never read outside the file) but does not touch the estimates;
-// Verify() checks their checksum too (mg-info --verify).
+// Verify() checks their checksum too (mg-info --verify). Queries are const, thread-safe and
+// allocation-free.
 class IrradianceLayer {
   public:
     explicit IrradianceLayer(const std::string &path);
@@ -67,9 +75,20 @@ class IrradianceLayer {
     void Verify() const;  // throws FormatError
     const std::string &path() const;
 
-    // Calls f(const LayerEstimate&, uint64_t index) for every estimate within `radius` of p.
+    // Grid parameters from the header (for tools and tests).
+    double cellSize() const { return cellSize_; }
+    uint64_t occupiedCells() const { return occupiedCells_; }
+    uint64_t cellSlots() const { return slotMask_ + 1; }
+
+    // Calls f(const LayerEstimate&, uint64_t index) for every estimate within `radius` of p
+    // (squared distance <= radius^2 in float). p must be finite.
     template <typename F>
     void ForEachWithin(const Vec3 &p, float radius, F &&f) const;
+
+    // Index of the closest estimate within maxRadius of p for which pred(const LayerEstimate&)
+    // is true, or -1. Ties go to the lowest index, so the answer is deterministic.
+    template <typename Pred>
+    int64_t Nearest(const Vec3 &p, float maxRadius, Pred pred) const;
 
   private:
     struct Cell {
@@ -77,44 +96,231 @@ class IrradianceLayer {
         uint32_t begin;  // first estimate
         uint32_t count;
     };
-    const Cell *FindCell(int64_t cx, int64_t cy, int64_t cz) const;
+    // Query box in cell coordinates, inclusive, clipped to the grid.
+    struct CellBox {
+        double g[3];  // p in grid units
+        double rg;    // padded radius in grid units
+        double pad;   // absolute part of the padding (grid units)
+        int64_t lo[3], hi[3];
+    };
+    bool MakeBox(const Vec3 &p, float radius, CellBox *box) const;
+    const Cell *FindCell(uint64_t morton) const;
+    template <typename V>
+    void ScanAllCells(const CellBox &box, V &&visit) const;
+    static double BoxDist2(const double g[3], int64_t x, int64_t y, int64_t z);
+
     std::unique_ptr<MappedFile> file_;
     LayerHeader header_;
     const LayerEstimate *estimates_ = nullptr;
     const Cell *cells_ = nullptr;
-    uint64_t cellSlots_ = 0;  // power of two
-    Vec3 gridOrigin_;
-    float cellSize_ = 1, invCellSize_ = 1;
+    uint64_t slotMask_ = 0;  // slots - 1 (slots a power of two)
+    int hashShift_ = 64;     // 64 - log2(slots)
+    uint64_t occupiedCells_ = 0;
+    uint64_t estimatesOffset_ = 0, cellsOffset_ = 0;
+    uint32_t estimatesCrc_ = 0;
+    double gridOrigin_[3] = {0, 0, 0};
+    double cellSize_ = 1, invCellSize_ = 1;
     int64_t gridDims_[3] = {1, 1, 1};
 };
 
-// Morton code of cell coordinates (21 bits each).
-uint64_t MortonCode3(uint32_t x, uint32_t y, uint32_t z);
+// ---- grid helpers shared by the writer and the inline queries ----
+namespace layer_detail {
 
-// ---- implementation of the template query ----
+constexpr uint32_t kMaxGridDim = 1u << 21;
+constexpr uint64_t kHashMultiplier = 0x9E3779B97F4A7C15ull;
+
+inline uint64_t SpreadBits3(uint32_t v) {
+    uint64_t x = v & 0x1FFFFF;
+    x = (x | x << 32) & 0x1F00000000FFFFull;
+    x = (x | x << 16) & 0x1F0000FF0000FFull;
+    x = (x | x << 8) & 0x100F00F00F00F00Full;
+    x = (x | x << 4) & 0x10C30C30C30C30C3ull;
+    x = (x | x << 2) & 0x1249249249249249ull;
+    return x;
+}
+inline uint32_t CompactBits3(uint64_t x) {
+    x &= 0x1249249249249249ull;
+    x = (x | x >> 2) & 0x10C30C30C30C30C3ull;
+    x = (x | x >> 4) & 0x100F00F00F00F00Full;
+    x = (x | x >> 8) & 0x1F0000FF0000FFull;
+    x = (x | x >> 16) & 0x1F00000000FFFFull;
+    x = (x | x >> 32) & 0x1FFFFF;
+    return uint32_t(x);
+}
+// Slot of a key in a table of 2^(64 - shift) slots (Fibonacci hashing; shift 64 = one slot).
+inline uint64_t HashSlot(uint64_t key, int shift) {
+    return shift >= 64 ? 0 : (key * kHashMultiplier) >> shift;
+}
+// The cell of a coordinate: computed in double by writer and reader alike.
+inline int64_t CellCoord(float v, double origin, double invCellSize, int64_t dims) {
+    double g = std::floor((double(v) - origin) * invCellSize);
+    return g < 0 ? 0 : (g >= double(dims) ? dims - 1 : int64_t(g));
+}
+
+}  // namespace layer_detail
+
+inline uint64_t MortonCode3(uint32_t x, uint32_t y, uint32_t z) {
+    using namespace layer_detail;
+    return SpreadBits3(x) | SpreadBits3(y) << 1 | SpreadBits3(z) << 2;
+}
+
+// ---- implementation of the template queries ----
+inline const IrradianceLayer::Cell *IrradianceLayer::FindCell(uint64_t morton) const {
+    // Open() checked that at least half the slots are empty, so this loop ends.
+    const uint64_t key = morton + 1;
+    for (uint64_t s = layer_detail::HashSlot(key, hashShift_);; s = (s + 1) & slotMask_) {
+        const Cell &c = cells_[s];
+        if (c.key == key) return &c;
+        if (c.key == 0) return nullptr;
+    }
+}
+
+inline double IrradianceLayer::BoxDist2(const double g[3], int64_t x, int64_t y, int64_t z) {
+    auto axis = [](double v, int64_t c) {
+        double d = std::max(double(c) - v, v - double(c + 1));
+        return d > 0 ? d * d : 0.0;
+    };
+    return axis(g[0], x) + axis(g[1], y) + axis(g[2], z);
+}
+
+inline bool IrradianceLayer::MakeBox(const Vec3 &p, float radius, CellBox *box) const {
+    // The pad keeps float rounding in the caller's distance test from losing an estimate that
+    // sits on a cell face; it costs at most one extra row of cells in rare cases.
+    double rg = double(radius) * invCellSize_ * (1 + 1e-6);
+    for (int a = 0; a < 3; ++a) {
+        double g = (double(p[a]) - gridOrigin_[a]) * invCellSize_;
+        box->g[a] = g;
+        double pad = rg + 1e-9 * (std::fabs(g) + 1);
+        double lo = std::clamp(g - pad, -1.0, double(gridDims_[a]));
+        double hi = std::clamp(g + pad, -1.0, double(gridDims_[a]));
+        if (!(lo <= hi)) return false;  // NaN
+        box->lo[a] = std::max<int64_t>(0, int64_t(std::floor(lo)));
+        box->hi[a] = std::min<int64_t>(gridDims_[a] - 1, int64_t(std::floor(hi)));
+        if (box->lo[a] > box->hi[a]) return false;
+    }
+    box->pad = 1e-9 * (std::fabs(box->g[0]) + std::fabs(box->g[1]) + std::fabs(box->g[2]) + 1);
+    box->rg = rg + box->pad;
+    return true;
+}
+
+// Visits every occupied cell intersecting the box: the fallback when the box holds more cells
+// than the table has slots (radius far above the cell size), so a query is O(slots) at worst.
+template <typename V>
+void IrradianceLayer::ScanAllCells(const CellBox &box, V &&visit) const {
+    for (uint64_t s = 0; s <= slotMask_; ++s) {
+        const Cell &c = cells_[s];
+        if (c.key == 0) continue;
+        uint64_t m = c.key - 1;
+        int64_t x = layer_detail::CompactBits3(m), y = layer_detail::CompactBits3(m >> 1),
+                z = layer_detail::CompactBits3(m >> 2);
+        if (x < box.lo[0] || x > box.hi[0] || y < box.lo[1] || y > box.hi[1] || z < box.lo[2] ||
+            z > box.hi[2])
+            continue;
+        if (BoxDist2(box.g, x, y, z) > box.rg * box.rg) continue;
+        visit(c);
+    }
+}
+
 template <typename F>
 void IrradianceLayer::ForEachWithin(const Vec3 &p, float radius, F &&f) const {
-    if (header_.count == 0) return;
+    CellBox box;
+    if (header_.count == 0 || !(radius >= 0) || !MakeBox(p, radius, &box)) return;
     const float r2 = radius * radius;
-    Vec3 lo = (p - Vec3(radius, radius, radius) - gridOrigin_) * invCellSize_;
-    Vec3 hi = (p + Vec3(radius, radius, radius) - gridOrigin_) * invCellSize_;
-    int64_t c0[3], c1[3];
-    for (int a = 0; a < 3; ++a) {
-        c0[a] = std::max<int64_t>(0, int64_t(std::floor(lo[a])));
-        c1[a] = std::min<int64_t>(gridDims_[a] - 1, int64_t(std::floor(hi[a])));
-        if (!(std::isfinite(lo[a]) && std::isfinite(hi[a])) || c0[a] > c1[a]) return;
+    auto scan = [&](const Cell &cell) {
+        const LayerEstimate *e = estimates_ + cell.begin;
+        for (uint32_t i = 0; i < cell.count; ++i) {
+            float dx = e[i].position[0] - p.x, dy = e[i].position[1] - p.y,
+                  dz = e[i].position[2] - p.z;
+            if (dx * dx + dy * dy + dz * dz <= r2) f(e[i], uint64_t(cell.begin) + i);
+        }
+    };
+    const uint64_t n = uint64_t(box.hi[0] - box.lo[0] + 1) * uint64_t(box.hi[1] - box.lo[1] + 1) *
+                       uint64_t(box.hi[2] - box.lo[2] + 1);
+    if (n > slotMask_ + 1) return ScanAllCells(box, scan);
+    const double rg2 = box.rg * box.rg;
+    for (int64_t z = box.lo[2]; z <= box.hi[2]; ++z) {
+        double dz = std::max({0.0, double(z) - box.g[2], box.g[2] - double(z + 1)});
+        const uint64_t mz = layer_detail::SpreadBits3(uint32_t(z)) << 2;
+        for (int64_t y = box.lo[1]; y <= box.hi[1]; ++y) {
+            double dy = std::max({0.0, double(y) - box.g[1], box.g[1] - double(y + 1)});
+            double dyz2 = dy * dy + dz * dz;
+            if (dyz2 > rg2) continue;
+            const uint64_t myz = mz | layer_detail::SpreadBits3(uint32_t(y)) << 1;
+            for (int64_t x = box.lo[0]; x <= box.hi[0]; ++x) {
+                double dx = std::max({0.0, double(x) - box.g[0], box.g[0] - double(x + 1)});
+                if (dx * dx + dyz2 > rg2) continue;  // cell misses the sphere
+                if (const Cell *cell = FindCell(myz | layer_detail::SpreadBits3(uint32_t(x))))
+                    scan(*cell);
+            }
+        }
     }
-    for (int64_t z = c0[2]; z <= c1[2]; ++z)
-        for (int64_t y = c0[1]; y <= c1[1]; ++y)
-            for (int64_t x = c0[0]; x <= c1[0]; ++x) {
-                const Cell *cell = FindCell(x, y, z);
-                if (!cell) continue;
-                const LayerEstimate *e = estimates_ + cell->begin;
-                for (uint32_t i = 0; i < cell->count; ++i) {
-                    Vec3 d = e[i].Position() - p;
-                    if (Dot(d, d) <= r2) f(e[i], uint64_t(cell->begin) + i);
+}
+
+template <typename Pred>
+int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) const {
+    CellBox box;
+    if (header_.count == 0 || !(maxRadius >= 0) || !MakeBox(p, maxRadius, &box)) return -1;
+    int64_t best = -1;
+    float bestD2 = maxRadius * maxRadius;
+    auto scan = [&](const Cell &cell) {
+        const LayerEstimate *e = estimates_ + cell.begin;
+        for (uint32_t i = 0; i < cell.count; ++i) {
+            float dx = e[i].position[0] - p.x, dy = e[i].position[1] - p.y,
+                  dz = e[i].position[2] - p.z;
+            float d2 = dx * dx + dy * dy + dz * dz;
+            int64_t idx = int64_t(cell.begin) + i;
+            if ((d2 < bestD2 || (d2 == bestD2 && (best < 0 || idx < best))) && pred(e[i])) {
+                best = idx;
+                bestD2 = d2;
+            }
+        }
+    };
+    // The search radius shrinks to the best distance found (grid units, padded as in MakeBox).
+    auto searchRg2 = [&] {
+        double rg = std::sqrt(double(bestD2)) * invCellSize_ * (1 + 1e-6) + box.pad;
+        return rg * rg;
+    };
+    // Rings of cells at growing Chebyshev distance k from p's cell (clamped into the grid).
+    int64_t cc[3];
+    for (int a = 0; a < 3; ++a)
+        cc[a] = std::clamp(int64_t(std::floor(std::clamp(box.g[a], -1.0, double(gridDims_[a])))),
+                           box.lo[a], box.hi[a]);
+    for (int64_t k = 0;; ++k) {
+        int64_t lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = std::max(box.lo[a], cc[a] - k);
+            hi[a] = std::min(box.hi[a], cc[a] + k);
+        }
+        // Cells visited so far ~ the cube's volume: past the table size a full scan is cheaper.
+        if (uint64_t(hi[0] - lo[0] + 1) * uint64_t(hi[1] - lo[1] + 1) *
+                uint64_t(hi[2] - lo[2] + 1) >
+            2 * (slotMask_ + 1)) {
+            ScanAllCells(box, scan);
+            return best;
+        }
+        const double rg2 = searchRg2();
+        for (int64_t z = lo[2]; z <= hi[2]; ++z) {
+            const bool zFace = z == cc[2] - k || z == cc[2] + k;
+            for (int64_t y = lo[1]; y <= hi[1]; ++y) {
+                // Inside the cube's faces only x = cc - k and cc + k are new in this ring.
+                const bool face = zFace || y == cc[1] - k || y == cc[1] + k;
+                const int64_t step = face ? 1 : 2 * k;
+                for (int64_t x = face ? lo[0] : cc[0] - k; x <= hi[0]; x += step) {
+                    if (x < lo[0] || BoxDist2(box.g, x, y, z) > rg2) continue;
+                    if (const Cell *c = FindCell(MortonCode3(uint32_t(x), uint32_t(y), uint32_t(z))))
+                        scan(*c);
                 }
             }
+        }
+        // Every unvisited cell lies outside the cube; stop once the cube's nearest open face
+        // is farther than the best so far (or the cube covers the whole query box).
+        double bound = INFINITY;
+        for (int a = 0; a < 3; ++a) {
+            if (cc[a] - k > box.lo[a]) bound = std::min(bound, box.g[a] - double(cc[a] - k));
+            if (cc[a] + k < box.hi[a]) bound = std::min(bound, double(cc[a] + k + 1) - box.g[a]);
+        }
+        if (bound == INFINITY || (bound > 0 && bound * bound > searchRg2())) return best;
+    }
 }
 
 }  // namespace mg

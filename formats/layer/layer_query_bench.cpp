@@ -1,0 +1,311 @@
+// mg-layer-query-bench: measures fixed-radius and nearest queries on mapped layer files
+// against in-memory alternatives over the same points, in one run.
+//
+// Reads nothing; writes temporary layer files under --dir and removes them.
+// Options (defaults):
+//   --estimates N   fine layer size (1000000); the coarse layer has N/100
+//   --queries Q     queries per measurement (200000)
+//   --repeats K     repetitions; the table shows medians (5)
+//   --dir D         where the temporary layers go ($TMPDIR or /tmp)
+//   --quick         N=20000, Q=20000, K=1 (a smoke test for CTest)
+// Layout: estimates on the six walls of the unit room, spaced so that a query of radius
+// r (the layer radius) finds about 50 of them; query points random on the walls.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <random>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "formats/common/format_error.h"
+#include "formats/layer/layer_file.h"
+#include "formats/layer/layer_file_detail.h"
+
+namespace mg {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double>(b - a).count();
+}
+
+Vec3 RandomOnWalls(std::mt19937_64 &rng) {
+    std::uniform_real_distribution<float> u(0, 1);
+    Vec3 p(u(rng), u(rng), u(rng));
+    int wall = int(rng() % 6);
+    p[wall / 2] = float(wall % 2);
+    return p;
+}
+
+std::vector<LayerEstimate> WallEstimates(size_t n, float radius, uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::vector<LayerEstimate> v(n);
+    for (size_t i = 0; i < n; ++i) {
+        Vec3 p = RandomOnWalls(rng);
+        LayerEstimate &e = v[i];
+        for (int a = 0; a < 3; ++a) e.position[a] = p[a];
+        EncodeOct16(Vec3(0, 0, 1), e.normal);
+        e.irradiance[0] = e.irradiance[1] = e.irradiance[2] = float(i % 97);
+        e.radius = radius;
+    }
+    return v;
+}
+
+// Implicit kd-tree: the array itself, median-split on the widest axis; leaves of <= 8.
+class ImplicitKdTree {
+  public:
+    explicit ImplicitKdTree(std::vector<Vec3> pts) : p_(std::move(pts)), axis_(p_.size()) {
+        Build(0, p_.size());
+    }
+    template <typename F>
+    void ForEachWithin(const Vec3 &q, float r, F &&f) const {
+        const float r2 = r * r;
+        size_t stack[128][2];
+        int top = 0;
+        stack[top][0] = 0, stack[top][1] = p_.size(), ++top;
+        while (top > 0) {
+            --top;
+            size_t lo = stack[top][0], hi = stack[top][1];
+            if (hi - lo <= kLeaf) {
+                for (size_t i = lo; i < hi; ++i) Test(q, r2, i, f);
+                continue;
+            }
+            size_t mid = lo + (hi - lo) / 2;
+            Test(q, r2, mid, f);
+            float d = q[axis_[mid]] - p_[mid][axis_[mid]];
+            if (d <= r) stack[top][0] = lo, stack[top][1] = mid, ++top;
+            if (d >= -r) stack[top][0] = mid + 1, stack[top][1] = hi, ++top;
+        }
+    }
+
+  private:
+    static constexpr size_t kLeaf = 8;
+    template <typename F>
+    void Test(const Vec3 &q, float r2, size_t i, F &f) const {
+        float dx = p_[i].x - q.x, dy = p_[i].y - q.y, dz = p_[i].z - q.z;
+        if (dx * dx + dy * dy + dz * dz <= r2) f(i);
+    }
+    void Build(size_t lo, size_t hi) {
+        if (hi - lo <= kLeaf) return;
+        Bounds3 b;
+        for (size_t i = lo; i < hi; ++i) b.Extend(p_[i]);
+        Vec3 d = b.Diagonal();
+        int a = d.x >= d.y && d.x >= d.z ? 0 : (d.y >= d.z ? 1 : 2);
+        size_t mid = lo + (hi - lo) / 2;
+        std::nth_element(p_.begin() + lo, p_.begin() + mid, p_.begin() + hi,
+                         [a](const Vec3 &u, const Vec3 &v) { return u[a] < v[a]; });
+        axis_[mid] = uint8_t(a);
+        Build(lo, mid);
+        Build(mid + 1, hi);
+    }
+    std::vector<Vec3> p_;
+    std::vector<uint8_t> axis_;
+};
+
+// The obvious grid: std::unordered_map from a cell key to the indices in that cell.
+class HashMapGrid {
+  public:
+    HashMapGrid(const std::vector<Vec3> &pts, float cell) : p_(pts), inv_(1 / cell) {
+        for (size_t i = 0; i < p_.size(); ++i) cells_[Key(Cell(p_[i]))].push_back(uint32_t(i));
+    }
+    template <typename F>
+    void ForEachWithin(const Vec3 &q, float r, F &&f) const {
+        const float r2 = r * r;
+        auto lo = Cell(q - Vec3(r, r, r)), hi = Cell(q + Vec3(r, r, r));
+        for (int64_t z = lo[2]; z <= hi[2]; ++z)
+            for (int64_t y = lo[1]; y <= hi[1]; ++y)
+                for (int64_t x = lo[0]; x <= hi[0]; ++x) {
+                    auto it = cells_.find(Key({x, y, z}));
+                    if (it == cells_.end()) continue;
+                    for (uint32_t i : it->second) {
+                        float dx = p_[i].x - q.x, dy = p_[i].y - q.y, dz = p_[i].z - q.z;
+                        if (dx * dx + dy * dy + dz * dz <= r2) f(i);
+                    }
+                }
+    }
+
+  private:
+    struct C3 {
+        int64_t c[3];
+        int64_t operator[](int a) const { return c[a]; }
+    };
+    C3 Cell(const Vec3 &p) const {
+        return {{int64_t(std::floor((p.x + 8) * inv_)), int64_t(std::floor((p.y + 8) * inv_)),
+                 int64_t(std::floor((p.z + 8) * inv_))}};
+    }
+    static uint64_t Key(const C3 &c) {
+        return uint64_t(c[0]) | uint64_t(c[1]) << 21 | uint64_t(c[2]) << 42;
+    }
+    std::vector<Vec3> p_;
+    float inv_;
+    std::unordered_map<uint64_t, std::vector<uint32_t>> cells_;
+};
+
+double Median(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0 : v[v.size() / 2];
+}
+
+struct Options {
+    size_t estimates = 1000000, queries = 200000;
+    int repeats = 5;
+    std::string dir;
+};
+
+struct Row {
+    std::string name;
+    double ns[2];     // per query at radius r and 2r
+    double hits[2];   // per query
+};
+
+// Runs `query(p, radius)` (which returns the hit count) over every point; median ns/query.
+Row Measure(const std::string &name, const Options &o, const std::vector<Vec3> &qs, float r,
+            const std::function<size_t(const Vec3 &, float)> &query) {
+    Row row{name, {0, 0}, {0, 0}};
+    for (int k = 0; k < 2; ++k) {
+        float radius = r * float(k + 1);
+        std::vector<double> t;
+        size_t hits = 0;
+        for (int rep = 0; rep < o.repeats; ++rep) {
+            hits = 0;
+            auto a = Clock::now();
+            for (const Vec3 &q : qs) hits += query(q, radius);
+            t.push_back(Seconds(a, Clock::now()) * 1e9 / double(qs.size()));
+        }
+        row.ns[k] = Median(t);
+        row.hits[k] = double(hits) / double(qs.size());
+    }
+    return row;
+}
+
+void RunLayer(const Options &o, const char *label, size_t n, uint64_t seed) {
+    // Spacing for ~50 hits within r: pi r^2 * n / area = 50, area = 6.
+    const float r = std::sqrt(50.0f * 6.0f / (float(n) * kPi));
+    std::vector<LayerEstimate> est = WallEstimates(n, r, seed);
+    std::vector<Vec3> pts(n);
+    for (size_t i = 0; i < n; ++i) pts[i] = est[i].Position();
+    std::mt19937_64 rng(seed + 1);
+    std::vector<Vec3> qs(o.queries);
+    for (Vec3 &q : qs) q = RandomOnWalls(rng);
+    std::printf("\n== %s layer: %zu estimates, r = %.5f, %zu queries, median of %d ==\n", label, n,
+                double(r), o.queries, o.repeats);
+
+    std::vector<Row> rows;
+    std::vector<std::string> paths;
+    struct Variant {
+        float factor;
+        double load;
+    };
+    for (Variant v : {Variant{1, 0.5}, Variant{2, 0.5}, Variant{2, 0.25}, Variant{3, 0.5}}) {
+        char name[64], file[64];
+        std::snprintf(name, sizeof name, "layer file, cell %.0fr, load %.2f", double(v.factor), v.load);
+        std::snprintf(file, sizeof file, "/mg-bench-%d-%s-%.0f-%.2f.mglayer", int(getpid()), label,
+                      double(v.factor), v.load);
+        std::string path = o.dir + file;
+        paths.push_back(path);
+        auto w0 = Clock::now();
+        LayerHeader header;
+        header.radius = r;
+        layer_detail::WriteLayerFileWithGrid(path, header, est, v.factor, v.load);
+        double writeS = Seconds(w0, Clock::now());
+        std::vector<double> openT;
+        for (int i = 0; i < 20; ++i) {
+            auto a = Clock::now();
+            IrradianceLayer probe(path);
+            openT.push_back(Seconds(a, Clock::now()));
+        }
+        IrradianceLayer layer(path);
+        auto v0 = Clock::now();
+        layer.Verify();
+        double verifyS = Seconds(v0, Clock::now());
+        std::printf("  %-36s write %7.1f ms  open %7.1f us  verify %6.1f ms  cells %llu/%llu\n",
+                    name, writeS * 1e3, Median(openT) * 1e6, verifyS * 1e3,
+                    (unsigned long long)layer.occupiedCells(), (unsigned long long)layer.cellSlots());
+        rows.push_back(Measure(name, o, qs, r, [&](const Vec3 &q, float radius) {
+            size_t h = 0;
+            layer.ForEachWithin(q, radius, [&](const LayerEstimate &, uint64_t) { ++h; });
+            return h;
+        }));
+        if (v.factor == kLayerCellSizeFactor && v.load == 0.5) {
+            Row nr = Measure("  Nearest (maxRadius = r, 2r)", o, qs, r, [&](const Vec3 &q, float radius) {
+                return size_t(layer.Nearest(q, radius, [](const LayerEstimate &) { return true; }) >= 0);
+            });
+            rows.push_back(nr);
+        }
+    }
+    auto b0 = Clock::now();
+    ImplicitKdTree kd(pts);
+    double kdBuild = Seconds(b0, Clock::now());
+    rows.push_back(Measure("implicit kd-tree (in memory)", o, qs, r, [&](const Vec3 &q, float radius) {
+        size_t h = 0;
+        kd.ForEachWithin(q, radius, [&](size_t) { ++h; });
+        return h;
+    }));
+    for (float factor : {1.0f, 2.0f}) {
+        b0 = Clock::now();
+        HashMapGrid grid(pts, factor * r);
+        double gridBuild = Seconds(b0, Clock::now());
+        char name[64];
+        std::snprintf(name, sizeof name, "unordered_map grid, cell %.0fr", double(factor));
+        rows.push_back(Measure(name, o, qs, r, [&](const Vec3 &q, float radius) {
+            size_t h = 0;
+            grid.ForEachWithin(q, radius, [&](size_t) { ++h; });
+            return h;
+        }));
+        std::printf("  %-36s build %7.1f ms\n", name, gridBuild * 1e3);
+    }
+    std::printf("  %-36s build %7.1f ms\n", "implicit kd-tree", kdBuild * 1e3);
+    for (const std::string &p : paths) std::remove(p.c_str());
+
+    const Row &ref = rows[1];  // the default layout
+    std::printf("\n  %-36s %10s %10s %8s %8s %9s %9s\n", "method", "ns/q (r)", "ns/q (2r)",
+                "hits r", "hits 2r", "vs dflt r", "vs dflt 2r");
+    for (const Row &row : rows)
+        std::printf("  %-36s %10.0f %10.0f %8.1f %8.1f %8.2fx %8.2fx\n", row.name.c_str(), row.ns[0],
+                    row.ns[1], row.hits[0], row.hits[1], row.ns[0] / ref.ns[0], row.ns[1] / ref.ns[1]);
+}
+
+int Main(int argc, char **argv) {
+    Options o;
+    const char *tmp = std::getenv("TMPDIR");
+    o.dir = tmp && *tmp ? tmp : "/tmp";
+    for (int i = 1; i < argc; ++i) {
+        std::string a = argv[i];
+        auto next = [&]() -> std::string {
+            if (i + 1 >= argc) throw std::runtime_error("missing value for " + a);
+            return argv[++i];
+        };
+        if (a == "--estimates") o.estimates = std::stoull(next());
+        else if (a == "--queries") o.queries = std::stoull(next());
+        else if (a == "--repeats") o.repeats = std::max(1, std::stoi(next()));
+        else if (a == "--dir") o.dir = next();
+        else if (a == "--quick") o.estimates = 20000, o.queries = 20000, o.repeats = 1;
+        else if (a == "--help") {
+            std::printf("usage: mg-layer-query-bench [--estimates N] [--queries Q] [--repeats K] "
+                        "[--dir D] [--quick]\n");
+            return 0;
+        } else
+            throw std::runtime_error("unknown option " + a);
+    }
+    RunLayer(o, "fine", o.estimates, 1);
+    RunLayer(o, "coarse", std::max<size_t>(1, o.estimates / 100), 2);
+    return 0;
+}
+
+}  // namespace
+}  // namespace mg
+
+int main(int argc, char **argv) {
+    try {
+        return mg::Main(argc, argv);
+    } catch (const std::exception &e) {
+        std::fprintf(stderr, "%s: error: %s\n", argv[0], e.what());
+        return 1;
+    }
+}
