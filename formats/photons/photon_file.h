@@ -35,7 +35,10 @@ struct PhotonHeader {
     // Parameters used.
     uint64_t seed = 0;
     uint32_t maxBounces = 0;    // 0 = unlimited (Russian roulette only)
-    uint32_t chunkPhotons = 0;  // emitted paths per chunk
+    uint32_t chunkPhotons = 0;  // emitted paths per chunk (0: the first chunk covers them all)
+    // Set by the writer (the value passed in is ignored): stored power = RGB9E5 value
+    // x 2^powerExponent, chosen so that totalPower / emittedCount sits mid-range (README.md).
+    int32_t powerExponent = 0;
 };
 
 // Known only at the end; the trailer.
@@ -51,14 +54,30 @@ class PhotonWriter {
     // Creates path (or "-" for stdout) atomically; writes the header at once.
     PhotonWriter(const std::string &path, const PhotonHeader &header);
     ~PhotonWriter();
-    // One chunk; chunks may be empty. Encodes and checksums, then writes.
+    // One chunk; chunks may be empty. Encodes and checksums, then writes. Chunk i covers the
+    // next chunkPhotons emitted paths (the last one fewer). Throws FormatError on non-finite
+    // positions or vectors, negative or non-finite power, or power beyond the encodable range.
     void WriteChunk(const Photon *photons, size_t count);
-    // Writes the trailer and renames into place. Returns the trailer.
+    // The same with the covered path range given: firstPath must continue the previous chunk.
+    void WriteChunk(const Photon *photons, size_t count, uint64_t firstPath, uint64_t pathCount);
+    // Writes the trailer and renames into place. Returns the trailer. Throws FormatError when
+    // the chunks do not cover exactly header.emittedCount paths.
     PhotonTrailer Close();
+    // The header as written (powerExponent filled in).
+    const PhotonHeader &header() const;
 
   private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
+};
+
+// Where the last chunk NextChunk() returned lies and what it covers.
+struct PhotonChunkInfo {
+    uint64_t index = 0;
+    uint64_t offset = 0;  // of its chunk header in the file
+    uint64_t firstPath = 0;
+    uint64_t pathCount = 0;
+    uint32_t photonCount = 0;
 };
 
 // Streams a photon file chunk by chunk (memory = one chunk), checking every checksum.
@@ -73,6 +92,7 @@ class PhotonReader {
     // Valid after NextChunk returned false.
     const PhotonTrailer &trailer() const;
     const std::string &path() const;
+    const PhotonChunkInfo &chunkInfo() const;
 
   private:
     struct Impl;
@@ -83,8 +103,17 @@ class PhotonReader {
 std::vector<Photon> ReadAllPhotons(const std::string &path, PhotonHeader *header = nullptr,
                                    PhotonTrailer *trailer = nullptr);
 
+// Reads the header and, by seeking to the end, the trailer of a regular file without reading
+// the chunks: checks the header, the trailer's CRC and its file size, but not the counts or the
+// content hash (PhotonReader does). Throws FormatError, also for pipes and stdin.
+PhotonTrailer PeekPhotonTrailer(const std::string &path, PhotonHeader *header = nullptr);
+
 // Packs/unpacks RGB9E5 (exposed for tests): relative error <= 2^-9 of the largest channel.
+// Negative and NaN channels encode as 0, values beyond 65408 as 65408.
 uint32_t EncodeRgb9e5(const Rgb &c);
 Rgb DecodeRgb9e5(uint32_t v);
+// The same for c x 2^-exponent (PhotonHeader::powerExponent): decode returns value x 2^exponent.
+uint32_t EncodeRgb9e5(const Rgb &c, int exponent);
+Rgb DecodeRgb9e5(uint32_t v, int exponent);
 
 }  // namespace mg

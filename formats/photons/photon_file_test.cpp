@@ -1,0 +1,308 @@
+// Photon file v1: codecs, round trips, writer validation, pipes, the committed golden file.
+// Corruption (truncation, bit flips, versions) is in photon_corruption_test.cpp.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <thread>
+
+#include "formats/photons/photon_test_util.h"
+
+namespace mg {
+namespace {
+
+using namespace testing_util;
+
+double AngleDegrees(const Vec3 &a, const Vec3 &b) {
+    Vec3d c = Cross(Vec3d(a), Vec3d(b));
+    return std::atan2(Length(c), Dot(Vec3d(a), Vec3d(b))) * 180 / kPiD;
+}
+
+// RGB9E5 Codec
+
+TEST(Rgb9e5, KnownEncodings) {
+    EXPECT_EQ(EncodeRgb9e5(Rgb(0, 0, 0)), 0u);
+    // 1.0 = 256 x 2^(16 - 24): mantissas 256, exponent field 16.
+    EXPECT_EQ(EncodeRgb9e5(Rgb(1, 1, 1)), 0x84020100u);
+    EXPECT_EQ(DecodeRgb9e5(0x84020100u), Rgb(1, 1, 1));
+    EXPECT_EQ(EncodeRgb9e5(Rgb(65408, 65408, 65408)), 0xFFFFFFFFu);
+    EXPECT_EQ(DecodeRgb9e5(0xFFFFFFFFu), Rgb(65408, 65408, 65408));
+    // Clamping of what the writer never passes: negative and NaN to 0, huge to the maximum.
+    EXPECT_EQ(DecodeRgb9e5(EncodeRgb9e5(Rgb(-1, NAN, 1e30f))), Rgb(0, 0, 65408));
+    // A value that rounds up into a tenth mantissa bit moves to the next exponent.
+    EXPECT_EQ(DecodeRgb9e5(EncodeRgb9e5(Rgb(511.9f, 0, 0))), Rgb(512, 0, 0));
+}
+
+TEST(Rgb9e5, RelativeErrorAtMostTwoToMinusNineOfLargestChannel) {
+    Rng rng(3, 4);
+    double worst = 0;
+    for (int i = 0; i < 200000; ++i) {
+        // Largest channel across the normalised range [2^-15, 2^15], the others anywhere below.
+        float big = std::ldexp(1.0f + rng.Uniform(), int(rng.Uniform() * 30) - 15);
+        Rgb c(big, big * rng.Uniform(), big * rng.Uniform() * rng.Uniform());
+        if (i % 3 == 1) std::swap(c.x, c.y);
+        if (i % 3 == 2) std::swap(c.x, c.z);
+        Rgb d = DecodeRgb9e5(EncodeRgb9e5(c));
+        for (int k = 0; k < 3; ++k) worst = std::max(worst, std::fabs(d[k] - c[k]) / double(big));
+    }
+    EXPECT_LE(worst, std::ldexp(1.0, -9));
+    EXPECT_GT(worst, std::ldexp(1.0, -11));  // the bound is tight, not vacuous
+}
+
+TEST(Rgb9e5, ExponentMovesTheRange) {
+    // A photon of a 1 W light among 10^8: 1e-8 W, below the unshifted format's precision.
+    const Rgb tiny(1e-8f, 0.5e-8f, 0.25e-9f);
+    Rgb unshifted = DecodeRgb9e5(EncodeRgb9e5(tiny));
+    EXPECT_GT(std::fabs(unshifted.x - tiny.x), 0.01 * tiny.x);
+    Rgb shifted = DecodeRgb9e5(EncodeRgb9e5(tiny, -35), -35);
+    for (int k = 0; k < 3; ++k) EXPECT_LE(std::fabs(shifted[k] - tiny[k]), tiny.x / 512);
+}
+
+TEST(Oct16, StoredVectorsWithinStatedAngle) {
+    Rng rng(5, 6);
+    double worst = 0;
+    for (int i = 0; i < 200000; ++i) {
+        Vec3 v = UniformSphere(rng.Uniform(), rng.Uniform());
+        int16_t e[2];
+        EncodeOct16(v, e);
+        worst = std::max(worst, AngleDegrees(v, DecodeOct16(e)));
+    }
+    EXPECT_LT(worst, 0.006);  // README.md: "about 0.006 degrees"
+    EXPECT_GT(worst, 0.001);
+}
+
+// Round Trips
+
+TEST(PhotonFile, RoundTripPreservesValuesWithinStatedPrecision) {
+    const std::string path = TempPath("roundtrip.mgph");
+    PhotonHeader h = TestHeader(1000, 300);  // chunks of 300, 300, 300, 100 paths
+    std::vector<std::vector<Photon>> chunks = {
+        RandomPhotons(500, h, 1), {}, RandomPhotons(7, h, 2), RandomPhotons(1200, h, 3)};
+    PhotonTrailer written = WritePhotonFile(path, h, chunks);
+    EXPECT_EQ(written.storedCount, 1707u);
+    EXPECT_EQ(written.chunkCount, 4u);
+
+    PhotonReader reader(path);
+    const PhotonHeader &r = reader.header();
+    EXPECT_EQ(r.sceneHash, h.sceneHash);
+    EXPECT_EQ(r.emittedCount, h.emittedCount);
+    EXPECT_EQ(r.totalPower, h.totalPower);
+    EXPECT_EQ(r.sceneBounds.lower, h.sceneBounds.lower);
+    EXPECT_EQ(r.sceneBounds.upper, h.sceneBounds.upper);
+    EXPECT_EQ(r.origin, h.origin);
+    EXPECT_EQ(r.seed, h.seed);
+    EXPECT_EQ(r.maxBounces, h.maxBounces);
+    EXPECT_EQ(r.chunkPhotons, h.chunkPhotons);
+    EXPECT_EQ(r.powerExponent, -14);  // nominal 30 W / 1000 = 0.03 in [2^-6, 2^-5): -5 - 9
+
+    std::vector<Photon> got;
+    double sum[3] = {0, 0, 0};
+    const uint64_t firstPaths[4] = {0, 300, 600, 900};
+    for (size_t c = 0; c < chunks.size(); ++c) {
+        ASSERT_TRUE(reader.NextChunk(&got));
+        EXPECT_EQ(reader.chunkInfo().index, c);
+        EXPECT_EQ(reader.chunkInfo().firstPath, firstPaths[c]);
+        EXPECT_EQ(reader.chunkInfo().pathCount, c == 3 ? 100u : 300u);
+        ASSERT_EQ(got.size(), chunks[c].size());
+        for (size_t i = 0; i < got.size(); ++i) {
+            const Photon &a = chunks[c][i], &b = got[i];
+            EXPECT_EQ(a.position, b.position);
+            EXPECT_LT(AngleDegrees(a.normal, b.normal), 0.006);
+            EXPECT_LT(AngleDegrees(a.direction, b.direction), 0.006);
+            float tol = MaxComponent(a.power) / 512;
+            for (int k = 0; k < 3; ++k) EXPECT_LE(std::fabs(a.power[k] - b.power[k]), tol);
+            for (int k = 0; k < 3; ++k) sum[k] += b.power[k];
+        }
+    }
+    EXPECT_FALSE(reader.NextChunk(&got));
+    EXPECT_TRUE(got.empty());
+    EXPECT_FALSE(reader.NextChunk(&got));  // stays at the end
+    const PhotonTrailer &t = reader.trailer();
+    EXPECT_EQ(t.storedCount, 1707u);
+    EXPECT_EQ(t.chunkCount, 4u);
+    EXPECT_EQ(t.contentHash, written.contentHash);
+    EXPECT_EQ(t.storedPower, written.storedPower);
+    EXPECT_EQ(t.storedPower, Rgb(float(sum[0]), float(sum[1]), float(sum[2])));
+    EXPECT_EQ(PeekPhotonTrailer(path).contentHash, written.contentHash);
+}
+
+TEST(PhotonFile, ZeroPhotonsAndZeroPaths) {
+    const std::string path = TempPath("zero.mgph");
+    PhotonHeader h;  // defaults: empty bounds, no power, no paths
+    PhotonTrailer t = WritePhotonFile(path, h, {});
+    EXPECT_EQ(t.chunkCount, 0u);
+    PhotonHeader r;
+    PhotonTrailer rt;
+    EXPECT_TRUE(ReadAllPhotons(path, &r, &rt).empty());
+    EXPECT_TRUE(r.sceneBounds.Empty());
+    EXPECT_EQ(rt.storedPower, Rgb(0, 0, 0));
+    EXPECT_EQ(ReadFileBytes(path).size(), 200u);  // 120 header + 80 trailer
+}
+
+TEST(PhotonFile, UnchunkedHeaderLetsTheFirstChunkCoverAllPaths) {
+    const std::string path = TempPath("unchunked.mgph");
+    PhotonHeader h = TestHeader(50, 0);
+    WritePhotonFile(path, h, {RandomPhotons(20, h, 1), RandomPhotons(3, h, 2)});
+    PhotonReader reader(path);
+    std::vector<Photon> got;
+    ASSERT_TRUE(reader.NextChunk(&got));
+    EXPECT_EQ(reader.chunkInfo().pathCount, 50u);
+    ASSERT_TRUE(reader.NextChunk(&got));
+    EXPECT_EQ(reader.chunkInfo().pathCount, 0u);
+    EXPECT_FALSE(reader.NextChunk(&got));
+}
+
+// Writer Validation
+
+TEST(PhotonWriter, RejectsBadPhotonsAndLeavesNoFile) {
+    const std::string path = TempPath("bad_input.mgph");
+    std::remove(path.c_str());
+    PhotonHeader h = TestHeader(10, 10);
+    const float nominal = 3.0f;  // 30 W / 10
+    struct Case {
+        const char *name;
+        std::function<void(Photon &)> spoil;
+    } cases[] = {
+        {"NaN power", [](Photon &p) { p.power.y = NAN; }},
+        {"negative power", [](Photon &p) { p.power.z = -1e-6f; }},
+        {"infinite power", [](Photon &p) { p.power.x = INFINITY; }},
+        {"power beyond range", [&](Photon &p) { p.power.x = nominal * 200; }},
+        {"NaN position", [](Photon &p) { p.position.x = NAN; }},
+        {"infinite normal", [](Photon &p) { p.normal.z = -INFINITY; }},
+        {"NaN direction", [](Photon &p) { p.direction.y = NAN; }},
+    };
+    for (const auto &c : cases) {
+        std::vector<Photon> photons = RandomPhotons(4, h, 1);
+        c.spoil(photons[2]);
+        FormatError e = ExpectFormatError(
+            [&] {
+                PhotonWriter writer(path, h);
+                writer.WriteChunk(photons.data(), photons.size());
+                writer.Close();
+            },
+            c.name);
+        EXPECT_NE(e.detail().find("photon 2"), std::string::npos) << c.name << ": " << e.what();
+        EXPECT_GE(e.offset(), 120u + 40 + 2 * 24) << c.name;
+        EXPECT_FALSE(FileExists(path)) << c.name;
+    }
+    // Just inside the range is fine.
+    std::vector<Photon> photons = RandomPhotons(1, h, 1);
+    photons[0].power = Rgb(nominal * 100, 0, 0);
+    WritePhotonFile(path, h, {photons});
+    EXPECT_NEAR(ReadAllPhotons(path)[0].power.x, nominal * 100, nominal * 100 / 512);
+}
+
+TEST(PhotonWriter, RejectsBadHeaderFields) {
+    PhotonHeader h = TestHeader(10, 10);
+    h.sceneBounds.upper.y = NAN;
+    FormatError e = ExpectFormatError([&] { PhotonWriter w(TempPath("badh.mgph"), h); }, "NaN");
+    EXPECT_EQ(e.offset(), 24u + 72 + 4);  // the NaN field itself
+    h = TestHeader(10, 10);
+    h.totalPower.x = -1;
+    ExpectFormatError([&] { PhotonWriter w(TempPath("badh.mgph"), h); }, "negative power");
+    h = TestHeader(10, 10);
+    h.origin.z = INFINITY;
+    ExpectFormatError([&] { PhotonWriter w(TempPath("badh.mgph"), h); }, "origin");
+}
+
+TEST(PhotonWriter, CloseRequiresEveryEmittedPathCovered) {
+    const std::string path = TempPath("short.mgph");
+    std::remove(path.c_str());
+    PhotonHeader h = TestHeader(100, 30);
+    std::vector<Photon> photons = RandomPhotons(5, h, 1);
+    FormatError e = ExpectFormatError(
+        [&] {
+            PhotonWriter writer(path, h);
+            for (int i = 0; i < 3; ++i) writer.WriteChunk(photons.data(), photons.size());
+            writer.Close();
+        },
+        "90 of 100");
+    EXPECT_NE(e.detail().find("cover 90 of the 100"), std::string::npos) << e.what();
+    EXPECT_FALSE(FileExists(path));
+    PhotonWriter writer(path, h);
+    ExpectFormatError([&] { writer.WriteChunk(photons.data(), 5, 10, 30); }, "gap");
+}
+
+// Pipes And Standard Streams
+
+TEST(PhotonFile, StreamsThroughAPipe) {
+    const std::string path = TempPath("source.mgph"), fifo = TempPath("fifo");
+    PhotonHeader h = TestHeader(40, 10);
+    WritePhotonFile(path, h, {RandomPhotons(3, h, 1), RandomPhotons(9, h, 2), {}, {}});
+    std::vector<unsigned char> bytes = ReadFileBytes(path);
+    std::remove(fifo.c_str());
+    ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+    for (size_t keep : {bytes.size(), bytes.size() - 30, size_t(200)}) {
+        std::thread feeder([&] {
+            int fd = open(fifo.c_str(), O_WRONLY);
+            ASSERT_EQ(write(fd, bytes.data(), keep), ssize_t(keep));
+            close(fd);
+        });
+        if (keep == bytes.size()) {
+            EXPECT_EQ(ReadAllPhotons(fifo).size(), 12u);
+        } else {
+            FormatError e = ExpectFormatError([&] { ReadThrough(fifo); }, "truncated pipe");
+            EXPECT_EQ(e.offset(), keep);
+        }
+        feeder.join();
+    }
+    std::remove(fifo.c_str());
+}
+
+TEST(PhotonFile, DashWritesStdoutWithTheSameBytes) {
+    const std::string path = TempPath("file.mgph"), captured = TempPath("stdout.mgph");
+    PhotonHeader h = TestHeader(20, 10);
+    std::vector<std::vector<Photon>> chunks = {RandomPhotons(4, h, 1), RandomPhotons(2, h, 2)};
+    WritePhotonFile(path, h, chunks);
+    std::fflush(stdout);
+    int saved = dup(1);
+    int fd = open(captured.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    ASSERT_GE(fd, 0);
+    dup2(fd, 1);
+    close(fd);
+    WritePhotonFile("-", h, chunks);
+    std::fflush(stdout);
+    dup2(saved, 1);
+    close(saved);
+    EXPECT_EQ(ReadFileBytes(captured), ReadFileBytes(path));
+}
+
+// Throughput (also a larger round trip). Prints MB/s; asserts only correctness.
+
+TEST(PhotonFile, LargeStreamRoundTrip) {
+    const std::string path = TempPath("large.mgph");
+    const uint32_t kChunk = 65536;
+    const int kChunks = 32;  // 2M photons, 48 MiB
+    PhotonHeader h = TestHeader(uint64_t(kChunk) * kChunks, kChunk);
+    std::vector<Photon> photons = RandomPhotons(kChunk, h, 1);
+    using Clock = std::chrono::steady_clock;
+    auto seconds = [](Clock::time_point a, Clock::time_point b) {
+        return std::chrono::duration<double>(b - a).count();
+    };
+    auto t0 = Clock::now(), t1 = t0;
+    {
+        PhotonWriter writer(path, h);
+        for (int c = 0; c < kChunks; ++c) writer.WriteChunk(photons.data(), photons.size());
+        t1 = Clock::now();
+        writer.Close();  // flush, fsync, rename
+    }
+    auto t2 = Clock::now();
+    PhotonReader reader(path);
+    std::vector<Photon> got;
+    uint64_t n = 0;
+    while (reader.NextChunk(&got)) n += got.size();
+    auto t3 = Clock::now();
+    EXPECT_EQ(n, uint64_t(kChunk) * kChunks);
+    struct stat st {};
+    ASSERT_EQ(stat(path.c_str(), &st), 0);
+    double mb = double(st.st_size) / 1e6;
+    std::printf("photon file %.1f MB: write %.0f MB/s (%.0f MB/s with fsync), read %.0f MB/s\n", mb,
+                mb / seconds(t0, t1), mb / seconds(t0, t2), mb / seconds(t2, t3));
+    std::remove(path.c_str());
+}
+
+}  // namespace
+}  // namespace mg

@@ -1,0 +1,103 @@
+#pragma once
+// Photon file v1 byte layout, shared by the writer, the reader and the trailer peek (internal to
+// formats/photons; README.md here is the normative description, these constants mirror it).
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "formats/photons/photon_file.h"
+
+namespace mg {
+namespace photon_layout {
+
+// Preamble and header section.
+constexpr size_t kMagicOffset = 0;
+constexpr size_t kMajorOffset = 8;
+constexpr size_t kMinorOffset = 10;
+constexpr size_t kFlagsOffset = 12;
+constexpr size_t kHeaderLengthOffset = 16;
+constexpr size_t kHeaderCrcOffset = 20;
+constexpr size_t kHeaderBodyOffset = 24;
+constexpr uint32_t kHeaderBodyBytesV1 = 96;  // what 1.0 writes; later 1.x may append fields
+constexpr uint32_t kHeaderBodyMaxBytes = 4096;
+constexpr size_t kFirstChunkOffsetV1 = kHeaderBodyOffset + kHeaderBodyBytesV1;  // 120
+
+// Field offsets inside the header body (add kHeaderBodyOffset for the file offset).
+constexpr size_t kSceneHashField = 0;
+constexpr size_t kEmittedCountField = 8;
+constexpr size_t kSeedField = 16;
+constexpr size_t kOriginField = 24;       // f64 x3
+constexpr size_t kTotalPowerField = 48;   // f32 x3
+constexpr size_t kBoundsLowerField = 60;  // f32 x3
+constexpr size_t kBoundsUpperField = 72;  // f32 x3
+constexpr size_t kMaxBouncesField = 84;
+constexpr size_t kChunkPhotonsField = 88;
+constexpr size_t kPowerExponentField = 92;  // i32
+
+// Flags: the low 16 bits are required (a reader refuses bits it does not know), the high 16
+// are optional (a reader may ignore them). Version 1.0 defines none of either.
+constexpr uint32_t kRequiredFlagsMask = 0x0000FFFFu;
+constexpr uint32_t kKnownRequiredFlags = 0;
+
+// Chunks.
+constexpr char kChunkTag[4] = {'P', 'C', 'H', 'K'};
+constexpr size_t kChunkHeaderBytes = 40;
+constexpr size_t kChunkPhotonCountField = 4;
+constexpr size_t kChunkFirstPathField = 8;
+constexpr size_t kChunkPathCountField = 16;
+constexpr size_t kChunkPayloadLengthField = 24;
+constexpr size_t kChunkPayloadCrcField = 32;
+constexpr size_t kChunkHeaderCrcField = 36;
+constexpr size_t kRecordBytes = 24;
+// Caps what a corrupt or hostile chunk header can make a reader allocate (1.5 GiB).
+constexpr uint32_t kMaxChunkPhotons = 1u << 26;
+
+// Trailer.
+constexpr char kTrailerTag[4] = {'P', 'E', 'N', 'D'};
+constexpr uint32_t kTrailerBytesV1 = 80;
+constexpr uint32_t kTrailerMaxBytes = 4096;
+constexpr size_t kTrailerLengthField = 4;
+constexpr size_t kTrailerStoredCountField = 8;
+constexpr size_t kTrailerChunkCountField = 16;
+constexpr size_t kTrailerPathCountField = 24;
+constexpr size_t kTrailerStoredPowerField = 32;  // f64 x3
+constexpr size_t kTrailerContentHashField = 56;
+constexpr size_t kTrailerFileSizeField = 64;
+// The last 8 bytes of every trailer, whatever its length: u32 length copy, u32 CRC32C.
+constexpr size_t kTrailerTailBytes = 8;
+
+// Power encoding: the exponent bounds keep every decoded value a normal float.
+constexpr int kMinPowerExponent = -100;
+constexpr int kMaxPowerExponent = 100;
+constexpr double kRgb9e5Max = 511.0 / 512.0 * 65536.0;  // 65408
+
+// The header body as written by this version (kHeaderBodyBytesV1 bytes).
+void SerializeHeaderBody(const PhotonHeader &h, unsigned char *out);
+// Parses the first kHeaderBodyBytesV1 bytes of a body; no validation.
+PhotonHeader ParseHeaderBody(const unsigned char *body);
+// Throws FormatError(path, offset of the offending field, ...) for values no reader accepts.
+void CheckHeaderFields(const PhotonHeader &h, const std::string &path);
+
+// Chooses the power exponent: the nominal photon power max(totalPower) / emittedCount lands in
+// [2^8, 2^9) of the RGB9E5 range, leaving 128x headroom above it and 2^25 below.
+int ChoosePowerExponent(const PhotonHeader &h);
+
+// The trailer's fields as stored (the double power sum is kept exactly for comparison).
+struct TrailerFields {
+    uint32_t length = kTrailerBytesV1;
+    uint64_t storedCount = 0;
+    uint64_t chunkCount = 0;
+    uint64_t pathCount = 0;
+    double storedPower[3] = {0, 0, 0};
+    uint64_t contentHash = 0;
+    uint64_t fileSize = 0;
+};
+void SerializeTrailer(const TrailerFields &t, unsigned char out[kTrailerBytesV1]);
+// Checks the tag, both lengths and the CRC of `length` bytes at file offset `base`; parses.
+TrailerFields ParseTrailer(const unsigned char *bytes, uint32_t length, uint64_t base,
+                           const std::string &path);
+
+std::string HexU32(uint32_t v);  // "0x0000abcd"
+
+}  // namespace photon_layout
+}  // namespace mg

@@ -1,0 +1,315 @@
+// Photon file v1: the streaming reader, which checks every field and checksum as it goes, and
+// the trailer peek that mg-info uses on regular files.
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+
+#include "formats/common/content_hash.h"
+#include "formats/common/crc32c.h"
+#include "formats/common/format_error.h"
+#include "formats/photons/photon_file.h"
+#include "formats/photons/photon_layout.h"
+
+namespace mg {
+
+namespace pl = photon_layout;
+
+namespace {
+
+template <typename T>
+T Get(const unsigned char *in, size_t offset) {
+    T v;
+    std::memcpy(&v, in + offset, sizeof v);
+    return v;
+}
+
+// Reads exactly n bytes; a short read is "truncated" at the offset where the file ended.
+void ReadExact(FileReader &in, void *dst, size_t n, const std::string &what) {
+    uint64_t start = in.Offset();
+    size_t got = in.ReadSome(dst, n);
+    if (got != n)
+        throw FormatError(in.path(), start + got,
+                          "truncated: the file ends inside " + what + " (" + std::to_string(n) +
+                              " bytes from offset " + std::to_string(start) + ")");
+}
+
+std::string Printable(const unsigned char *bytes, size_t n) {
+    std::string s;
+    for (size_t i = 0; i < n; ++i) {
+        if (bytes[i] >= 0x20 && bytes[i] < 0x7f && bytes[i] != '\\') {
+            s += char(bytes[i]);
+        } else {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\x%02x", bytes[i]);
+            s += buf;
+        }
+    }
+    return "'" + s + "'";
+}
+
+// Preamble and header section: magic, version, flags, length, body, CRC, field sanity.
+PhotonHeader ReadHeaderSection(FileReader &in, ContentHasher *hasher) {
+    const std::string &path = in.path();
+    unsigned char pre[pl::kHeaderBodyOffset];
+    size_t got = in.ReadSome(pre, 8);
+    if (got == 0) throw FormatError(path, 0, "empty file (expected a photon file)");
+    if (std::memcmp(pre, kPhotonMagic, got) != 0)
+        throw FormatError(path, 0,
+                          "not a photon file: magic " + Printable(pre, got) + ", expected " +
+                              Printable(reinterpret_cast<const unsigned char *>(kPhotonMagic), 8));
+    if (got < 8) throw FormatError(path, got, "truncated: the file ends inside the magic");
+    ReadExact(in, pre + 8, sizeof pre - 8, "the preamble");
+
+    const uint16_t major = Get<uint16_t>(pre, pl::kMajorOffset);
+    const uint16_t minor = Get<uint16_t>(pre, pl::kMinorOffset);
+    const std::string version = std::to_string(major) + "." + std::to_string(minor);
+    const std::string ours = std::to_string(kPhotonVersionMajor) + ".x";
+    if (major > kPhotonVersionMajor)
+        throw FormatError(path, pl::kMajorOffset,
+                          "version " + version + " is newer than this reader (" + ours + ")");
+    if (major < kPhotonVersionMajor)
+        throw FormatError(
+            path, pl::kMajorOffset,
+            "version " + version + " is older than any this reader knows (" + ours + ")");
+    const uint32_t flags = Get<uint32_t>(pre, pl::kFlagsOffset);
+    const uint32_t unknown = flags & pl::kRequiredFlagsMask & ~pl::kKnownRequiredFlags;
+    if (unknown)
+        throw FormatError(
+            path, pl::kFlagsOffset,
+            "unknown required flags " + pl::HexU32(unknown) + " (version " + version + ")");
+    const uint32_t bodyBytes = Get<uint32_t>(pre, pl::kHeaderLengthOffset);
+    if (bodyBytes < pl::kHeaderBodyBytesV1 || bodyBytes > pl::kHeaderBodyMaxBytes)
+        throw FormatError(path, pl::kHeaderLengthOffset,
+                          "header length " + std::to_string(bodyBytes) + " is outside [" +
+                              std::to_string(pl::kHeaderBodyBytesV1) + ", " +
+                              std::to_string(pl::kHeaderBodyMaxBytes) + "]");
+    std::vector<unsigned char> body(bodyBytes);
+    ReadExact(in, body.data(), bodyBytes, "the header");
+
+    const uint32_t stored = Get<uint32_t>(pre, pl::kHeaderCrcOffset);
+    uint32_t computed = Crc32c(pre, pl::kHeaderCrcOffset);
+    computed = Crc32c(body.data(), bodyBytes, computed);
+    if (stored != computed)
+        throw FormatError(path, pl::kHeaderCrcOffset,
+                          "header CRC32C mismatch (stored " + pl::HexU32(stored) + ", computed " +
+                              pl::HexU32(computed) + ")");
+    PhotonHeader h = pl::ParseHeaderBody(body.data());
+    pl::CheckHeaderFields(h, path);
+    if (hasher) {
+        hasher->Update(pre, sizeof pre);
+        hasher->Update(body.data(), bodyBytes);
+    }
+    return h;
+}
+
+PhotonTrailer ToPublic(const pl::TrailerFields &t) {
+    PhotonTrailer p;
+    p.storedCount = t.storedCount;
+    p.chunkCount = t.chunkCount;
+    p.storedPower = Rgb(float(t.storedPower[0]), float(t.storedPower[1]), float(t.storedPower[2]));
+    p.contentHash = t.contentHash;
+    return p;
+}
+
+}  // namespace
+
+// PhotonReader
+
+struct PhotonReader::Impl {
+    explicit Impl(const std::string &path) : in(path) {}
+    void Read(void *dst, size_t n, const std::string &what) {
+        ReadExact(in, dst, n, what);
+        hasher.Update(dst, n);
+    }
+    [[noreturn]] void Fail(uint64_t offset, const std::string &what) const {
+        throw FormatError(in.path(), offset, what);
+    }
+    void ReadChunk(uint64_t at, std::vector<Photon> *out);
+    void ReadTrailer(uint64_t at);
+
+    FileReader in;
+    ContentHasher hasher;
+    PhotonHeader header;
+    PhotonTrailer trailer;
+    PhotonChunkInfo info;
+    pl::TrailerFields totals;  // running sums over the chunks read so far
+    std::vector<unsigned char> buffer;
+    bool done = false;
+};
+
+PhotonReader::PhotonReader(const std::string &path) : impl_(std::make_unique<Impl>(path)) {
+    impl_->header = ReadHeaderSection(impl_->in, &impl_->hasher);
+}
+
+PhotonReader::~PhotonReader() = default;
+const PhotonHeader &PhotonReader::header() const { return impl_->header; }
+const PhotonTrailer &PhotonReader::trailer() const { return impl_->trailer; }
+const std::string &PhotonReader::path() const { return impl_->in.path(); }
+const PhotonChunkInfo &PhotonReader::chunkInfo() const { return impl_->info; }
+
+bool PhotonReader::NextChunk(std::vector<Photon> *out) {
+    Impl &r = *impl_;
+    out->clear();
+    if (r.done) return false;
+    const uint64_t at = r.in.Offset();
+    unsigned char tag[4];
+    ReadExact(r.in, tag, 4, "the tag of a chunk or the trailer");
+    if (std::memcmp(tag, pl::kChunkTag, 4) == 0) {
+        r.hasher.Update(tag, 4);
+        r.ReadChunk(at, out);
+        return true;
+    }
+    if (std::memcmp(tag, pl::kTrailerTag, 4) == 0) {
+        r.ReadTrailer(at);
+        return false;
+    }
+    r.Fail(at, "expected a chunk ('PCHK') or the trailer ('PEND'), found " + Printable(tag, 4));
+}
+
+void PhotonReader::Impl::ReadChunk(uint64_t at, std::vector<Photon> *out) {
+    const std::string name = "chunk " + std::to_string(totals.chunkCount);
+    unsigned char head[pl::kChunkHeaderBytes];
+    std::memcpy(head, pl::kChunkTag, 4);
+    Read(head + 4, sizeof head - 4, "the header of " + name);
+    const uint32_t headCrc = Crc32c(head, pl::kChunkHeaderCrcField);
+    if (Get<uint32_t>(head, pl::kChunkHeaderCrcField) != headCrc)
+        Fail(at + pl::kChunkHeaderCrcField, name + ": chunk header CRC32C mismatch");
+
+    const uint32_t count = Get<uint32_t>(head, pl::kChunkPhotonCountField);
+    const uint64_t firstPath = Get<uint64_t>(head, pl::kChunkFirstPathField);
+    const uint64_t pathCount = Get<uint64_t>(head, pl::kChunkPathCountField);
+    const uint64_t payloadLength = Get<uint64_t>(head, pl::kChunkPayloadLengthField);
+    if (count > pl::kMaxChunkPhotons)
+        Fail(at + pl::kChunkPhotonCountField, name + ": " + std::to_string(count) +
+                                                  " photons exceed the limit of " +
+                                                  std::to_string(pl::kMaxChunkPhotons));
+    if (payloadLength != uint64_t(count) * pl::kRecordBytes)
+        Fail(at + pl::kChunkPayloadLengthField,
+             name + ": payload length " + std::to_string(payloadLength) + " is not " +
+                 std::to_string(count) + " records of " + std::to_string(pl::kRecordBytes));
+    if (firstPath != totals.pathCount)
+        Fail(at + pl::kChunkFirstPathField, name + ": starts at path " + std::to_string(firstPath) +
+                                                ", expected " + std::to_string(totals.pathCount));
+    if (pathCount > header.emittedCount - totals.pathCount)
+        Fail(at + pl::kChunkPathCountField, name + ": covers paths beyond the " +
+                                                std::to_string(header.emittedCount) + " emitted");
+    const uint64_t payloadAt = at + pl::kChunkHeaderBytes;
+    if (in.FileSize() >= 0 && payloadLength > uint64_t(in.FileSize()) - payloadAt)
+        Fail(uint64_t(in.FileSize()), "truncated: the file ends inside the payload of " + name +
+                                          " (" + std::to_string(payloadLength) +
+                                          " bytes from offset " + std::to_string(payloadAt) + ")");
+
+    buffer.resize(payloadLength);
+    Read(buffer.data(), payloadLength, "the payload of " + name);
+    const uint32_t crc = Crc32c(buffer.data(), payloadLength);
+    const uint32_t storedCrc = Get<uint32_t>(head, pl::kChunkPayloadCrcField);
+    if (crc != storedCrc)
+        Fail(payloadAt, name + ": payload CRC32C mismatch (stored " + pl::HexU32(storedCrc) +
+                            ", computed " + pl::HexU32(crc) + ")");
+
+    out->resize(count);
+    const int exponent = header.powerExponent;
+    for (uint32_t i = 0; i < count; ++i) {
+        const unsigned char *rec = buffer.data() + size_t(i) * pl::kRecordBytes;
+        Photon &p = (*out)[i];
+        p.position = {Get<float>(rec, 0), Get<float>(rec, 4), Get<float>(rec, 8)};
+        if (!IsFinite(p.position))
+            Fail(payloadAt + uint64_t(i) * pl::kRecordBytes,
+                 name + ": photon " + std::to_string(i) + " has a non-finite position");
+        int16_t oct[2];
+        std::memcpy(oct, rec + 12, 4);
+        p.normal = DecodeOct16(oct);
+        std::memcpy(oct, rec + 16, 4);
+        p.direction = DecodeOct16(oct);
+        p.power = DecodeRgb9e5(Get<uint32_t>(rec, 20), exponent);
+        for (int c = 0; c < 3; ++c) totals.storedPower[c] += double(p.power[c]);
+    }
+    info = {totals.chunkCount, at, firstPath, pathCount, count};
+    totals.storedCount += count;
+    totals.chunkCount += 1;
+    totals.pathCount += pathCount;
+}
+
+void PhotonReader::Impl::ReadTrailer(uint64_t at) {
+    uint32_t length;
+    ReadExact(in, &length, 4, "the trailer");
+    if (length < pl::kTrailerBytesV1 || length > pl::kTrailerMaxBytes)
+        Fail(at + pl::kTrailerLengthField, "trailer length " + std::to_string(length) +
+                                               " is outside [" +
+                                               std::to_string(pl::kTrailerBytesV1) + ", " +
+                                               std::to_string(pl::kTrailerMaxBytes) + "]");
+    std::vector<unsigned char> bytes(length);
+    std::memcpy(bytes.data(), pl::kTrailerTag, 4);
+    std::memcpy(bytes.data() + 4, &length, 4);
+    ReadExact(in, bytes.data() + 8, length - 8, "the trailer");
+    const pl::TrailerFields t = pl::ParseTrailer(bytes.data(), length, at, in.path());
+
+    auto expect = [&](uint64_t stored, uint64_t actual, size_t field, const char *what) {
+        if (stored != actual)
+            Fail(at + field, std::string("trailer ") + what + " " + std::to_string(stored) +
+                                 " does not match the " + std::to_string(actual) + " read");
+    };
+    expect(t.chunkCount, totals.chunkCount, pl::kTrailerChunkCountField, "chunk count");
+    expect(t.storedCount, totals.storedCount, pl::kTrailerStoredCountField, "stored count");
+    expect(t.pathCount, totals.pathCount, pl::kTrailerPathCountField, "path count");
+    if (totals.pathCount != header.emittedCount)
+        Fail(at + pl::kTrailerPathCountField,
+             "the chunks cover " + std::to_string(totals.pathCount) + " of the " +
+                 std::to_string(header.emittedCount) + " emitted paths");
+    for (int c = 0; c < 3; ++c)
+        if (t.storedPower[c] != totals.storedPower[c])  // exact: same values, same order
+            Fail(at + pl::kTrailerStoredPowerField + 8 * c,
+                 "trailer stored power does not match the sum of the photons read");
+    const uint64_t hash = hasher.Digest();
+    if (t.contentHash != hash)
+        Fail(at + pl::kTrailerContentHashField, "content hash mismatch (trailer " +
+                                                    HashToHex(t.contentHash) + ", computed " +
+                                                    HashToHex(hash) + ")");
+    unsigned char extra;
+    if (in.ReadSome(&extra, 1) == 1) Fail(in.Offset() - 1, "trailing bytes after the trailer");
+    trailer = ToPublic(t);
+    done = true;
+}
+
+// Whole-file helpers
+
+std::vector<Photon> ReadAllPhotons(const std::string &path, PhotonHeader *header,
+                                   PhotonTrailer *trailer) {
+    PhotonReader reader(path);
+    std::vector<Photon> all, chunk;
+    while (reader.NextChunk(&chunk)) all.insert(all.end(), chunk.begin(), chunk.end());
+    if (header) *header = reader.header();
+    if (trailer) *trailer = reader.trailer();
+    return all;
+}
+
+PhotonTrailer PeekPhotonTrailer(const std::string &path, PhotonHeader *header) {
+    FileReader in(path);
+    PhotonHeader h = ReadHeaderSection(in, nullptr);
+    if (in.FileSize() < 0 || path == "-")
+        throw FormatError(path, FormatError::kNoOffset,
+                          "not a regular file: cannot seek to the trailer");
+    const uint64_t size = uint64_t(in.FileSize()), headerEnd = in.Offset();
+    if (size < headerEnd + pl::kTrailerBytesV1)
+        throw FormatError(path, size, "truncated: no room for a trailer after the header");
+
+    std::unique_ptr<FILE, int (*)(FILE *)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+    auto readAt = [&](uint64_t offset, void *dst, size_t n) {
+        if (!f || fseeko(f.get(), off_t(offset), SEEK_SET) != 0 ||
+            std::fread(dst, 1, n, f.get()) != n)
+            throw FormatError(path, offset, "cannot read the trailer");
+    };
+    uint32_t length;
+    readAt(size - pl::kTrailerTailBytes, &length, 4);
+    if (length < pl::kTrailerBytesV1 || length > pl::kTrailerMaxBytes || length > size - headerEnd)
+        throw FormatError(path, size - pl::kTrailerTailBytes,
+                          "no valid trailer at the end of the file (truncated or corrupt?)");
+    std::vector<unsigned char> bytes(length);
+    readAt(size - length, bytes.data(), length);
+    const pl::TrailerFields t = pl::ParseTrailer(bytes.data(), length, size - length, path);
+    if (header) *header = h;
+    return ToPublic(t);
+}
+
+}  // namespace mg
