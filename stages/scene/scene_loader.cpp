@@ -477,9 +477,11 @@ Scene LoadScene(const std::string &path, const LoadOptions &options) {
                   : gltf.LoadASCIIFromString(&model, &err, &warn,
                                              reinterpret_cast<const char *>(bytes.data()),
                                              unsigned(bytes.size()), baseDir);
-    if (!ok)
-        throw FormatError(path, FormatError::kNoOffset,
-                          "glTF: " + OneLine(err.empty() ? warn : err));
+    if (!ok) {
+        std::string why = OneLine(err.empty() ? warn : err);
+        bool json = why.find("json.exception") != std::string::npos;
+        throw FormatError(path, FormatError::kNoOffset, (json ? "invalid JSON: " : "glTF: ") + why);
+    }
 
     for (const std::string &e : model.extensionsRequired) {
         bool harmless = e == "KHR_lights_punctual" || e == "KHR_materials_emissive_strength" ||
