@@ -22,7 +22,7 @@ struct AccessorView {
 };
 
 class GltfReader {
-  public:
+   public:
     GltfReader(const tinygltf::Model &model, const std::string &path)
         : model_(model), path_(path) {}
 
@@ -40,7 +40,7 @@ class GltfReader {
     [[noreturn]] void Fail(const std::string &what, uint64_t offset = ~uint64_t(0)) const;
     const std::string &path() const { return path_; }
 
-  private:
+   private:
     const tinygltf::Model &model_;
     const std::string &path_;
 };

@@ -13,7 +13,7 @@ namespace mg {
 
 // What the loader skipped, each entry once, in first-seen order.
 class IgnoredList {
-  public:
+   public:
     void Add(const std::string &what) {
         for (const std::string &s : items_)
             if (s == what) return;
@@ -21,7 +21,7 @@ class IgnoredList {
     }
     const std::vector<std::string> &items() const { return items_; }
 
-  private:
+   private:
     std::vector<std::string> items_;
 };
 

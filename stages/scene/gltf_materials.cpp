@@ -96,8 +96,8 @@ void ConvertMaterials(const tinygltf::Model &model, const GltfReader &reader, Sc
                                  jp + ".pbrMetallicRoughness.baseColorFactor");
         }
         if (pbr.baseColorTexture.index >= 0) {
-            m.baseColorTexture = baseColorTexture(
-                pbr.baseColorTexture.index, jp + ".pbrMetallicRoughness.baseColorTexture");
+            m.baseColorTexture = baseColorTexture(pbr.baseColorTexture.index,
+                                                  jp + ".pbrMetallicRoughness.baseColorTexture");
             if (pbr.baseColorTexture.texCoord != 0) ignored->Add("baseColorTexture.texCoord > 0");
         }
         if (pbr.metallicFactor != 0 || pbr.roughnessFactor != 1)

@@ -22,8 +22,7 @@ Scene TwoTriangles() {
     int p = g.Floats({0, 0, 0, 2, 0, 0, 0, 2, 0, 0, 0, -2, 2, 0, -2, 0, 2, -2}, 3);
     std::string dir = test::TestDir();
     return LoadScene(
-        g.Write(dir, "t", test::OneMesh(p, -1, -1, -1, -1, ",\"translation\":[1e5,0,0]")),
-        Quiet());
+        g.Write(dir, "t", test::OneMesh(p, -1, -1, -1, -1, ",\"translation\":[1e5,0,0]")), Quiet());
 }
 
 TEST(RayTracer, HitsKnownTriangleAtKnownDistance) {

@@ -57,14 +57,14 @@ Vec3d TransformNormal(const Mat4 &m, const Vec3d &n, double det) {
 }
 
 class Loader {
-  public:
+   public:
     Loader(const tinygltf::Model &model, const std::string &path, Scene *scene)
         : model_(model), reader_(model, path), scene_(*scene) {}
 
     void Run();
     const IgnoredList &ignored() const { return ignored_; }
 
-  private:
+   private:
     void CheckIndex(int index, size_t size, const std::string &what) const {
         if (index < 0 || size_t(index) >= size)
             reader_.Fail(what + ": index " + std::to_string(index) + " out of range (" +
@@ -117,10 +117,22 @@ Mat4 Loader::LocalTransform(size_t i) const {
         double len = std::sqrt(x * x + y * y + z * z + w * w);
         if (!(len > 0)) reader_.Fail(jp + ".rotation: zero quaternion");
         x /= len, y /= len, z /= len, w /= len;
-        m = {1 - 2 * (y * y + z * z), 2 * (x * y + z * w),     2 * (x * z - y * w),     0,
-             2 * (x * y - z * w),     1 - 2 * (x * x + z * z), 2 * (y * z + x * w),     0,
-             2 * (x * z + y * w),     2 * (y * z - x * w),     1 - 2 * (x * x + y * y), 0,
-             0,                       0,                       0,                       1};
+        m = {1 - 2 * (y * y + z * z),
+             2 * (x * y + z * w),
+             2 * (x * z - y * w),
+             0,
+             2 * (x * y - z * w),
+             1 - 2 * (x * x + z * z),
+             2 * (y * z + x * w),
+             0,
+             2 * (x * z + y * w),
+             2 * (y * z - x * w),
+             1 - 2 * (x * x + y * y),
+             0,
+             0,
+             0,
+             0,
+             1};
     }
     if (n.scale.size() == 3)
         for (int c = 0; c < 3; ++c)
@@ -136,8 +148,7 @@ void Loader::Run() {
     for (size_t i = 0; i < nodeCount; ++i)
         for (int c : model_.nodes[i].children) {
             CheckIndex(c, nodeCount, Indexed("nodes", i) + ".children");
-            if (++parents[c] > 1)
-                reader_.Fail(Indexed("nodes", c) + ": has more than one parent");
+            if (++parents[c] > 1) reader_.Fail(Indexed("nodes", c) + ": has more than one parent");
         }
 
     std::vector<int> roots;
@@ -217,8 +228,9 @@ void Loader::AddPrimitive(size_t mesh, size_t prim, const Mat4 &world) {
     const tinygltf::Primitive &p = model_.meshes[mesh].primitives[prim];
     std::string jp = Indexed("meshes", mesh) + "." + Indexed("primitives", prim);
     if (p.mode != -1 && p.mode != TINYGLTF_MODE_TRIANGLES) {
-        static const char *kModes[] = {"points", "lines", "line loops", "line strips",
-                                       "triangles", "triangle strips", "triangle fans"};
+        static const char *kModes[] = {"points",       "lines",     "line loops",
+                                       "line strips",  "triangles", "triangle strips",
+                                       "triangle fans"};
         std::string name = p.mode >= 0 && p.mode <= 6 ? kModes[p.mode] : "unknown";
         ignored_.Add("primitive mode " + std::to_string(p.mode) + " (" + name + ")");
         return;
@@ -257,16 +269,15 @@ void Loader::AddPrimitive(size_t mesh, size_t prim, const Mat4 &world) {
         AccessorView view = reader_.View(p.indices, what);
         for (size_t k = 0; k < indices.size(); ++k)
             if (indices[k] >= vertexCount)
-                reader_.Fail(what + ": index " + std::to_string(indices[k]) +
-                                 " >= vertex count " + std::to_string(vertexCount),
+                reader_.Fail(what + ": index " + std::to_string(indices[k]) + " >= vertex count " +
+                                 std::to_string(vertexCount),
                              view.ElementOffset(k));
     } else {
         indices.resize(vertexCount);
         for (size_t k = 0; k < vertexCount; ++k) indices[k] = uint32_t(k);
     }
     if (indices.size() % 3 != 0)
-        reader_.Fail(jp + ": " + std::to_string(indices.size()) +
-                     " indices, not a multiple of 3");
+        reader_.Fail(jp + ": " + std::to_string(indices.size()) + " indices, not a multiple of 3");
     int material = int(model_.materials.size());  // the default material, appended last
     if (p.material >= 0) {
         CheckIndex(p.material, model_.materials.size(), jp + ".material");
@@ -278,8 +289,8 @@ void Loader::AddPrimitive(size_t mesh, size_t prim, const Mat4 &world) {
         reader_.Fail(jp + ": more than 2^32 vertices in the scene");
     double det = Determinant3(world);
     for (size_t k = 0; k < vertexCount; ++k) {
-        Vec3d w = TransformPoint(world, Vec3d(positions[3 * k], positions[3 * k + 1],
-                                              positions[3 * k + 2]));
+        Vec3d w = TransformPoint(
+            world, Vec3d(positions[3 * k], positions[3 * k + 1], positions[3 * k + 2]));
         if (!IsFinite(w)) reader_.Fail(jp + ": transformed POSITION is not finite");
         world_.push_back(w);
         Vec3 n;
@@ -326,7 +337,8 @@ void Loader::AddLight(size_t node, const Mat4 &world) {
         reader_.Fail(lp + ": unknown light type '" + gl.type + "'");
     }
     Rgb colour(1, 1, 1);
-    if (gl.color.size() == 3) colour = Rgb(float(gl.color[0]), float(gl.color[1]), float(gl.color[2]));
+    if (gl.color.size() == 3)
+        colour = Rgb(float(gl.color[0]), float(gl.color[1]), float(gl.color[2]));
     l.intensity = colour * float(gl.intensity);
     if (!IsFinite(l.intensity) || MaxComponent(l.intensity) < 0 ||
         std::min(l.intensity.x, std::min(l.intensity.y, l.intensity.z)) < 0)
@@ -398,8 +410,7 @@ void Loader::Finish() {
     }
     for (uint32_t i : scene_.indices) scene_.bounds.Extend(scene_.positions[i]);
     for (uint32_t t = 0; t < scene_.TriangleCount(); ++t)
-        if (scene_.materials[scene_.triangleMaterial[t]].IsEmissive() &&
-            scene_.TriangleArea(t) > 0)
+        if (scene_.materials[scene_.triangleMaterial[t]].IsEmissive() && scene_.TriangleArea(t) > 0)
             scene_.emissiveTriangles.push_back(t);
     for (PendingLight &pl : lights_) {
         pl.light.position = Vec3(pl.position - scene_.origin);

@@ -59,9 +59,9 @@ Scene LoadTriangleWithNode(const std::string &nodeExtra) {
 TEST(SceneLoader, TrsTransform) {
     // T (1,2,3) * R (90 deg about Z) * S (2): (1,0,0) -> (2,0,0) -> (0,2,0) -> (1,4,3).
     double h = std::sqrt(0.5);
-    Scene s = LoadTriangleWithNode(",\"translation\":[1,2,3],\"rotation\":[0,0," +
-                                   std::to_string(h) + "," + std::to_string(h) +
-                                   "],\"scale\":[2,2,2]");
+    Scene s =
+        LoadTriangleWithNode(",\"translation\":[1,2,3],\"rotation\":[0,0," + std::to_string(h) +
+                             "," + std::to_string(h) + "],\"scale\":[2,2,2]");
     ASSERT_EQ(s.TriangleCount(), 1u);
     ExpectNear(World(s, 0, 0), {1, 2, 3});
     ExpectNear(World(s, 0, 1), {1, 4, 3});
@@ -95,8 +95,8 @@ TEST(SceneLoader, MirrorTransformKeepsFrontSide) {
     TestGltf g;
     int p = g.Floats(kTriangle, 3);
     int n = g.Floats({0, 0, 1, 0, 0, 1, 0, 0, 1}, 3);
-    Scene s = LoadScene(
-        g.Write(TestDir(), "t", OneMesh(p, -1, n, -1, -1, ",\"scale\":[-1,1,1]")), Quiet());
+    Scene s = LoadScene(g.Write(TestDir(), "t", OneMesh(p, -1, n, -1, -1, ",\"scale\":[-1,1,1]")),
+                        Quiet());
     EXPECT_NEAR(s.GeometricNormal(0).z, 1, 1e-6);
     EXPECT_NEAR(s.normals[0].z, 1, 1e-6);
 }
@@ -194,8 +194,8 @@ TEST(SceneLoader, BaseColorFactorAndDefaultMaterial) {
 //   (0,0) = (255,128,0,255)  (1,0) = (0,0,255,0)
 //   (0,1) = (0,255,0,255)    (1,1) = (255,255,255,0)
 std::string WriteTestPng(const std::string &dir) {
-    const unsigned char pixels[] = {255, 128, 0, 255, 0, 0, 255, 0,
-                                    0, 255, 0, 255, 255, 255, 255, 0};
+    const unsigned char pixels[] = {255, 128, 0, 255, 0,   0,   255, 0,
+                                    0,   255, 0, 255, 255, 255, 255, 0};
     png_image image{};
     image.version = PNG_IMAGE_VERSION;
     image.width = 2;
@@ -255,8 +255,8 @@ TEST(SceneLoader, BaseColorTextureIsSrgbDecodedAndSampled) {
 }
 
 TEST(SceneLoader, AlphaMaskCutsRays) {
-    Scene s = LoadScene(TexturedQuad(TestDir(), ",\"alphaMode\":\"MASK\",\"alphaCutoff\":0.5"),
-                        Quiet());
+    Scene s =
+        LoadScene(TexturedQuad(TestDir(), ",\"alphaMode\":\"MASK\",\"alphaCutoff\":0.5"), Quiet());
     const Material &m = s.materials[0];
     EXPECT_EQ(m.alphaMode, AlphaMode::kMask);
     EXPECT_FLOAT_EQ(m.alphaCutoff, 0.5f);
@@ -280,7 +280,8 @@ TEST(SceneLoader, EmissionTimesStrengthOneSided) {
     int p = g.Floats(kTriangle, 3);
     std::string mat =
         ",\"extensionsUsed\":[\"KHR_materials_emissive_strength\"],\"materials\":"
-        "[{\"pbrMetallicRoughness\":{\"metallicFactor\":0},\"emissiveFactor\":[1,0.5,0.25],\"extensions\":{\"KHR_materials_emissive_strength\":"
+        "[{\"pbrMetallicRoughness\":{\"metallicFactor\":0},\"emissiveFactor\":[1,0.5,0.25],"
+        "\"extensions\":{\"KHR_materials_emissive_strength\":"
         "{\"emissiveStrength\":4}}}]";
     Scene s = LoadScene(g.Write(TestDir(), "t", OneMesh(p, -1, -1, -1, 0) + mat), Quiet());
     EXPECT_EQ(s.materials[0].emission, Rgb(4, 2, 1));
@@ -302,7 +303,8 @@ TEST(SceneLoader, PointAndSpotLights) {
         "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":" + std::to_string(p) +
         "}}]}],\"nodes\":[{\"mesh\":0},"
         "{\"translation\":[1,2,3],\"extensions\":{\"KHR_lights_punctual\":{\"light\":0}}},"
-        "{\"translation\":[0,0.5,0],\"rotation\":[" + hs + ",0,0," + hs +
+        "{\"translation\":[0,0.5,0],\"rotation\":[" +
+        hs + ",0,0," + hs +
         "],\"extensions\":{\"KHR_lights_punctual\":{\"light\":1}}}],"
         "\"scenes\":[{\"nodes\":[0,1,2]}],\"extensionsUsed\":[\"KHR_lights_punctual\"],"
         "\"extensions\":{\"KHR_lights_punctual\":{\"lights\":["
@@ -334,10 +336,10 @@ TEST(SceneLoader, PointAndSpotLights) {
 TEST(SceneLoader, DirectionalLightIsAnError) {
     TestGltf g;
     int p = g.Floats(kTriangle, 3);
-    std::string members = OneMesh(p, -1, -1, -1, -1,
-                                  ",\"extensions\":{\"KHR_lights_punctual\":{\"light\":0}}") +
-                          ",\"extensions\":{\"KHR_lights_punctual\":{\"lights\":"
-                          "[{\"type\":\"directional\"}]}}";
+    std::string members =
+        OneMesh(p, -1, -1, -1, -1, ",\"extensions\":{\"KHR_lights_punctual\":{\"light\":0}}") +
+        ",\"extensions\":{\"KHR_lights_punctual\":{\"lights\":"
+        "[{\"type\":\"directional\"}]}}";
     EXPECT_THAT(LoadError(g.Write(TestDir(), "t", members)),
                 HasSubstr("directional lights are not supported"));
 }
@@ -352,7 +354,9 @@ TEST(SceneLoader, CameraFromFile) {
     std::string members =
         "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":" + std::to_string(p) +
         "}}]}],\"nodes\":[{\"mesh\":0},{\"camera\":0,\"translation\":[4,0.5,0],"
-        "\"rotation\":[0," + hs + ",0," + hs + "]}],\"scenes\":[{\"nodes\":[0,1]}],"
+        "\"rotation\":[0," +
+        hs + ",0," + hs +
+        "]}],\"scenes\":[{\"nodes\":[0,1]}],"
         "\"cameras\":[{\"type\":\"perspective\",\"perspective\":{\"yfov\":0.7,"
         "\"aspectRatio\":1.5,\"znear\":0.01}}]";
     Scene s = LoadScene(g.Write(TestDir(), "t", members), Quiet());
@@ -369,8 +373,8 @@ TEST(SceneLoader, CameraFromFile) {
 TEST(SceneLoader, DefaultCameraSeesSceneCentre) {
     TestGltf g;
     // A unit quad at z = 0 around (10, 20, 0).
-    int p = g.Floats({9.5f, 19.5f, 0, 10.5f, 19.5f, 0, 10.5f, 20.5f, 0, 9.5f, 19.5f, 0,
-                      10.5f, 20.5f, 0, 9.5f, 20.5f, 0},
+    int p = g.Floats({9.5f, 19.5f, 0, 10.5f, 19.5f, 0, 10.5f, 20.5f, 0, 9.5f, 19.5f, 0, 10.5f,
+                      20.5f, 0, 9.5f, 20.5f, 0},
                      3);
     Scene s = LoadScene(g.Write(TestDir(), "t", OneMesh(p)), Quiet());
     const Camera &c = s.camera;
@@ -475,7 +479,8 @@ TEST(SceneLoaderErrors, BufferViewBeyondBuffer) {
     at = json.find("\"accessors\":[") + 13;
     json.insert(at, "{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\"},");
     test::WriteText(path, json);
-    EXPECT_THAT(LoadError(path), HasSubstr("bufferViews[0]: bytes [30, 66) lie outside buffers[0]"));
+    EXPECT_THAT(LoadError(path),
+                HasSubstr("bufferViews[0]: bytes [30, 66) lie outside buffers[0]"));
 }
 
 TEST(SceneLoaderErrors, IndexOutOfRange) {

@@ -50,7 +50,7 @@ inline void WriteText(const std::string &path, const std::string &text) {
 }
 
 class TestGltf {
-  public:
+   public:
     int View(const void *data, size_t size) {
         while (bin_.size() % 4) bin_ += '\0';
         views_.push_back("{\"buffer\":0,\"byteOffset\":" + std::to_string(bin_.size()) +
@@ -60,10 +60,9 @@ class TestGltf {
     }
     int Accessor(int view, int componentType, size_t count, const std::string &type,
                  const std::string &extra = "") {
-        accessors_.push_back("{\"bufferView\":" + std::to_string(view) +
-                             ",\"componentType\":" + std::to_string(componentType) +
-                             ",\"count\":" + std::to_string(count) + ",\"type\":\"" + type +
-                             "\"" + extra + "}");
+        accessors_.push_back("{\"bufferView\":" + std::to_string(view) + ",\"componentType\":" +
+                             std::to_string(componentType) + ",\"count\":" + std::to_string(count) +
+                             ",\"type\":\"" + type + "\"" + extra + "}");
         return int(accessors_.size() - 1);
     }
     int Floats(const std::vector<float> &v, int components) {
@@ -83,8 +82,8 @@ class TestGltf {
     // bufferViews, accessors); the buffer goes to dir/name.bin when `external`.
     std::string Write(const std::string &dir, const std::string &name, const std::string &members,
                       bool external = false) const {
-        std::string uri = external ? name + ".bin"
-                                   : "data:application/octet-stream;base64," + Base64(bin_);
+        std::string uri =
+            external ? name + ".bin" : "data:application/octet-stream;base64," + Base64(bin_);
         if (external) WriteText(dir + "/" + name + ".bin", bin_);
         std::string json = "{\"asset\":{\"version\":\"2.0\"},\"buffers\":[{\"uri\":\"" + uri +
                            "\",\"byteLength\":" + std::to_string(bin_.size()) + "}]";
@@ -96,7 +95,7 @@ class TestGltf {
         return path;
     }
 
-  private:
+   private:
     static std::string Join(const std::vector<std::string> &v) {
         std::string s;
         for (size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + v[i];
