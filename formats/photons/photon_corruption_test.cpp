@@ -185,7 +185,13 @@ TEST(PhotonCorruption, NewerMinorVersionWithALongerHeaderIsRead) {
     Reseal(b, 16);
     const std::string path = TempPath("minor7.mgph");
     WriteFileBytes(path, b);
-    EXPECT_EQ(ReadAllPhotons(path).size(), 12u);
+    PhotonReader reader(path);
+    EXPECT_EQ(reader.version().minor, 7);
+    std::vector<Photon> chunk;
+    size_t n = 0;
+    while (reader.NextChunk(&chunk)) n += chunk.size();
+    EXPECT_EQ(n, 12u);
+    EXPECT_EQ(reader.trailer().fileSize, s.bytes.size() + 16);
 }
 
 TEST(PhotonCorruption, UnknownRequiredFlagIsRefusedOptionalIgnored) {

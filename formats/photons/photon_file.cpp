@@ -218,6 +218,8 @@ PhotonTrailer PhotonWriter::Close() {
     w.trailer.storedPower =
         Rgb(float(t.storedPower[0]), float(t.storedPower[1]), float(t.storedPower[2]));
     w.trailer.contentHash = t.contentHash;
+    w.trailer.pathCount = t.pathCount;
+    w.trailer.fileSize = t.fileSize;
     return w.trailer;
 }
 

@@ -45,8 +45,17 @@ struct PhotonHeader {
 struct PhotonTrailer {
     uint64_t storedCount = 0;
     uint64_t chunkCount = 0;
-    Rgb storedPower;         // sum of stored powers (first hits plus bounces)
+    Rgb storedPower;           // sum of stored powers (first hits plus bounces)
     uint64_t contentHash = 0;  // ContentHasher over every byte before the trailer
+    uint64_t pathCount = 0;    // emitted paths the chunks cover (= PhotonHeader::emittedCount)
+    uint64_t fileSize = 0;     // bytes, the trailer included
+};
+
+// The preamble's version and flags word as read (a writer always writes its own).
+struct PhotonFileVersion {
+    uint16_t major = kPhotonVersionMajor;
+    uint16_t minor = kPhotonVersionMinor;
+    uint32_t flags = 0;
 };
 
 class PhotonWriter {
@@ -93,6 +102,7 @@ class PhotonReader {
     const PhotonTrailer &trailer() const;
     const std::string &path() const;
     const PhotonChunkInfo &chunkInfo() const;
+    const PhotonFileVersion &version() const;
 
   private:
     struct Impl;
@@ -106,7 +116,8 @@ std::vector<Photon> ReadAllPhotons(const std::string &path, PhotonHeader *header
 // Reads the header and, by seeking to the end, the trailer of a regular file without reading
 // the chunks: checks the header, the trailer's CRC and its file size, but not the counts or the
 // content hash (PhotonReader does). Throws FormatError, also for pipes and stdin.
-PhotonTrailer PeekPhotonTrailer(const std::string &path, PhotonHeader *header = nullptr);
+PhotonTrailer PeekPhotonTrailer(const std::string &path, PhotonHeader *header = nullptr,
+                                PhotonFileVersion *version = nullptr);
 
 // Packs/unpacks RGB9E5 (exposed for tests): relative error <= 2^-9 of the largest channel.
 // Negative and NaN channels encode as 0, values beyond 65408 as 65408.

@@ -89,6 +89,11 @@ TEST(PhotonGolden, ReadsCommittedV1FileWithKnownValues) {
     const PhotonTrailer &t = reader.trailer();
     EXPECT_EQ(t.storedCount, 10u);
     EXPECT_EQ(t.chunkCount, 2u);
+    EXPECT_EQ(t.pathCount, 12u);
+    EXPECT_EQ(t.fileSize, kGoldenBytes);
+    EXPECT_EQ(reader.version().major, 1);
+    EXPECT_EQ(reader.version().minor, 0);
+    EXPECT_EQ(reader.version().flags, 0u);
     EXPECT_EQ(t.storedPower, Rgb(6.875f, 3.4375f, 1.71875f));  // (1, 1/2, 1/4) x 55/8
     EXPECT_EQ(HashToHex(t.contentHash), HashToHex(kGoldenContentHash));
     EXPECT_EQ(PeekPhotonTrailer(kGoldenPath).contentHash, t.contentHash);

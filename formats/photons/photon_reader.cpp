@@ -49,7 +49,7 @@ std::string Printable(const unsigned char *bytes, size_t n) {
 }
 
 // Preamble and header section: magic, version, flags, length, body, CRC, field sanity.
-PhotonHeader ReadHeaderSection(FileReader &in, ContentHasher *hasher) {
+PhotonHeader ReadHeaderSection(FileReader &in, ContentHasher *hasher, PhotonFileVersion *version) {
     const std::string &path = in.path();
     unsigned char pre[pl::kHeaderBodyOffset];
     size_t got = in.ReadSome(pre, 8);
@@ -63,21 +63,21 @@ PhotonHeader ReadHeaderSection(FileReader &in, ContentHasher *hasher) {
 
     const uint16_t major = Get<uint16_t>(pre, pl::kMajorOffset);
     const uint16_t minor = Get<uint16_t>(pre, pl::kMinorOffset);
-    const std::string version = std::to_string(major) + "." + std::to_string(minor);
+    const std::string versionText = std::to_string(major) + "." + std::to_string(minor);
     const std::string ours = std::to_string(kPhotonVersionMajor) + ".x";
     if (major > kPhotonVersionMajor)
         throw FormatError(path, pl::kMajorOffset,
-                          "version " + version + " is newer than this reader (" + ours + ")");
+                          "version " + versionText + " is newer than this reader (" + ours + ")");
     if (major < kPhotonVersionMajor)
         throw FormatError(
             path, pl::kMajorOffset,
-            "version " + version + " is older than any this reader knows (" + ours + ")");
+            "version " + versionText + " is older than any this reader knows (" + ours + ")");
     const uint32_t flags = Get<uint32_t>(pre, pl::kFlagsOffset);
     const uint32_t unknown = flags & pl::kRequiredFlagsMask & ~pl::kKnownRequiredFlags;
     if (unknown)
         throw FormatError(
             path, pl::kFlagsOffset,
-            "unknown required flags " + pl::HexU32(unknown) + " (version " + version + ")");
+            "unknown required flags " + pl::HexU32(unknown) + " (version " + versionText + ")");
     const uint32_t bodyBytes = Get<uint32_t>(pre, pl::kHeaderLengthOffset);
     if (bodyBytes < pl::kHeaderBodyBytesV1 || bodyBytes > pl::kHeaderBodyMaxBytes)
         throw FormatError(path, pl::kHeaderLengthOffset,
@@ -96,6 +96,7 @@ PhotonHeader ReadHeaderSection(FileReader &in, ContentHasher *hasher) {
                               pl::HexU32(computed) + ")");
     PhotonHeader h = pl::ParseHeaderBody(body.data());
     pl::CheckHeaderFields(h, path);
+    *version = {major, minor, flags};
     if (hasher) {
         hasher->Update(pre, sizeof pre);
         hasher->Update(body.data(), bodyBytes);
@@ -109,6 +110,8 @@ PhotonTrailer ToPublic(const pl::TrailerFields &t) {
     p.chunkCount = t.chunkCount;
     p.storedPower = Rgb(float(t.storedPower[0]), float(t.storedPower[1]), float(t.storedPower[2]));
     p.contentHash = t.contentHash;
+    p.pathCount = t.pathCount;
+    p.fileSize = t.fileSize;
     return p;
 }
 
@@ -133,13 +136,14 @@ struct PhotonReader::Impl {
     PhotonHeader header;
     PhotonTrailer trailer;
     PhotonChunkInfo info;
+    PhotonFileVersion version;
     pl::TrailerFields totals;  // running sums over the chunks read so far
     std::vector<unsigned char> buffer;
     bool done = false;
 };
 
 PhotonReader::PhotonReader(const std::string &path) : impl_(std::make_unique<Impl>(path)) {
-    impl_->header = ReadHeaderSection(impl_->in, &impl_->hasher);
+    impl_->header = ReadHeaderSection(impl_->in, &impl_->hasher, &impl_->version);
 }
 
 PhotonReader::~PhotonReader() = default;
@@ -147,6 +151,7 @@ const PhotonHeader &PhotonReader::header() const { return impl_->header; }
 const PhotonTrailer &PhotonReader::trailer() const { return impl_->trailer; }
 const std::string &PhotonReader::path() const { return impl_->in.path(); }
 const PhotonChunkInfo &PhotonReader::chunkInfo() const { return impl_->info; }
+const PhotonFileVersion &PhotonReader::version() const { return impl_->version; }
 
 bool PhotonReader::NextChunk(std::vector<Photon> *out) {
     Impl &r = *impl_;
@@ -284,9 +289,11 @@ std::vector<Photon> ReadAllPhotons(const std::string &path, PhotonHeader *header
     return all;
 }
 
-PhotonTrailer PeekPhotonTrailer(const std::string &path, PhotonHeader *header) {
+PhotonTrailer PeekPhotonTrailer(const std::string &path, PhotonHeader *header,
+                                PhotonFileVersion *version) {
     FileReader in(path);
-    PhotonHeader h = ReadHeaderSection(in, nullptr);
+    PhotonFileVersion v;
+    PhotonHeader h = ReadHeaderSection(in, nullptr, &v);
     if (in.FileSize() < 0 || path == "-")
         throw FormatError(path, FormatError::kNoOffset,
                           "not a regular file: cannot seek to the trailer");
@@ -309,6 +316,7 @@ PhotonTrailer PeekPhotonTrailer(const std::string &path, PhotonHeader *header) {
     readAt(size - length, bytes.data(), length);
     const pl::TrailerFields t = pl::ParseTrailer(bytes.data(), length, size - length, path);
     if (header) *header = h;
+    if (version) *version = v;
     return ToPublic(t);
 }
 
