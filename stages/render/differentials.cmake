@@ -1,0 +1,8 @@
+# Final-gather ray differentials and directions (ALGORITHM.md §3): pure maths, no Embree.
+# Included by stages/render/CMakeLists.txt.
+mg_library(mg_differentials
+  SOURCES ${CMAKE_CURRENT_LIST_DIR}/differentials.cpp ${CMAKE_CURRENT_LIST_DIR}/gather_directions.cpp
+  LINKS mg_core)
+mg_gtest(differentials_test
+  SOURCES ${CMAKE_CURRENT_LIST_DIR}/differentials_test.cpp
+  LINKS mg_differentials)
