@@ -340,8 +340,7 @@ void Loader::AddLight(size_t node, const Mat4 &world) {
     if (gl.color.size() == 3)
         colour = Rgb(float(gl.color[0]), float(gl.color[1]), float(gl.color[2]));
     l.intensity = colour * float(gl.intensity);
-    if (!IsFinite(l.intensity) || MaxComponent(l.intensity) < 0 ||
-        std::min(l.intensity.x, std::min(l.intensity.y, l.intensity.z)) < 0)
+    if (!IsFinite(l.intensity) || std::min({l.intensity.x, l.intensity.y, l.intensity.z}) < 0)
         reader_.Fail(lp + ": intensity x color must be finite and non-negative");
     if (l.type == LightType::kSpot) {
         double outer = gl.spot.outerConeAngle, inner = gl.spot.innerConeAngle;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <png.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -418,6 +419,13 @@ TEST(SceneLoader, IgnoredFeaturesListedOnce) {
     EXPECT_EQ(s.TriangleCount(), 1u);
     EXPECT_THAT(s.ignored, ::testing::UnorderedElementsAre("primitive mode 1 (lines)",
                                                            "KHR_materials_clearcoat", "EXT_foo"));
+    // Not quiet: one line on stderr.
+    ::testing::internal::CaptureStderr();
+    LoadScene(s.path);
+    std::string err = ::testing::internal::GetCapturedStderr();
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1);
+    EXPECT_THAT(err, ::testing::StartsWith("mg: scene: ignored: "));
+    EXPECT_THAT(err, HasSubstr("EXT_foo"));
 }
 
 TEST(SceneLoader, ContentHashCoversExternalBuffers) {
@@ -431,6 +439,29 @@ TEST(SceneLoader, ContentHashCoversExternalBuffers) {
     bin[4] = 0x01;  // a different x, same size
     test::WriteText(dir + "/t.bin", bin);
     EXPECT_NE(LoadScene(path, Quiet()).contentHash, h1);
+}
+
+TEST(SceneLoader, BinaryGlb) {
+    // GLB: 12-byte header, a JSON chunk (space-padded) and a BIN chunk holding buffer 0.
+    TestGltf g;
+    int p = g.Floats(kTriangle, 3);
+    std::string bin = g.bin();
+    std::string json = "{\"asset\":{\"version\":\"2.0\"},\"buffers\":[{\"byteLength\":" +
+                       std::to_string(bin.size()) +
+                       "}],\"bufferViews\":[{\"buffer\":0,\"byteLength\":36}],\"accessors\":[" +
+                       "{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\"}]," +
+                       OneMesh(p, -1, -1, -1, -1, ",\"translation\":[0,0,7]") + "}";
+    while (json.size() % 4) json += ' ';
+    while (bin.size() % 4) bin += '\0';
+    auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char *>(&v), 4); };
+    std::string glbBytes = "glTF" + u32(2) + u32(uint32_t(12 + 8 + json.size() + 8 + bin.size())) +
+                           u32(uint32_t(json.size())) + u32(0x4E4F534A) + json +
+                           u32(uint32_t(bin.size())) + u32(0x004E4942) + bin;
+    std::string path = TestDir() + "/t.glb";
+    test::WriteText(path, glbBytes);
+    Scene s = LoadScene(path, Quiet());
+    ASSERT_EQ(s.TriangleCount(), 1u);
+    ExpectNear(World(s, 0, 1), {1, 0, 7});
 }
 
 // Malformed input
