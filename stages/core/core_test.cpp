@@ -24,6 +24,20 @@ TEST(Oct16, RoundTripWithinStatedPrecision) {
     EXPECT_LT(worst * 180 / kPiD, 0.01);  // stated: about 0.006 degrees
 }
 
+TEST(Oct16, UnnormalizedDecodeKeepsDirectionAndRelatedMatchesDot) {
+    Rng rng(5, 6);
+    for (int i = 0; i < 20000; ++i) {
+        Vec3 v = UniformSphere(rng.Uniform(), rng.Uniform());
+        Vec3 n = UniformSphere(rng.Uniform(), rng.Uniform());
+        int16_t e[2];
+        EncodeOct16(v, e);
+        Vec3 exact = DecodeOct16(e), fast = Normalize(DecodeOct16Unnormalized(e));
+        ASSERT_NEAR(Dot(exact, fast), 1.0f, 1e-6f);
+        float d = Dot(exact, n);
+        if (std::fabs(d - 0.9f) > 1e-4f) ASSERT_EQ(RelatedOct16(e, n, 0.9f), d >= 0.9f) << d;
+    }
+}
+
 TEST(Rng, StreamsAreIndependentOfDrawOrder) {
     Rng a(7, 100), b(7, 100), c(7, 101);
     EXPECT_EQ(a.NextU32(), b.NextU32());

@@ -107,4 +107,26 @@ inline Vec3 DecodeOct16(const int16_t in[2]) {
     return Normalize(Vec3(x, y, z));
 }
 
+// The octahedral decode without the final normalisation, in integer steps: the direction is
+// right, the length is not (between 1 and sqrt(3) times 32767). Enough for sign tests, and for
+// normal-compatibility tests that compare against the length (RelatedOct16).
+inline Vec3 DecodeOct16Unnormalized(const int16_t in[2]) {
+    int x = in[0], y = in[1];
+    int z = 32767 - std::abs(x) - std::abs(y);
+    if (z < 0) {
+        int ox = (32767 - std::abs(y)) * (x >= 0 ? 1 : -1);
+        int oy = (32767 - std::abs(x)) * (y >= 0 ? 1 : -1);
+        x = ox;
+        y = oy;
+    }
+    return {float(x), float(y), float(z)};
+}
+
+// Dot(DecodeOct16(in), n) >= threshold (threshold >= 0, n unit) with no square root.
+inline bool RelatedOct16(const int16_t in[2], const Vec3 &n, float threshold) {
+    Vec3 v = DecodeOct16Unnormalized(in);
+    float d = Dot(v, n);
+    return d >= 0 && d * d >= threshold * threshold * Dot(v, v);
+}
+
 }  // namespace mg

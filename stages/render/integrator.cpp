@@ -1,0 +1,232 @@
+#include "stages/render/integrator.h"
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <atomic>
+#include <cmath>
+#include <mutex>
+
+#include "stages/core/sampling.h"
+#include "stages/core/stats.h"
+#include "stages/render/gather_directions.h"
+
+namespace mg {
+
+Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
+                     const Vec3 &p, const Vec3 &ng, const Vec3 &ns, Rng &rng, int lightSamples,
+                     uint64_t *shadowRays) {
+    const float eps = scene.RayEpsilon();
+    const Vec3 org = p + ng * eps;
+    Rgb e(0, 0, 0);
+    for (const PunctualLight &l : scene.lights) {
+        Vec3 toLight = l.position - org;
+        float d2 = LengthSquared(toLight);
+        if (!(d2 > 0)) continue;
+        float d = std::sqrt(d2);
+        Vec3 wi = toLight / d;
+        float cosS = Dot(ns, wi);
+        if (cosS <= 0 || Dot(ng, wi) <= 0) continue;
+        float falloff = l.type == LightType::kSpot ? l.SpotFalloff(Dot(-wi, l.direction)) : 1.0f;
+        if (falloff <= 0) continue;
+        ++*shadowRays;
+        if (tracer.Occluded(org, wi, 0.0f, d * (1 - 1e-5f))) continue;
+        e += l.intensity * (falloff * cosS / d2);
+    }
+    if (lights.HasEmissiveTriangles() && lightSamples > 0) {
+        Rgb sum(0, 0, 0);
+        for (int s = 0; s < lightSamples; ++s) {
+            LightDistribution::AreaSample a;
+            lights.SampleEmitterArea(rng.Uniform(), rng.Uniform(), rng.Uniform(), &a);
+            Vec3 toLight = a.point - org;
+            float d2 = LengthSquared(toLight);
+            if (!(d2 > 0)) continue;
+            float d = std::sqrt(d2);
+            Vec3 wi = toLight / d;
+            float cosS = Dot(ns, wi), cosL = -Dot(a.normal, wi);
+            const Material &m = scene.materials[scene.triangleMaterial[a.triangle]];
+            if (m.doubleSided) cosL = std::fabs(cosL);
+            if (cosS <= 0 || cosL <= 0 || Dot(ng, wi) <= 0) continue;
+            ++*shadowRays;
+            // Stop short of the emitter itself (its offset scales with the scene).
+            if (tracer.Occluded(org, wi, 0.0f, d - 2 * eps)) continue;
+            sum += a.radiance * (cosS * cosL / (d2 * a.pdfArea));
+        }
+        e += sum / float(lightSamples);
+    }
+    return e;
+}
+
+namespace {
+
+// Radiance leaving the gather hit toward the shading point by path tracing: the unbiased
+// reference. Emission is not added at the hits: next-event estimation counts it.
+Rgb PathRadiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
+                 SurfacePoint y, Rng &rng, const RenderOptions &o, uint64_t *shadowRays,
+                 uint64_t *pathRays) {
+    Rgb radiance(0, 0, 0), throughput(1, 1, 1);
+    const float eps = scene.RayEpsilon();
+    for (int depth = 0; depth < o.maxDepth; ++depth) {
+        Rgb e = DirectIrradiance(scene, tracer, lights, y.p, y.ng, y.ns, rng, o.lightSamples,
+                                 shadowRays);
+        radiance += throughput * y.albedo * e / kPi;
+        // Russian roulette on the albedo: with cosine sampling the estimate of
+        // rho/pi * integral(L cos) is rho * L(next).
+        float q = std::min(MaxComponent(y.albedo), 1.0f);
+        if (!(q > 0) || rng.Uniform() >= q) break;
+        throughput = throughput * y.albedo / q;
+        Vec3 t1, t2;
+        OrthonormalBasis(y.ns, &t1, &t2);
+        Vec3 dir = ToWorld(CosineHemisphere(rng.Uniform(), rng.Uniform()), t1, t2, y.ns);
+        if (Dot(dir, y.ng) <= 0) break;
+        RayHit hit;
+        ++*pathRays;
+        if (!tracer.Intersect(y.p + y.ng * eps, dir, 0.0f, INFINITY, &hit)) break;
+        y = MakeSurfacePoint(scene, hit.triangle, hit.u, hit.v, dir,
+                             y.p + y.ng * eps + dir * hit.t);
+    }
+    return radiance;
+}
+
+struct PixelSample {
+    Rgb total, direct, indirect;
+    double layerSum = 0;
+    uint64_t lookups = 0, estimates = 0, fallbacks = 0;
+};
+
+}  // namespace
+
+RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
+                    const IrradianceLookup *lookup, const RenderOptions &o,
+                    const std::function<void(uint64_t)> &progressRows) {
+    double start = NowSeconds();
+    RenderResult out;
+    const int w = o.width, h = o.height;
+    out.width = w;
+    out.height = h;
+    out.rgb.assign(size_t(w) * h * 3, 0);
+    out.direct.assign(size_t(w) * h * 3, 0);
+    out.indirect.assign(size_t(w) * h * 3, 0);
+    out.layer.assign(size_t(w) * h, 0);
+    out.estimates.assign(size_t(w) * h, 0);
+    out.fallbacks.assign(size_t(w) * h, 0);
+    int x0 = 0, y0 = 0, x1 = w, y1 = h;
+    if (o.crop[2] > o.crop[0] && o.crop[3] > o.crop[1]) {
+        x0 = std::max(0, o.crop[0]);
+        y0 = std::max(0, o.crop[1]);
+        x1 = std::min(w, o.crop[2]);
+        y1 = std::min(h, o.crop[3]);
+    }
+    const Camera &cam = scene.camera;
+    const float tanY = std::tan(0.5f * cam.yfov), aspect = float(w) / float(h);
+    const float eps = scene.RayEpsilon();
+    const int strata = std::max(1, int(std::sqrt(float(o.spp))));
+    const bool square = strata * strata == o.spp;
+    std::mutex merge;
+    tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
+    arena.execute([&] {
+        tbb::parallel_for(
+            tbb::blocked_range<int>(y0, y1, 1), [&](const tbb::blocked_range<int> &rows) {
+                EnableFlushToZero();
+                LookupCounters counters;
+                uint64_t cameraRays = 0, gatherRays = 0, shadowRays = 0, pathRays = 0,
+                         nonFinite = 0;
+                std::vector<Vec3> dirs;
+                std::vector<float> cosines;
+                for (int y = rows.begin(); y != rows.end(); ++y) {
+                    for (int x = x0; x < x1; ++x) {
+                        const size_t pixel = size_t(y) * w + x;
+                        Rng rng(o.seed, pixel);
+                        PixelSample acc;
+                        for (int s = 0; s < o.spp; ++s) {
+                            float jx = rng.Uniform(), jy = rng.Uniform();
+                            float sx = square ? (s % strata + jx) / strata : jx;
+                            float sy = square ? (s / strata + jy) / strata : jy;
+                            float ndcX = (2 * (x + sx) / w - 1) * tanY * aspect;
+                            float ndcY = (1 - 2 * (y + sy) / h) * tanY;
+                            Vec3 dir = Normalize(cam.forward + cam.right * ndcX + cam.up * ndcY);
+                            RayHit hit;
+                            ++cameraRays;
+                            if (!tracer.Intersect(cam.position, dir, 0.0f, INFINITY, &hit))
+                                continue;
+                            SurfacePoint sp = MakeSurfacePoint(scene, hit.triangle, hit.u, hit.v,
+                                                               dir, cam.position + dir * hit.t);
+                            Rgb le = sp.emission;
+                            if (MaxComponent(sp.albedo) <= 0) {
+                                acc.total += le;
+                                continue;
+                            }
+                            Rgb eDirect = DirectIrradiance(scene, tracer, lights, sp.p, sp.ng,
+                                                           sp.ns, rng, o.lightSamples, &shadowRays);
+                            // Final gathering: E = pi/M * sum L_j over cosine-weighted rays.
+                            GatherDirections(sp.ns, o.gatherSamples, rng, &dirs, &cosines);
+                            Vec3d sumL;
+                            const Vec3 org = sp.p + sp.ng * eps;
+                            for (int j = 0; j < o.gatherSamples; ++j) {
+                                if (Dot(dirs[j], sp.ng) <= 0) continue;  // below the true surface
+                                RayHit g;
+                                ++gatherRays;
+                                if (!tracer.Intersect(org, dirs[j], 0.0f, INFINITY, &g)) continue;
+                                Vec3 yp = org + dirs[j] * g.t;
+                                SurfacePoint ys =
+                                    MakeSurfacePoint(scene, g.triangle, g.u, g.v, dirs[j], yp);
+                                if (MaxComponent(ys.albedo) <= 0) continue;
+                                Rgb l;
+                                if (o.mode == GatherMode::kPath) {
+                                    l = PathRadiance(scene, tracer, lights, ys, rng, o, &shadowRays,
+                                                     &pathRays);
+                                } else {
+                                    uint64_t before = counters.estimatesAveraged,
+                                             fb = counters.fallbacks;
+                                    double layerBefore = counters.layerSum;
+                                    GatherHit gh{ys.p, ys.ng, dirs[j], g.t, cosines[j]};
+                                    l = ys.albedo * lookup->Irradiance(gh, &counters) / kPi;
+                                    acc.estimates += counters.estimatesAveraged - before;
+                                    acc.fallbacks += counters.fallbacks - fb;
+                                    acc.layerSum += counters.layerSum - layerBefore;
+                                    ++acc.lookups;
+                                }
+                                if (!IsFinite(l)) {
+                                    ++nonFinite;
+                                    continue;
+                                }
+                                sumL += Vec3d(l);
+                            }
+                            Rgb eIndirect = Rgb(sumL * (kPiD / std::max(1, o.gatherSamples)));
+                            Rgb direct = sp.albedo * eDirect / kPi,
+                                indirect = sp.albedo * eIndirect / kPi;
+                            if (!IsFinite(direct) || !IsFinite(indirect) || !IsFinite(le)) {
+                                ++nonFinite;
+                                continue;
+                            }
+                            acc.direct += direct;
+                            acc.indirect += indirect;
+                            acc.total += le + direct + indirect;
+                        }
+                        const float inv = 1.0f / o.spp;
+                        for (int c = 0; c < 3; ++c) {
+                            out.rgb[3 * pixel + c] = acc.total[c] * inv;
+                            out.direct[3 * pixel + c] = acc.direct[c] * inv;
+                            out.indirect[3 * pixel + c] = acc.indirect[c] * inv;
+                        }
+                        out.layer[pixel] = acc.lookups ? float(acc.layerSum / acc.lookups) : 0;
+                        out.estimates[pixel] =
+                            acc.lookups ? float(double(acc.estimates) / acc.lookups) : 0;
+                        out.fallbacks[pixel] = float(acc.fallbacks);
+                    }
+                    if (progressRows) progressRows(1);
+                }
+                std::lock_guard<std::mutex> lock(merge);
+                out.counters.Add(counters);
+                out.cameraRays += cameraRays;
+                out.gatherRays += gatherRays;
+                out.shadowRays += shadowRays;
+                out.pathRays += pathRays;
+                out.nonFinite += nonFinite;
+            });
+    });
+    out.seconds = NowSeconds() - start;
+    return out;
+}
+
+}  // namespace mg

@@ -1,0 +1,49 @@
+#pragma once
+// The image: camera rays, direct light by shadow rays, indirect light by final gathering
+// with one of the lookups (or brute-force path tracing), ALGORITHM.md §0 and §3.
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "stages/lights/light_distribution.h"
+#include "stages/render/irradiance_lookup.h"
+#include "stages/scene/ray_tracer.h"
+
+namespace mg {
+
+struct RenderOptions {
+    GatherMode mode = GatherMode::kFootprint;
+    int width = 256, height = 256;
+    int spp = 1;              // camera samples per pixel (stratified, box filter)
+    int gatherSamples = 200;  // M final-gather rays per camera hit
+    int lightSamples = 4;     // emissive-area shadow rays per shading point
+    int maxDepth = 64;        // path mode: a safety cap; Russian roulette ends paths first
+    uint64_t seed = 1;
+    int threads = 0;
+    int crop[4] = {0, 0, 0, 0};  // x0, y0, x1, y1 (exclusive); all zero = whole image
+};
+
+// Per-pixel outputs, each width*height (x3 for colours), row 0 = top.
+struct RenderResult {
+    int width = 0, height = 0;
+    std::vector<float> rgb, direct, indirect;  // radiance; rgb = emitted + direct + indirect
+    std::vector<float> layer;                  // mean layer index used per gather hit
+    std::vector<float> estimates;              // mean estimates averaged per gather hit
+    std::vector<float> fallbacks;              // fallback lookups in the pixel
+    LookupCounters counters;
+    uint64_t cameraRays = 0, gatherRays = 0, shadowRays = 0, pathRays = 0;
+    uint64_t nonFinite = 0;  // samples that were not finite (replaced by zero)
+    double seconds = 0;
+};
+
+// Irradiance at p from every light (point, spot, emissive triangles), by shadow rays.
+// ng is the geometric normal on the side being lit, ns the shading normal.
+Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
+                     const Vec3 &p, const Vec3 &ng, const Vec3 &ns, Rng &rng, int lightSamples,
+                     uint64_t *shadowRays);
+
+RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
+                    const IrradianceLookup *lookup, const RenderOptions &options,
+                    const std::function<void(uint64_t)> &progressRows = {});
+
+}  // namespace mg

@@ -1,0 +1,70 @@
+#pragma once
+// What a final-gather ray finds where it lands: the irradiance estimate E(y) for the modes of
+// ALGORITHM.md §4. They share everything else (rays, differentials, shading).
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "stages/render/differentials.h"
+#include "stages/render/layer_stack.h"
+#include "stages/render/photon_knn.h"
+
+namespace mg {
+
+enum class GatherMode { kFootprint, kAtlas, kNearest, kPhotons, kPath, kRaysOnly };
+const char *GatherModeName(GatherMode mode);
+bool ParseGatherMode(const std::string &name, GatherMode *out);
+
+// A final-gather ray's hit.
+struct GatherHit {
+    Vec3 p;
+    Vec3 n;          // unit geometric normal, facing the ray
+    Vec3 direction;  // unit gather direction
+    float t = 0;     // distance travelled
+    float cosTheta;  // of the gather ray at the shading point (sizes the differentials)
+};
+
+// Per-thread tallies, summed into the image's extra channels and the stats.
+struct LookupCounters {
+    uint64_t lookups = 0;
+    uint64_t estimatesAveraged = 0;  // summed over lookups
+    uint64_t fallbacks = 0;    // the primary rule found nothing; a nearer/other estimate was used
+    uint64_t empty = 0;        // nothing at all: contribution zero
+    uint64_t nearestOnly = 0;  // footprint smaller than r_0
+    double layerSum = 0;       // sum of the layer index used
+    void Add(const LookupCounters &o) {
+        lookups += o.lookups;
+        estimatesAveraged += o.estimatesAveraged;
+        fallbacks += o.fallbacks;
+        empty += o.empty;
+        nearestOnly += o.nearestOnly;
+        layerSum += o.layerSum;
+    }
+};
+
+class IrradianceLookup {
+   public:
+    virtual ~IrradianceLookup() = default;
+    virtual Rgb Irradiance(const GatherHit &hit, LookupCounters *counters) const = 0;
+};
+
+struct LookupOptions {
+    FootprintFormula formula = FootprintFormula::kSolidAngle;
+    int gatherSamples = 200;  // M, sizes the initial differentials
+    float normalThreshold = 0.9f;
+    float maxFootprint = 1;  // cap on R: the scene diagonal
+    int knn = 50;            // photons mode
+    float knnRadius = 0;     // photons mode cap
+};
+
+// footprint, atlas and nearest need `layers`; photons needs `photons`; rays-only neither.
+std::unique_ptr<IrradianceLookup> MakeLookup(GatherMode mode, const LookupOptions &options,
+                                             const LayerStack *layers, const PhotonKnn *photons);
+
+// The nearest estimate facing the ray (and related to n when `related`), searching layer
+// `first` and then finer layers, then coarser ones; nullptr when there is none. Exposed for
+// tests.
+const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const GatherHit &hit,
+                                   float normalThreshold, bool related);
+
+}  // namespace mg

@@ -1,0 +1,43 @@
+#include "stages/render/layer_stack.h"
+
+#include <sys/stat.h>
+
+#include "formats/common/content_hash.h"
+#include "formats/common/format_error.h"
+
+namespace mg {
+
+LayerStack::LayerStack(const std::vector<std::string> &paths, const Scene &scene) {
+    for (size_t k = 0; k < paths.size(); ++k) {
+        auto layer = std::make_unique<IrradianceLayer>(paths[k]);
+        const LayerHeader &h = layer->header();
+        const std::string &path = paths[k];
+        if (h.sceneHash != scene.contentHash)
+            throw FormatError(path, FormatError::kNoOffset,
+                              "built for another scene (scene hash " + HashToHex(h.sceneHash) +
+                                  ", " + scene.path + " has " + HashToHex(scene.contentHash) + ")");
+        if (h.level != k)
+            throw FormatError(path, FormatError::kNoOffset,
+                              "is level " + std::to_string(h.level) + " but is given as layer " +
+                                  std::to_string(k) + " of the chain (a gap or a wrong order)");
+        if (k > 0 && h.parentHash != layers_[k - 1]->header().contentHash)
+            throw FormatError(path, FormatError::kNoOffset,
+                              "was not built from " + paths[k - 1] + " (parent hash " +
+                                  HashToHex(h.parentHash) + ", that file is " +
+                                  HashToHex(layers_[k - 1]->header().contentHash) + ")");
+        if (k > 0 && !(h.radius > radii_.back()))
+            throw FormatError(path, FormatError::kNoOffset, "radius does not grow along the chain");
+        struct stat st {};
+        if (stat(path.c_str(), &st) == 0) totalBytes_ += uint64_t(st.st_size);
+        radii_.push_back(h.radius);
+        layers_.push_back(std::move(layer));
+    }
+}
+
+uint64_t LayerStack::TotalEstimates() const {
+    uint64_t n = 0;
+    for (const auto &l : layers_) n += l->size();
+    return n;
+}
+
+}  // namespace mg

@@ -1,0 +1,31 @@
+#pragma once
+// The mipmap as the renderer sees it: layer files mapped in place, checked to form one
+// chain built for this scene (levels 0..L-1, each layer's parent hash = the previous
+// layer's content hash, the scene hash = the scene's).
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "formats/layer/layer_file.h"
+#include "stages/scene/scene.h"
+
+namespace mg {
+
+class LayerStack {
+   public:
+    // Throws FormatError naming the offending file when the chain does not belong together.
+    LayerStack(const std::vector<std::string> &paths, const Scene &scene);
+
+    size_t size() const { return layers_.size(); }
+    const IrradianceLayer &operator[](size_t k) const { return *layers_[k]; }
+    const std::vector<float> &radii() const { return radii_; }
+    uint64_t TotalEstimates() const;
+    uint64_t TotalBytes() const { return totalBytes_; }
+
+   private:
+    std::vector<std::unique_ptr<IrradianceLayer>> layers_;
+    std::vector<float> radii_;
+    uint64_t totalBytes_ = 0;
+};
+
+}  // namespace mg

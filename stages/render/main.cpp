@@ -1,0 +1,260 @@
+// mg-render: final gathering with ray differentials over memory-mapped layers
+// (ALGORITHM.md §0, §3, §4).
+//
+// Reads:  SCENE (.gltf/.glb); --layers L0 L1 ... (layer files v1, mapped in place);
+//         --photons PHOTONS (photon file v1, only for --gather photons)
+// Writes: OUT.exr (float RGB plus direct.*, indirect.*, layer, estimates, fallbacks channels,
+//         and every parameter and input hash as header attributes); --png a preview
+// Options:
+//   --gather MODE        footprint | atlas | nearest | photons | path | rays-only (default
+//   footprint)
+//   --fg-samples M       final-gather rays per camera hit (default 200)
+//   --spp S              camera samples per pixel (default 1)
+//   --width W, --height H  image size (default 256 high, width from the camera's aspect)
+//   --footprint F        paper | solid-angle initial differentials (default solid-angle)
+//   --light-samples N    emissive-area shadow rays per shading point (default 4)
+//   --knn K              photons mode: photons per estimate (default 50)
+//   --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)
+//   --max-depth D        path mode: path length cap (default 64)
+//   --seed S, --threads T, --crop X0,Y0,X1,Y1, --png OUT.png, --exposure E (0 = auto),
+//   --stats FILE.json, --quiet
+#include <cstdio>
+
+#include "formats/common/content_hash.h"
+#include "formats/image/image.h"
+#include "formats/photons/photon_file.h"
+#include "stages/core/cli.h"
+#include "stages/core/progress.h"
+#include "stages/core/stats.h"
+#include "stages/layer/layer_builder.h"
+#include "stages/render/integrator.h"
+
+namespace {
+
+const char kHelp[] =
+    "usage: mg-render SCENE -o OUT.exr --gather MODE [options]\n"
+    "  --gather MODE        footprint|atlas|nearest|photons|path|rays-only (default footprint)\n"
+    "  --layers L0 L1 ...   the layer chain (footprint, atlas, nearest)\n"
+    "  --photons FILE       the photon file (photons mode only)\n"
+    "  --fg-samples M       final-gather rays per camera hit (default 200)\n"
+    "  --spp S              camera samples per pixel (default 1)\n"
+    "  --width W            image width (default: height x camera aspect)\n"
+    "  --height H           image height (default 256)\n"
+    "  --footprint F        paper|solid-angle initial differentials (default solid-angle)\n"
+    "  --light-samples N    emissive-area shadow rays per shading point (default 4)\n"
+    "  --knn K              photons mode: photons per estimate (default 50)\n"
+    "  --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)\n"
+    "  --max-depth D        path mode: path length cap (default 64)\n"
+    "  --seed S             random seed (default 1)\n"
+    "  --threads T          worker threads (default: all cores)\n"
+    "  --crop X0,Y0,X1,Y1   render only this window (the rest stays black)\n"
+    "  --png OUT.png        tone-mapped sRGB preview\n"
+    "  --exposure E         preview exposure, 0 = auto (default 0)\n"
+    "  --stats FILE         write a JSON summary\n"
+    "  --quiet              no progress output\n";
+
+}  // namespace
+
+int main(int argc, char **argv) {
+    return mg::RunMain("mg-render", [&] {
+        std::vector<std::string> positional, layerPaths;
+        std::string output, gather = "footprint", photonPath, footprint = "solid-angle", crop, png,
+                            statsPath;
+        mg::RenderOptions opt;
+        int height = 0, width = 0, knn = 50;
+        double knnRadius = 0, exposure = 0;
+        bool quiet = false;
+        mg::ArgParser args("mg-render", kHelp);
+        args.AddPositional(&positional, 1, 1);
+        args.AddOption("-o", &output);
+        args.AddOption("--gather", &gather);
+        args.AddList("--layers", &layerPaths);
+        args.AddOption("--photons", &photonPath);
+        args.AddOption("--fg-samples", &opt.gatherSamples);
+        args.AddOption("--spp", &opt.spp);
+        args.AddOption("--width", &width);
+        args.AddOption("--height", &height);
+        args.AddOption("--footprint", &footprint);
+        args.AddOption("--light-samples", &opt.lightSamples);
+        args.AddOption("--knn", &knn);
+        args.AddOption("--knn-radius", &knnRadius);
+        args.AddOption("--max-depth", &opt.maxDepth);
+        args.AddOption("--seed", &opt.seed);
+        args.AddOption("--threads", &opt.threads);
+        args.AddOption("--crop", &crop);
+        args.AddOption("--png", &png);
+        args.AddOption("--exposure", &exposure);
+        args.AddOption("--stats", &statsPath);
+        args.AddFlag("--quiet", &quiet);
+        if (!args.Parse(argc, argv)) return 0;
+        if (output.empty()) throw mg::UsageError("-o OUT.exr is required");
+        if (!mg::ParseGatherMode(gather, &opt.mode))
+            throw mg::UsageError("unknown --gather mode '" + gather + "'");
+        mg::FootprintFormula formula;
+        if (!mg::ParseFootprintFormula(footprint, &formula))
+            throw mg::UsageError("--footprint must be paper or solid-angle");
+        if (opt.gatherSamples < 1 || opt.spp < 1 || opt.lightSamples < 0 || knn < 1 || knn > 256 ||
+            opt.maxDepth < 1 || width < 0 || height < 0 || width > 16384 || height > 16384)
+            throw mg::UsageError("a count option is out of range (see --help)");
+        if (!(knnRadius >= 0) || !(exposure >= 0))
+            throw mg::UsageError("--knn-radius and --exposure must be >= 0");
+        bool needLayers = opt.mode == mg::GatherMode::kFootprint ||
+                          opt.mode == mg::GatherMode::kAtlas ||
+                          opt.mode == mg::GatherMode::kNearest;
+        if (needLayers && layerPaths.empty())
+            throw mg::UsageError("--gather " + gather + " needs --layers");
+        if (opt.mode == mg::GatherMode::kPhotons && photonPath.empty())
+            throw mg::UsageError("--gather photons needs --photons");
+        if (!needLayers && !layerPaths.empty())
+            throw mg::UsageError("--layers is unused in --gather " + gather);
+        if (opt.mode != mg::GatherMode::kPhotons && !photonPath.empty())
+            throw mg::UsageError("--photons is used only by --gather photons");
+
+        double t0 = mg::NowSeconds();
+        mg::LoadOptions loadOptions;
+        loadOptions.quiet = quiet;
+        mg::Scene scene = mg::LoadScene(positional[0], loadOptions);
+        float aspect = scene.camera.aspect > 0 ? scene.camera.aspect : 1.0f;
+        if (height == 0 && width == 0) height = 256;
+        if (height == 0) height = std::max(1, int(std::lround(width / aspect)));
+        if (width == 0) width = std::max(1, int(std::lround(height * aspect)));
+        opt.width = width;
+        opt.height = height;
+        if (!crop.empty()) {
+            std::vector<int> c = mg::ParseIntList(crop, 4);
+            if (c[0] < 0 || c[1] < 0 || c[2] > width || c[3] > height || c[0] >= c[2] ||
+                c[1] >= c[3])
+                throw mg::UsageError(
+                    "--crop must be X0,Y0,X1,Y1 inside the image with X0<X1, Y0<Y1");
+            for (int i = 0; i < 4; ++i) opt.crop[i] = c[i];
+        }
+
+        mg::RayTracer tracer(scene);
+        mg::LightDistribution lights(scene);
+        std::unique_ptr<mg::LayerStack> layers;
+        std::unique_ptr<mg::PhotonKnn> photons;
+        uint64_t photonHash = 0;
+        mg::LookupOptions lookupOptions;
+        lookupOptions.formula = formula;
+        lookupOptions.gatherSamples = opt.gatherSamples;
+        lookupOptions.maxFootprint = std::max(scene.Diagonal(), 1e-30f);
+        lookupOptions.knn = knn;
+        lookupOptions.knnRadius =
+            knnRadius > 0 ? float(knnRadius) : mg::kDefaultRadiusFraction * scene.Diagonal();
+        if (needLayers) layers = std::make_unique<mg::LayerStack>(layerPaths, scene);
+        if (opt.mode == mg::GatherMode::kPhotons) {
+            mg::PhotonHeader ph;
+            mg::PhotonTrailer pt;
+            std::vector<mg::Photon> all = mg::ReadAllPhotons(photonPath, &ph, &pt);
+            if (ph.sceneHash != scene.contentHash)
+                throw mg::FormatError(photonPath, mg::FormatError::kNoOffset,
+                                      "photon file was emitted for another scene (scene hash " +
+                                          mg::HashToHex(ph.sceneHash) + ", " + scene.path +
+                                          " has " + mg::HashToHex(scene.contentHash) + ")");
+            photonHash = pt.contentHash;
+            photons =
+                std::make_unique<mg::PhotonKnn>(std::move(all), lookupOptions.normalThreshold);
+        }
+        double setupSeconds = mg::NowSeconds() - t0;
+        auto lookup = mg::MakeLookup(opt.mode, lookupOptions, layers.get(), photons.get());
+
+        mg::Progress progress(
+            "render", uint64_t(opt.crop[3] > 0 ? opt.crop[3] - opt.crop[1] : height), quiet);
+        mg::RenderResult result = mg::Render(scene, tracer, lights, lookup.get(), opt,
+                                             [&](uint64_t rows) { progress.Add(rows); });
+        progress.Finish();
+
+        // Output image: colour, the two halves, and the lookup diagnostics.
+        mg::Image image(width, height);
+        const char *rgbNames[3] = {"R", "G", "B"};
+        const std::pair<const char *, const std::vector<float> *> groups[3] = {
+            {"", &result.rgb}, {"direct.", &result.direct}, {"indirect.", &result.indirect}};
+        for (const auto &g : groups)
+            for (int c = 0; c < 3; ++c) {
+                auto &ch = image.AddChannel(std::string(g.first) + rgbNames[c]);
+                for (size_t i = 0; i < image.PixelCount(); ++i) ch[i] = (*g.second)[3 * i + c];
+            }
+        image.AddChannel("layer") = result.layer;
+        image.AddChannel("estimates") = result.estimates;
+        image.AddChannel("fallbacks") = result.fallbacks;
+        auto attr = [&](const std::string &k, const std::string &v) {
+            image.SetAttribute("mipgather." + k, v);
+        };
+        attr("gather", gather);
+        attr("footprint", footprint);
+        attr("fg_samples", std::to_string(opt.gatherSamples));
+        attr("spp", std::to_string(opt.spp));
+        attr("light_samples", std::to_string(opt.lightSamples));
+        attr("seed", std::to_string(opt.seed));
+        attr("knn", std::to_string(knn));
+        attr("knn_radius", std::to_string(lookupOptions.knnRadius));
+        attr("max_depth", std::to_string(opt.maxDepth));
+        attr("crop", crop.empty() ? "none" : crop);
+        attr("scene", positional[0]);
+        attr("scene_hash", mg::HashToHex(scene.contentHash));
+        std::string layerHashes;
+        for (size_t k = 0; layers && k < layers->size(); ++k)
+            layerHashes += (k ? " " : "") + mg::HashToHex((*layers)[k].header().contentHash);
+        attr("layer_hashes", layerHashes.empty() ? "none" : layerHashes);
+        attr("photon_hash", photonHash ? mg::HashToHex(photonHash) : "none");
+        attr("render_seconds", std::to_string(result.seconds));
+        mg::WriteExr(output, image);
+        if (!png.empty()) {
+            float e = exposure > 0 ? float(exposure) : mg::AutoExposure(image);
+            mg::WritePng(png, width, height, mg::ToneMapSrgb(image, e));
+        }
+        double total = mg::NowSeconds() - t0;
+        const auto &c = result.counters;
+        if (!statsPath.empty()) {
+            mg::JsonObject params, counts, times;
+            params.Set("scene", positional[0])
+                .Set("gather", gather)
+                .Set("footprint", footprint)
+                .Set("fg_samples", opt.gatherSamples)
+                .Set("spp", opt.spp)
+                .Set("width", width)
+                .Set("height", height)
+                .Set("light_samples", opt.lightSamples)
+                .Set("seed", opt.seed)
+                .Set("threads", opt.threads)
+                .Set("knn", knn)
+                .Set("knn_radius", double(lookupOptions.knnRadius))
+                .Set("layers", layerPaths)
+                .Set("photons", photonPath)
+                .Set("crop", crop);
+            counts.Set("camera_rays", result.cameraRays)
+                .Set("gather_rays", result.gatherRays)
+                .Set("shadow_rays", result.shadowRays)
+                .Set("path_rays", result.pathRays)
+                .Set("lookups", c.lookups)
+                .Set("estimates_averaged", c.estimatesAveraged)
+                .Set("fallbacks", c.fallbacks)
+                .Set("empty", c.empty)
+                .Set("nearest_only", c.nearestOnly)
+                .Set("mean_layer", c.lookups ? c.layerSum / c.lookups : 0.0)
+                .Set("non_finite", result.nonFinite)
+                .Set("layer_estimates", layers ? layers->TotalEstimates() : uint64_t(0))
+                .Set("layer_bytes", layers ? layers->TotalBytes() : uint64_t(0));
+            times.Set("setup_s", setupSeconds)
+                .Set("render_s", result.seconds)
+                .Set("total_s", total)
+                .Set("gather_rays_per_s", result.gatherRays / std::max(result.seconds, 1e-9));
+            mg::JsonObject root;
+            root.Set("stage", "mg-render")
+                .Set("parameters", params)
+                .Set("counts", counts)
+                .Set("times", times)
+                .Set("peak_rss_bytes", mg::PeakRssBytes())
+                .Set("scene_hash", mg::HashToHex(scene.contentHash));
+            root.WriteFile(statsPath);
+        }
+        if (!quiet)
+            std::fprintf(stderr,
+                         "mg-render: %s, %dx%d, M=%d: %.2fs render, %llu gather rays, %llu "
+                         "fallbacks -> %s\n",
+                         gather.c_str(), width, height, opt.gatherSamples, result.seconds,
+                         (unsigned long long)result.gatherRays, (unsigned long long)c.fallbacks,
+                         output.c_str());
+        return 0;
+    });
+}
