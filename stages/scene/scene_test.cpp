@@ -237,8 +237,8 @@ TEST(SceneLoader, BaseColorTextureIsSrgbDecodedAndSampled) {
     Scene s = LoadScene(TexturedQuad(TestDir(), ""), Quiet());
     ASSERT_EQ(s.textures.size(), 1u);
     EXPECT_EQ(s.textures[0].width, 2);
-    // Texel (0,0) centre is uv (0.25, 0.25): on triangle 0 (corners 0,1,2) that is
-    // barycentrics u = 0 (weight of vertex 1)... solve uv = u*(1,0) + v*(1,1): v = 0.25, u = 0.
+    // Triangle 0 has uv (0,0), (1,0), (1,1), so uv = (u + v, v): texel (0,0)'s centre
+    // (0.25, 0.25) is u = 0, v = 0.25.
     Rgb a = AlbedoAt(s, 0, 0.0f, 0.25f);
     EXPECT_NEAR(a.x, 0.5f * 1.0f, 1e-5);
     EXPECT_NEAR(a.y, Srgb(128), 1e-5);
