@@ -101,7 +101,8 @@ uint64_t ContentHash(const std::vector<unsigned char> &headerSection, const void
     h.Update(estimates, estimateBytes);
     h.Update(cells, cellBytes);
     h.Update(headerSection.data(), kHashFieldOffset);
-    h.Update(headerSection.data() + kHashFieldOffset + 8, kHeaderBytesV1 - 4 - kHashFieldOffset - 8);
+    h.Update(headerSection.data() + kHashFieldOffset + 8,
+             kHeaderBytesV1 - 4 - kHashFieldOffset - 8);
     return h.Digest();
 }
 
@@ -187,7 +188,8 @@ uint64_t layer_detail::WriteLayerFileWithGrid(const std::string &path, LayerHead
     header.contentHash = 0;
     ByteWriter hw;
     PutHeaderFields(hw, header, grid, slots, occupied);
-    header.contentHash = ContentHash(hw.bytes(), sorted.data(), estimateBytes, cells.data(), cellBytes);
+    header.contentHash =
+        ContentHash(hw.bytes(), sorted.data(), estimateBytes, cells.data(), cellBytes);
     std::memcpy(hw.bytes().data() + kHashFieldOffset, &header.contentHash, 8);
 
     ByteWriter w;
@@ -254,7 +256,8 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
                       std::to_string(kLayerVersionMinor) + ")");
     const uint32_t flags = r.Read<uint32_t>();
     if ((flags & kRequiredFlagsMask) & ~kKnownFlags)
-        failAt(12, "unknown required flags 0x" + HashToHex(flags & kRequiredFlagsMask & ~kKnownFlags));
+        failAt(12,
+               "unknown required flags 0x" + HashToHex(flags & kRequiredFlagsMask & ~kKnownFlags));
 
     // Header section.
     const uint32_t headerBytes = r.Read<uint32_t>();
@@ -291,9 +294,10 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
     // Field sanity: what the queries rely on, checked even when the CRC matches.
     if (!(h.radius > 0) || !std::isfinite(h.radius)) failAt(16 + 8, "radius not finite and > 0");
     if (h.count > UINT32_MAX) failAt(16 + 16, "estimate count above 2^32-1");
-    if (h.count > 0 && !(IsFinite(h.bounds.lower) && IsFinite(h.bounds.upper) &&
-                         h.bounds.lower.x <= h.bounds.upper.x && h.bounds.lower.y <= h.bounds.upper.y &&
-                         h.bounds.lower.z <= h.bounds.upper.z))
+    if (h.count > 0 &&
+        !(IsFinite(h.bounds.lower) && IsFinite(h.bounds.upper) &&
+          h.bounds.lower.x <= h.bounds.upper.x && h.bounds.lower.y <= h.bounds.upper.y &&
+          h.bounds.lower.z <= h.bounds.upper.z))
         failAt(16 + 24, "bounds not finite");
     for (int a = 0; a < 3; ++a)
         if (!std::isfinite(gridOrigin_[a]) || gridDims_[a] < 1 || gridDims_[a] > kMaxGridDim)
@@ -302,7 +306,8 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
     invCellSize_ = 1 / cellSize_;
     if (slots == 0 || (slots & (slots - 1)) != 0 || slots > (uint64_t(1) << 40))
         failAt(gridOffset + 48, "cell slot count not a power of two");
-    if (occupiedCells_ > slots / 2 || occupiedCells_ > h.count || (h.count > 0 && occupiedCells_ == 0))
+    if (occupiedCells_ > slots / 2 || occupiedCells_ > h.count ||
+        (h.count > 0 && occupiedCells_ == 0))
         failAt(gridOffset + 56, "bad occupied cell count");
     slotMask_ = slots - 1;
     hashShift_ = 64;
@@ -379,8 +384,8 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
         if (c.key == 0) continue;
         const uint64_t at = cellsOffset_ + s * sizeof(CellEntry);
         const uint64_t m = c.key - 1;
-        if ((m >> 63) != 0 || CompactBits3(m) >= gridDims_[0] || CompactBits3(m >> 1) >= gridDims_[1] ||
-            CompactBits3(m >> 2) >= gridDims_[2])
+        if ((m >> 63) != 0 || CompactBits3(m) >= gridDims_[0] ||
+            CompactBits3(m >> 1) >= gridDims_[1] || CompactBits3(m >> 2) >= gridDims_[2])
             failAt(at, "cell key outside the grid");
         if (c.count == 0 || uint64_t(c.begin) + c.count > h.count)
             failAt(at, "cell range outside the estimates");
@@ -410,7 +415,8 @@ void IrradianceLayer::Verify() const {
             const LayerEstimate &e = estimates_[i];
             uint32_t xyz[3];
             for (int a = 0; a < 3; ++a)
-                xyz[a] = uint32_t(CellCoord(e.position[a], gridOrigin_[a], invCellSize_, gridDims_[a]));
+                xyz[a] =
+                    uint32_t(CellCoord(e.position[a], gridOrigin_[a], invCellSize_, gridDims_[a]));
             if (!IsFinite(e.Position()) || MortonCode3(xyz[0], xyz[1], xyz[2]) + 1 != c.key)
                 throw FormatError(p, estimatesOffset_ + i * sizeof(LayerEstimate),
                                   "estimate outside its cell");

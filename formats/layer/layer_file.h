@@ -34,18 +34,18 @@ static_assert(sizeof(LayerEstimate) == 32, "LayerEstimate is 32 bytes on disk");
 
 struct LayerHeader {
     uint32_t level = 0;
-    float radius = 0;   // r_k
-    uint64_t count = 0; // estimates
-    Bounds3 bounds;     // of estimate positions (internal frame; computed by the writer)
+    float radius = 0;    // r_k
+    uint64_t count = 0;  // estimates
+    Bounds3 bounds;      // of estimate positions (internal frame; computed by the writer)
     uint64_t sceneHash = 0;
-    uint64_t parentHash = 0;  // content hash of the photon file (level 0) or previous layer
-    uint64_t contentHash = 0; // this file's own hash (filled by the writer)
-    Vec3d origin;             // world position of the internal origin
+    uint64_t parentHash = 0;   // content hash of the photon file (level 0) or previous layer
+    uint64_t contentHash = 0;  // this file's own hash (filled by the writer)
+    Vec3d origin;              // world position of the internal origin
     float sceneDiagonal = 0;
     // Parameters used.
-    float radius0 = 0;     // r_0
-    float factor = 2;      // r_k = r_0 * factor^k
-    float spacing = 0.25f; // site spacing as a fraction of r_k
+    float radius0 = 0;      // r_0
+    float factor = 2;       // r_k = r_0 * factor^k
+    float spacing = 0.25f;  // site spacing as a fraction of r_k
     float normalThreshold = 0.9f;
     uint64_t emittedPhotons = 0;  // N of the photon file at the root of the chain
 };
@@ -64,7 +64,7 @@ inline uint64_t MortonCode3(uint32_t x, uint32_t y, uint32_t z);
 // Verify() checks their checksum too (mg-info --verify). Queries are const, thread-safe and
 // allocation-free.
 class IrradianceLayer {
-  public:
+   public:
     explicit IrradianceLayer(const std::string &path);
     ~IrradianceLayer();
 
@@ -90,7 +90,7 @@ class IrradianceLayer {
     template <typename Pred>
     int64_t Nearest(const Vec3 &p, float maxRadius, Pred pred) const;
 
-  private:
+   private:
     struct Cell {
         uint64_t key;    // Morton code of the cell + 1 (0 = empty slot)
         uint32_t begin;  // first estimate
@@ -307,7 +307,8 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
                 const int64_t step = face ? 1 : 2 * k;
                 for (int64_t x = face ? lo[0] : cc[0] - k; x <= hi[0]; x += step) {
                     if (x < lo[0] || BoxDist2(box.g, x, y, z) > rg2) continue;
-                    if (const Cell *c = FindCell(MortonCode3(uint32_t(x), uint32_t(y), uint32_t(z))))
+                    if (const Cell *c =
+                            FindCell(MortonCode3(uint32_t(x), uint32_t(y), uint32_t(z))))
                         scan(*c);
                 }
             }

@@ -1,3 +1,5 @@
+#include "formats/layer/layer_file.h"
+
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -12,7 +14,6 @@
 
 #include "formats/common/crc32c.h"
 #include "formats/common/format_error.h"
-#include "formats/layer/layer_file.h"
 
 namespace mg {
 namespace {
@@ -46,7 +47,9 @@ void Put(std::vector<unsigned char> &b, size_t at, T v) {
 constexpr size_t kHeaderCrcAt = 204, kTableAt = 208, kTableCrcAt = 280, kEstimatesAt = 320;
 size_t CellsAt(const std::vector<unsigned char> &b) { return Get<uint64_t>(b, kTableAt + 48); }
 size_t CellBytes(const std::vector<unsigned char> &b) { return Get<uint64_t>(b, kTableAt + 56); }
-void FixHeaderCrc(std::vector<unsigned char> &b) { Put(b, kHeaderCrcAt, Crc32c(b.data(), kHeaderCrcAt)); }
+void FixHeaderCrc(std::vector<unsigned char> &b) {
+    Put(b, kHeaderCrcAt, Crc32c(b.data(), kHeaderCrcAt));
+}
 void FixCellCrc(std::vector<unsigned char> &b) {
     Put(b, kTableAt + 64, Crc32c(b.data() + CellsAt(b), CellBytes(b)));
     Put(b, kTableCrcAt, Crc32c(b.data() + kTableAt, kTableCrcAt - kTableAt));
@@ -129,7 +132,8 @@ int64_t BruteNearest(const IrradianceLayer &l, Vec3 p, float maxR, Pred pred) {
     for (uint64_t i = 0; i < l.size(); ++i) {
         float dx = l[i].position[0] - p.x, dy = l[i].position[1] - p.y, dz = l[i].position[2] - p.z;
         float d2 = dx * dx + dy * dy + dz * dz;
-        if ((d2 < bestD2 || (d2 == bestD2 && best < 0)) && pred(l[i])) best = int64_t(i), bestD2 = d2;
+        if ((d2 < bestD2 || (d2 == bestD2 && best < 0)) && pred(l[i]))
+            best = int64_t(i), bestD2 = d2;
     }
     return best;
 }
@@ -264,7 +268,8 @@ void CheckQueries(const IrradianceLayer &l, uint64_t seed, int queries) {
             ASSERT_EQ(GridWithin(l, p, radius), BruteWithin(l, p, radius))
                 << "p=(" << p.x << "," << p.y << "," << p.z << ") radius=" << radius;
             ASSERT_EQ(l.Nearest(p, radius, always), BruteNearest(l, p, radius, always)) << radius;
-            ASSERT_EQ(l.Nearest(p, radius, facingUp), BruteNearest(l, p, radius, facingUp)) << radius;
+            ASSERT_EQ(l.Nearest(p, radius, facingUp), BruteNearest(l, p, radius, facingUp))
+                << radius;
         }
         ASSERT_EQ(l.Nearest(p, INFINITY, always), BruteNearest(l, p, INFINITY, always));
         ASSERT_EQ(l.Nearest(p, INFINITY, facingUp), BruteNearest(l, p, INFINITY, facingUp));
@@ -282,7 +287,8 @@ TEST(LayerQuery, MatchesBruteForceOnRandomData) {
 
 TEST(LayerQuery, SingleEstimateAndEmptyLayers) {
     std::string one = TempPath("one.mglayer"), none = TempPath("none.mglayer");
-    WriteLayerFile(one, MakeHeader(0.1f), {MakeEstimate({0.5f, 0.25f, -4}, {0, 1, 0}, {1, 2, 3}, 0.1f)});
+    WriteLayerFile(one, MakeHeader(0.1f),
+                   {MakeEstimate({0.5f, 0.25f, -4}, {0, 1, 0}, {1, 2, 3}, 0.1f)});
     WriteLayerFile(none, MakeHeader(0.1f), {});
     IrradianceLayer l1(one), l0(none);
     l1.Verify();
@@ -326,7 +332,8 @@ TEST(LayerQuery, EstimatesExactlyOnCellBoundaries) {
 TEST(LayerQuery, NearestBreaksTiesByLowestIndex) {
     std::vector<LayerEstimate> in;
     for (int i = 0; i < 8; ++i)  // eight estimates at distance 1 from the origin
-        in.push_back(MakeEstimate({i & 1 ? 1.0f : -1.0f, 0, float(i)}, {0, 0, 1}, {1, 1, float(i)}, 0.2f));
+        in.push_back(
+            MakeEstimate({i & 1 ? 1.0f : -1.0f, 0, float(i)}, {0, 0, 1}, {1, 1, float(i)}, 0.2f));
     for (auto &e : in) e.position[2] = 0;
     std::string path = TempPath("ties.mglayer");
     WriteLayerFile(path, MakeHeader(0.2f), in);
@@ -353,9 +360,21 @@ std::string SmallLayer(const std::string &name, size_t n = 40) {
 TEST(LayerCorrupt, TruncationAtEverySectionBoundaryAndRandomOffsets) {
     std::string path = SmallLayer("trunc_src.mglayer");
     auto bytes = ReadAll(path);
-    std::vector<size_t> cuts = {0, 1, 8, 15, 16, 17, kHeaderCrcAt, kTableAt, kTableCrcAt, 288,
-                                kEstimatesAt, kEstimatesAt + 32, CellsAt(bytes),
-                                CellsAt(bytes) + CellBytes(bytes), bytes.size() - 1};
+    std::vector<size_t> cuts = {0,
+                                1,
+                                8,
+                                15,
+                                16,
+                                17,
+                                kHeaderCrcAt,
+                                kTableAt,
+                                kTableCrcAt,
+                                288,
+                                kEstimatesAt,
+                                kEstimatesAt + 32,
+                                CellsAt(bytes),
+                                CellsAt(bytes) + CellBytes(bytes),
+                                bytes.size() - 1};
     std::mt19937_64 rng(3);
     for (int i = 0; i < 60; ++i) cuts.push_back(rng() % bytes.size());
     std::string cut = TempPath("trunc.mglayer");
@@ -475,10 +494,12 @@ TEST(LayerCorrupt, CorruptCellTableCannotCauseOutOfBoundsReads) {
     refuse([&](auto &b) { Put<uint32_t>(b, at + 12, 1000u); }, "count past the end");
     refuse([&](auto &b) { Put<uint32_t>(b, at + 12, 0u); }, "empty cell");
     refuse([&](auto &b) { Put<uint64_t>(b, at, ~uint64_t(0)); }, "key outside the grid");
-    refuse([&](auto &b) {  // no empty slot left: a lookup would never terminate
-        for (size_t s = 0; s < slots; ++s)
-            if (Get<uint64_t>(b, cells + s * 16) == 0) Put<uint64_t>(b, cells + s * 16, 1 + s);
-    }, "full table");
+    refuse(
+        [&](auto &b) {  // no empty slot left: a lookup would never terminate
+            for (size_t s = 0; s < slots; ++s)
+                if (Get<uint64_t>(b, cells + s * 16) == 0) Put<uint64_t>(b, cells + s * 16, 1 + s);
+        },
+        "full table");
 
     // Ranges shuffled between cells (all in bounds, consistent CRCs): opens, Verify refuses,
     // and queries stay inside the estimates.
@@ -512,8 +533,8 @@ TEST(LayerCorrupt, CorruptCellTableCannotCauseOutOfBoundsReads) {
 std::vector<LayerEstimate> GoldenEstimates() {
     std::vector<LayerEstimate> v;
     for (int i = 0; i < 10; ++i)
-        v.push_back(MakeEstimate({0.125f * i, 0.5f, i % 2 ? 1.0f : 0.0f}, {0, 0, i % 2 ? -1.0f : 1.0f},
-                                 {float(i), 2.0f * i, 0.5f}, 0.25f));
+        v.push_back(MakeEstimate({0.125f * i, 0.5f, i % 2 ? 1.0f : 0.0f},
+                                 {0, 0, i % 2 ? -1.0f : 1.0f}, {float(i), 2.0f * i, 0.5f}, 0.25f));
     return v;
 }
 LayerHeader GoldenHeader() {

@@ -59,7 +59,7 @@ std::vector<LayerEstimate> WallEstimates(size_t n, float radius, uint64_t seed) 
 
 // Implicit kd-tree: the array itself, median-split on the widest axis; leaves of <= 8.
 class ImplicitKdTree {
-  public:
+   public:
     explicit ImplicitKdTree(std::vector<Vec3> pts) : p_(std::move(pts)), axis_(p_.size()) {
         Build(0, p_.size());
     }
@@ -84,7 +84,7 @@ class ImplicitKdTree {
         }
     }
 
-  private:
+   private:
     static constexpr size_t kLeaf = 8;
     template <typename F>
     void Test(const Vec3 &q, float r2, size_t i, F &f) const {
@@ -110,7 +110,7 @@ class ImplicitKdTree {
 
 // The obvious grid: std::unordered_map from a cell key to the indices in that cell.
 class HashMapGrid {
-  public:
+   public:
     HashMapGrid(const std::vector<Vec3> &pts, float cell) : p_(pts), inv_(1 / cell) {
         for (size_t i = 0; i < p_.size(); ++i) cells_[Key(Cell(p_[i]))].push_back(uint32_t(i));
     }
@@ -130,7 +130,7 @@ class HashMapGrid {
                 }
     }
 
-  private:
+   private:
     struct C3 {
         int64_t c[3];
         int64_t operator[](int a) const { return c[a]; }
@@ -160,15 +160,16 @@ struct Options {
 
 struct Row {
     std::string name;
-    double ns[2];     // per query at radius r and 2r
-    double hits[2];   // per query
+    double ns[3];             // per query at radius r, 2r, 3r
+    double hits[3];           // per query
+    bool fixedRadius = true;  // hit counts must agree with every other fixed-radius row
 };
 
 // Runs `query(p, radius)` (which returns the hit count) over every point; median ns/query.
 Row Measure(const std::string &name, const Options &o, const std::vector<Vec3> &qs, float r,
             const std::function<size_t(const Vec3 &, float)> &query) {
-    Row row{name, {0, 0}, {0, 0}};
-    for (int k = 0; k < 2; ++k) {
+    Row row{name, {0, 0, 0}, {0, 0, 0}};
+    for (int k = 0; k < 3; ++k) {
         float radius = r * float(k + 1);
         std::vector<double> t;
         size_t hits = 0;
@@ -184,7 +185,8 @@ Row Measure(const std::string &name, const Options &o, const std::vector<Vec3> &
     return row;
 }
 
-void RunLayer(const Options &o, const char *label, size_t n, uint64_t seed) {
+// Returns false when the methods disagree on the hits.
+bool RunLayer(const Options &o, const char *label, size_t n, uint64_t seed) {
     // Spacing for ~50 hits within r: pi r^2 * n / area = 50, area = 6.
     const float r = std::sqrt(50.0f * 6.0f / (float(n) * kPi));
     std::vector<LayerEstimate> est = WallEstimates(n, r, seed);
@@ -197,15 +199,18 @@ void RunLayer(const Options &o, const char *label, size_t n, uint64_t seed) {
                 double(r), o.queries, o.repeats);
 
     std::vector<Row> rows;
+    size_t refIndex = 0;  // the default layout
     std::vector<std::string> paths;
     struct Variant {
         float factor;
         double load;
     };
-    for (Variant v : {Variant{1, 0.5}, Variant{2, 0.5}, Variant{2, 0.25}, Variant{3, 0.5}}) {
+    for (Variant v : {Variant{1, 0.5}, Variant{2, 0.5}, Variant{1.5, 0.5}, Variant{2, 0.25},
+                      Variant{3, 0.5}, Variant{4, 0.5}}) {
         char name[64], file[64];
-        std::snprintf(name, sizeof name, "layer file, cell %.0fr, load %.2f", double(v.factor), v.load);
-        std::snprintf(file, sizeof file, "/mg-bench-%d-%s-%.0f-%.2f.mglayer", int(getpid()), label,
+        std::snprintf(name, sizeof name, "layer file, cell %.1fr, load %.2f", double(v.factor),
+                      v.load);
+        std::snprintf(file, sizeof file, "/mg-bench-%d-%s-%.1f-%.2f.mglayer", int(getpid()), label,
                       double(v.factor), v.load);
         std::string path = o.dir + file;
         paths.push_back(path);
@@ -226,27 +231,33 @@ void RunLayer(const Options &o, const char *label, size_t n, uint64_t seed) {
         double verifyS = Seconds(v0, Clock::now());
         std::printf("  %-36s write %7.1f ms  open %7.1f us  verify %6.1f ms  cells %llu/%llu\n",
                     name, writeS * 1e3, Median(openT) * 1e6, verifyS * 1e3,
-                    (unsigned long long)layer.occupiedCells(), (unsigned long long)layer.cellSlots());
+                    (unsigned long long)layer.occupiedCells(),
+                    (unsigned long long)layer.cellSlots());
         rows.push_back(Measure(name, o, qs, r, [&](const Vec3 &q, float radius) {
             size_t h = 0;
             layer.ForEachWithin(q, radius, [&](const LayerEstimate &, uint64_t) { ++h; });
             return h;
         }));
         if (v.factor == kLayerCellSizeFactor && v.load == 0.5) {
-            Row nr = Measure("  Nearest (maxRadius = r, 2r)", o, qs, r, [&](const Vec3 &q, float radius) {
-                return size_t(layer.Nearest(q, radius, [](const LayerEstimate &) { return true; }) >= 0);
-            });
+            refIndex = rows.size() - 1;
+            Row nr = Measure(
+                "  Nearest (maxRadius = r, 2r, 3r)", o, qs, r, [&](const Vec3 &q, float radius) {
+                    return size_t(
+                        layer.Nearest(q, radius, [](const LayerEstimate &) { return true; }) >= 0);
+                });
+            nr.fixedRadius = false;
             rows.push_back(nr);
         }
     }
     auto b0 = Clock::now();
     ImplicitKdTree kd(pts);
     double kdBuild = Seconds(b0, Clock::now());
-    rows.push_back(Measure("implicit kd-tree (in memory)", o, qs, r, [&](const Vec3 &q, float radius) {
-        size_t h = 0;
-        kd.ForEachWithin(q, radius, [&](size_t) { ++h; });
-        return h;
-    }));
+    rows.push_back(
+        Measure("implicit kd-tree (in memory)", o, qs, r, [&](const Vec3 &q, float radius) {
+            size_t h = 0;
+            kd.ForEachWithin(q, radius, [&](size_t) { ++h; });
+            return h;
+        }));
     for (float factor : {1.0f, 2.0f}) {
         b0 = Clock::now();
         HashMapGrid grid(pts, factor * r);
@@ -263,12 +274,25 @@ void RunLayer(const Options &o, const char *label, size_t n, uint64_t seed) {
     std::printf("  %-36s build %7.1f ms\n", "implicit kd-tree", kdBuild * 1e3);
     for (const std::string &p : paths) std::remove(p.c_str());
 
-    const Row &ref = rows[1];  // the default layout
-    std::printf("\n  %-36s %10s %10s %8s %8s %9s %9s\n", "method", "ns/q (r)", "ns/q (2r)",
-                "hits r", "hits 2r", "vs dflt r", "vs dflt 2r");
+    const Row &ref = rows[refIndex];
+    std::printf("\n  %-36s %9s %9s %9s %7s %7s %7s %7s %7s %7s\n", "method", "ns/q r", "ns/q 2r",
+                "ns/q 3r", "hits r", "hits 2r", "hits 3r", "x r", "x 2r", "x 3r");
     for (const Row &row : rows)
-        std::printf("  %-36s %10.0f %10.0f %8.1f %8.1f %8.2fx %8.2fx\n", row.name.c_str(), row.ns[0],
-                    row.ns[1], row.hits[0], row.hits[1], row.ns[0] / ref.ns[0], row.ns[1] / ref.ns[1]);
+        std::printf("  %-36s %9.0f %9.0f %9.0f %7.1f %7.1f %7.1f %6.2fx %6.2fx %6.2fx\n",
+                    row.name.c_str(), row.ns[0], row.ns[1], row.ns[2], row.hits[0], row.hits[1],
+                    row.hits[2], row.ns[0] / ref.ns[0], row.ns[1] / ref.ns[1],
+                    row.ns[2] / ref.ns[2]);
+    std::printf("  (x = time relative to the default layout, cell %.1fr load 0.50)\n",
+                double(kLayerCellSizeFactor));
+    bool agree = true;
+    for (const Row &row : rows)
+        for (int k = 0; k < 3; ++k)
+            if (row.fixedRadius && row.hits[k] != ref.hits[k]) {
+                std::fprintf(stderr, "%s: %s finds %.3f hits/query, the layer file %.3f\n", label,
+                             row.name.c_str(), row.hits[k], ref.hits[k]);
+                agree = false;
+            }
+    return agree;
 }
 
 int Main(int argc, char **argv) {
@@ -281,21 +305,27 @@ int Main(int argc, char **argv) {
             if (i + 1 >= argc) throw std::runtime_error("missing value for " + a);
             return argv[++i];
         };
-        if (a == "--estimates") o.estimates = std::stoull(next());
-        else if (a == "--queries") o.queries = std::stoull(next());
-        else if (a == "--repeats") o.repeats = std::max(1, std::stoi(next()));
-        else if (a == "--dir") o.dir = next();
-        else if (a == "--quick") o.estimates = 20000, o.queries = 20000, o.repeats = 1;
+        if (a == "--estimates")
+            o.estimates = std::stoull(next());
+        else if (a == "--queries")
+            o.queries = std::stoull(next());
+        else if (a == "--repeats")
+            o.repeats = std::max(1, std::stoi(next()));
+        else if (a == "--dir")
+            o.dir = next();
+        else if (a == "--quick")
+            o.estimates = 20000, o.queries = 20000, o.repeats = 1;
         else if (a == "--help") {
-            std::printf("usage: mg-layer-query-bench [--estimates N] [--queries Q] [--repeats K] "
-                        "[--dir D] [--quick]\n");
+            std::printf(
+                "usage: mg-layer-query-bench [--estimates N] [--queries Q] [--repeats K] "
+                "[--dir D] [--quick]\n");
             return 0;
         } else
             throw std::runtime_error("unknown option " + a);
     }
-    RunLayer(o, "fine", o.estimates, 1);
-    RunLayer(o, "coarse", std::max<size_t>(1, o.estimates / 100), 2);
-    return 0;
+    bool ok = RunLayer(o, "fine", o.estimates, 1);
+    ok = RunLayer(o, "coarse", std::max<size_t>(1, o.estimates / 100), 2) && ok;
+    return ok ? 0 : 1;
 }
 
 }  // namespace
