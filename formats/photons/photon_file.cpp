@@ -37,12 +37,11 @@ float PowerOfTwoF(int e) {
 
 }  // namespace
 
-uint32_t EncodeRgb9e5(const Rgb &c, int exponent) {
+uint32_t EncodeRgb9e5(const Rgb &c, float scale) {
     constexpr int kBias = 15, kMantissaBits = 9;
-    const double scale = std::ldexp(1.0, -exponent);
     double v[3];
     for (int i = 0; i < 3; ++i) {
-        double x = double(c[i]) * scale;
+        double x = double(c[i]) / double(scale);
         v[i] = x > 0 ? std::min(x, pl::kRgb9e5Max) : 0.0;  // also maps NaN to 0
     }
     double maxc = std::max(v[0], std::max(v[1], v[2]));
@@ -62,14 +61,16 @@ uint32_t EncodeRgb9e5(const Rgb &c, int exponent) {
     return m[0] | m[1] << 9 | m[2] << 18 | uint32_t(shared) << 27;
 }
 
-Rgb DecodeRgb9e5(uint32_t v, int exponent) {
-    // exponent in [-100, 100] keeps the shift in [-124, 107]: exact, normal floats.
-    const float scale = PowerOfTwoF(int(v >> 27) - 24 + std::clamp(exponent, -100, 100));
-    return {float(v & 511) * scale, float((v >> 9) & 511) * scale, float((v >> 18) & 511) * scale};
+Rgb DecodeRgb9e5(uint32_t v, float scale) {
+    // Mantissa x 2^(e - 24) is exact; the one rounding is the product with scale, the same in
+    // every writer and reader (the trailer's power sum relies on it).
+    const float unit = PowerOfTwoF(int(v >> 27) - 24);
+    return {float(v & 511) * unit * scale, float((v >> 9) & 511) * unit * scale,
+            float((v >> 18) & 511) * unit * scale};
 }
 
-uint32_t EncodeRgb9e5(const Rgb &c) { return EncodeRgb9e5(c, 0); }
-Rgb DecodeRgb9e5(uint32_t v) { return DecodeRgb9e5(v, 0); }
+uint32_t EncodeRgb9e5(const Rgb &c) { return EncodeRgb9e5(c, 1.0f); }
+Rgb DecodeRgb9e5(uint32_t v) { return DecodeRgb9e5(v, 1.0f); }
 
 // PhotonWriter
 
@@ -96,11 +97,11 @@ struct PhotonWriter::Impl {
 
 PhotonWriter::PhotonWriter(const std::string &path, const PhotonHeader &header) {
     PhotonHeader h = header;
-    h.powerExponent = pl::ChoosePowerExponent(h);
+    h.powerScale = pl::ChoosePowerScale(h);
     pl::CheckHeaderFields(h, path);  // before creating anything
     impl_ = std::make_unique<Impl>(path);
     impl_->header = h;
-    impl_->maxPower = pl::kRgb9e5Max * std::ldexp(1.0, h.powerExponent);
+    impl_->maxPower = pl::kRgb9e5Max * double(h.powerScale);
 
     unsigned char pre[pl::kFirstChunkOffsetV1];
     std::memcpy(pre + pl::kMagicOffset, kPhotonMagic, 8);
@@ -132,7 +133,7 @@ void PhotonWriter::Impl::EncodeRecord(const Photon &p, uint64_t index, uint64_t 
         if (p.power[c] > maxPower)
             Fail(offset + 20, which() + "power " + std::to_string(p.power[c]) +
                                   " W exceeds the encodable " + std::to_string(maxPower) +
-                                  " W (at least 127x totalPower/emittedCount)");
+                                  " W (255.5x the nominal totalPower / emittedCount)");
     }
     std::memcpy(r, &p.position.x, 4);
     std::memcpy(r + 4, &p.position.y, 4);
@@ -142,10 +143,10 @@ void PhotonWriter::Impl::EncodeRecord(const Photon &p, uint64_t index, uint64_t 
     std::memcpy(r + 12, oct, 4);
     EncodeOct16(p.direction, oct);
     std::memcpy(r + 16, oct, 4);
-    uint32_t power = EncodeRgb9e5(p.power, header.powerExponent);
+    uint32_t power = EncodeRgb9e5(p.power, header.powerScale);
     std::memcpy(r + 20, &power, 4);
     // The trailer's sum is over decoded values, so a reader can recompute it exactly.
-    Rgb decoded = DecodeRgb9e5(power, header.powerExponent);
+    Rgb decoded = DecodeRgb9e5(power, header.powerScale);
     for (int c = 0; c < 3; ++c) totals.storedPower[c] += double(decoded[c]);
 }
 

@@ -36,9 +36,10 @@ struct PhotonHeader {
     uint64_t seed = 0;
     uint32_t maxBounces = 0;    // 0 = unlimited (Russian roulette only)
     uint32_t chunkPhotons = 0;  // emitted paths per chunk (0: the first chunk covers them all)
-    // Set by the writer (the value passed in is ignored): stored power = RGB9E5 value
-    // x 2^powerExponent, chosen so that totalPower / emittedCount sits mid-range (README.md).
-    int32_t powerExponent = 0;
+    // Set by the writer (the value passed in is ignored): stored power = RGB9E5 value x
+    // powerScale, with powerScale = (max(totalPower) / emittedCount) / 256, so that a photon
+    // carrying exactly the nominal power is stored exactly (README.md, "Power range").
+    float powerScale = 1;
 };
 
 // Known only at the end; the trailer.
@@ -72,7 +73,7 @@ class PhotonWriter {
     // Writes the trailer and renames into place. Returns the trailer. Throws FormatError when
     // the chunks do not cover exactly header.emittedCount paths.
     PhotonTrailer Close();
-    // The header as written (powerExponent filled in).
+    // The header as written (powerScale filled in).
     const PhotonHeader &header() const;
 
   private:
@@ -123,8 +124,8 @@ PhotonTrailer PeekPhotonTrailer(const std::string &path, PhotonHeader *header = 
 // Negative and NaN channels encode as 0, values beyond 65408 as 65408.
 uint32_t EncodeRgb9e5(const Rgb &c);
 Rgb DecodeRgb9e5(uint32_t v);
-// The same for c x 2^-exponent (PhotonHeader::powerExponent): decode returns value x 2^exponent.
-uint32_t EncodeRgb9e5(const Rgb &c, int exponent);
-Rgb DecodeRgb9e5(uint32_t v, int exponent);
+// The same for c / scale (PhotonHeader::powerScale): decode returns the value x scale.
+uint32_t EncodeRgb9e5(const Rgb &c, float scale);
+Rgb DecodeRgb9e5(uint32_t v, float scale);
 
 }  // namespace mg

@@ -52,13 +52,30 @@ TEST(Rgb9e5, RelativeErrorAtMostTwoToMinusNineOfLargestChannel) {
     EXPECT_GT(worst, std::ldexp(1.0, -11));  // the bound is tight, not vacuous
 }
 
-TEST(Rgb9e5, ExponentMovesTheRange) {
-    // A photon of a 1 W light among 10^8: 1e-8 W, below the unshifted format's precision.
+TEST(Rgb9e5, ScaleMovesTheRange) {
+    // A photon of a 1 W light among 10^8: 1e-8 W, below the unscaled format's precision.
     const Rgb tiny(1e-8f, 0.5e-8f, 0.25e-9f);
-    Rgb unshifted = DecodeRgb9e5(EncodeRgb9e5(tiny));
-    EXPECT_GT(std::fabs(unshifted.x - tiny.x), 0.01 * tiny.x);
-    Rgb shifted = DecodeRgb9e5(EncodeRgb9e5(tiny, -35), -35);
-    for (int k = 0; k < 3; ++k) EXPECT_LE(std::fabs(shifted[k] - tiny[k]), tiny.x / 512);
+    Rgb unscaled = DecodeRgb9e5(EncodeRgb9e5(tiny));
+    EXPECT_GT(std::fabs(unscaled.x - tiny.x), 0.01 * tiny.x);
+    const float scale = 1e-8f / 256;
+    Rgb scaled = DecodeRgb9e5(EncodeRgb9e5(tiny, scale), scale);
+    EXPECT_EQ(scaled.x, tiny.x);  // the nominal power itself is exact
+    for (int k = 0; k < 3; ++k) EXPECT_LE(std::fabs(scaled[k] - tiny[k]), tiny.x / 512);
+}
+
+TEST(PhotonFile, NominalPhotonPowerIsStoredExactly) {
+    // First hits carry exactly totalPower / N: a rounding error there would bias the total.
+    const std::string path = TempPath("nominal.mgph");
+    PhotonHeader h = TestHeader(2000000, 0);
+    h.totalPower = Rgb(0.514393628f, 0.514393628f, 0.3f);
+    std::vector<Photon> photons = RandomPhotons(3, h, 1);
+    for (auto &p : photons) p.power = h.totalPower / float(h.emittedCount);
+    WritePhotonFile(path, h, {photons});
+    for (const Photon &p : ReadAllPhotons(path)) {
+        EXPECT_EQ(p.power.x, photons[0].power.x);
+        EXPECT_EQ(p.power.y, photons[0].power.y);
+        EXPECT_NEAR(p.power.z, photons[0].power.z, photons[0].power.x / 512);
+    }
 }
 
 TEST(Oct16, StoredVectorsWithinStatedAngle) {
@@ -96,7 +113,7 @@ TEST(PhotonFile, RoundTripPreservesValuesWithinStatedPrecision) {
     EXPECT_EQ(r.seed, h.seed);
     EXPECT_EQ(r.maxBounces, h.maxBounces);
     EXPECT_EQ(r.chunkPhotons, h.chunkPhotons);
-    EXPECT_EQ(r.powerExponent, -14);  // nominal 30 W / 1000 = 0.03 in [2^-6, 2^-5): -5 - 9
+    EXPECT_EQ(r.powerScale, 0.03f / 256);  // nominal 30 W / 1000 photons, over 256
 
     std::vector<Photon> got;
     double sum[3] = {0, 0, 0};
@@ -169,7 +186,7 @@ TEST(PhotonWriter, RejectsBadPhotonsAndLeavesNoFile) {
         {"NaN power", [](Photon &p) { p.power.y = NAN; }},
         {"negative power", [](Photon &p) { p.power.z = -1e-6f; }},
         {"infinite power", [](Photon &p) { p.power.x = INFINITY; }},
-        {"power beyond range", [&](Photon &p) { p.power.x = nominal * 200; }},
+        {"power beyond range", [&](Photon &p) { p.power.x = nominal * 300; }},
         {"NaN position", [](Photon &p) { p.position.x = NAN; }},
         {"infinite normal", [](Photon &p) { p.normal.z = -INFINITY; }},
         {"NaN direction", [](Photon &p) { p.direction.y = NAN; }},

@@ -16,7 +16,7 @@ namespace {
 using namespace testing_util;
 
 const std::string kGoldenPath = std::string(MG_SOURCE_DIR) + "/tests/golden/photons/v1-small.mgph";
-constexpr uint64_t kGoldenContentHash = 0xc6c7f6e2ea6b5c53ull;             // of its first 440 bytes
+constexpr uint64_t kGoldenContentHash = 0x21b9aa76b026bce3ull;             // of its first 440 bytes
 constexpr size_t kGoldenBytes = 120 + (40 + 6 * 24) + (40 + 4 * 24) + 80;  // 520
 
 PhotonHeader GoldenHeader() {
@@ -67,7 +67,7 @@ TEST(PhotonGolden, ReadsCommittedV1FileWithKnownValues) {
     EXPECT_EQ(h.seed, 42u);
     EXPECT_EQ(h.maxBounces, 8u);
     EXPECT_EQ(h.chunkPhotons, 6u);
-    EXPECT_EQ(h.powerExponent, -8);  // nominal 1 W
+    EXPECT_EQ(h.powerScale, 1.0f / 256);  // nominal 1 W
 
     std::vector<Photon> chunk;
     int i = 0;

@@ -59,7 +59,7 @@ void SerializeHeaderBody(const PhotonHeader &h, unsigned char *out) {
     PutVec3(out, kBoundsUpperField, h.sceneBounds.upper);
     Put(out, kMaxBouncesField, h.maxBounces);
     Put(out, kChunkPhotonsField, h.chunkPhotons);
-    Put(out, kPowerExponentField, h.powerExponent);
+    Put(out, kPowerScaleField, h.powerScale);
 }
 
 PhotonHeader ParseHeaderBody(const unsigned char *in) {
@@ -74,7 +74,7 @@ PhotonHeader ParseHeaderBody(const unsigned char *in) {
     h.sceneBounds.upper = GetVec3(in, kBoundsUpperField);
     h.maxBounces = Get<uint32_t>(in, kMaxBouncesField);
     h.chunkPhotons = Get<uint32_t>(in, kChunkPhotonsField);
-    h.powerExponent = Get<int32_t>(in, kPowerExponentField);
+    h.powerScale = Get<float>(in, kPowerScaleField);
     return h;
 }
 
@@ -101,21 +101,18 @@ void CheckHeaderFields(const PhotonHeader &h, const std::string &path) {
                        " are neither empty nor finite with lower <= upper");
     if (!IsFinite(h.origin))
         FieldError(path, kOriginField, "origin " + Vec3Text(h.origin) + " is not finite");
-    if (h.powerExponent < kMinPowerExponent || h.powerExponent > kMaxPowerExponent)
-        FieldError(path, kPowerExponentField,
-                   "power exponent " + std::to_string(h.powerExponent) + " is outside [" +
-                       std::to_string(kMinPowerExponent) + ", " +
-                       std::to_string(kMaxPowerExponent) + "]");
+    if (!(h.powerScale >= kMinPowerScale && h.powerScale <= kMaxPowerScale))
+        FieldError(path, kPowerScaleField,
+                   "power scale " + std::to_string(h.powerScale) + " is outside [2^-100, 2^100]");
 }
 
-int ChoosePowerExponent(const PhotonHeader &h) {
-    if (h.emittedCount == 0) return 0;
-    double nominal = double(MaxComponent(h.totalPower)) / double(h.emittedCount);
-    if (!(nominal > 0) || !std::isfinite(nominal)) return 0;
-    int e;
-    std::frexp(nominal, &e);  // nominal in [2^(e-1), 2^e)
-    int exponent = e - 9;     // nominal * 2^-exponent in [2^8, 2^9)
-    return std::clamp(exponent, kMinPowerExponent, kMaxPowerExponent);
+float ChoosePowerScale(const PhotonHeader &h) {
+    if (h.emittedCount == 0) return 1;
+    // The nominal power in float, as an emitter computes it; /256 is exact (a power of two).
+    float nominal = float(double(MaxComponent(h.totalPower)) / double(h.emittedCount));
+    float scale = std::ldexp(nominal, -8);
+    if (!(scale > 0) || !std::isfinite(scale)) return 1;
+    return std::clamp(scale, kMinPowerScale, kMaxPowerScale);
 }
 
 void SerializeTrailer(const TrailerFields &t, unsigned char out[kTrailerBytesV1]) {

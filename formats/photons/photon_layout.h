@@ -32,7 +32,7 @@ constexpr size_t kBoundsLowerField = 60;  // f32 x3
 constexpr size_t kBoundsUpperField = 72;  // f32 x3
 constexpr size_t kMaxBouncesField = 84;
 constexpr size_t kChunkPhotonsField = 88;
-constexpr size_t kPowerExponentField = 92;  // i32
+constexpr size_t kPowerScaleField = 92;  // f32
 
 // Flags: the low 16 bits are required (a reader refuses bits it does not know), the high 16
 // are optional (a reader may ignore them). Version 1.0 defines none of either.
@@ -66,9 +66,9 @@ constexpr size_t kTrailerFileSizeField = 64;
 // The last 8 bytes of every trailer, whatever its length: u32 length copy, u32 CRC32C.
 constexpr size_t kTrailerTailBytes = 8;
 
-// Power encoding: the exponent bounds keep every decoded value a normal float.
-constexpr int kMinPowerExponent = -100;
-constexpr int kMaxPowerExponent = 100;
+// Power encoding: these scale bounds keep every decoded value a finite float.
+constexpr float kMinPowerScale = 0x1p-100f;
+constexpr float kMaxPowerScale = 0x1p100f;
 constexpr double kRgb9e5Max = 511.0 / 512.0 * 65536.0;  // 65408
 
 // The header body as written by this version (kHeaderBodyBytesV1 bytes).
@@ -78,9 +78,9 @@ PhotonHeader ParseHeaderBody(const unsigned char *body);
 // Throws FormatError(path, offset of the offending field, ...) for values no reader accepts.
 void CheckHeaderFields(const PhotonHeader &h, const std::string &path);
 
-// Chooses the power exponent: the nominal photon power max(totalPower) / emittedCount lands in
-// [2^8, 2^9) of the RGB9E5 range, leaving 128x headroom above it and 2^25 below.
-int ChoosePowerExponent(const PhotonHeader &h);
+// Chooses the power scale: the nominal photon power p = max(totalPower) / emittedCount encodes
+// as exactly 256 (so it decodes exactly), leaving 255x headroom above it and 2^24 below.
+float ChoosePowerScale(const PhotonHeader &h);
 
 // The trailer's fields as stored (the double power sum is kept exactly for comparison).
 struct TrailerFields {

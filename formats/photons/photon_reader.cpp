@@ -214,7 +214,7 @@ void PhotonReader::Impl::ReadChunk(uint64_t at, std::vector<Photon> *out) {
                             ", computed " + pl::HexU32(crc) + ")");
 
     out->resize(count);
-    const int exponent = header.powerExponent;
+    const float scale = header.powerScale;
     for (uint32_t i = 0; i < count; ++i) {
         const unsigned char *rec = buffer.data() + size_t(i) * pl::kRecordBytes;
         Photon &p = (*out)[i];
@@ -227,7 +227,7 @@ void PhotonReader::Impl::ReadChunk(uint64_t at, std::vector<Photon> *out) {
         p.normal = DecodeOct16(oct);
         std::memcpy(oct, rec + 16, 4);
         p.direction = DecodeOct16(oct);
-        p.power = DecodeRgb9e5(Get<uint32_t>(rec, 20), exponent);
+        p.power = DecodeRgb9e5(Get<uint32_t>(rec, 20), scale);
         for (int c = 0; c < 3; ++c) totals.storedPower[c] += double(p.power[c]);
     }
     info = {totals.chunkCount, at, firstPath, pathCount, count};

@@ -102,7 +102,7 @@ void DescribePhotons(const std::string &path, bool verify, FileInfo *info) {
     f.U64("seed", "seed", h.seed);
     f.U64("max bounces", "max_bounces", h.maxBounces);
     f.U64("chunk paths", "chunk_photons", h.chunkPhotons);
-    f.Number("power exponent", "power_exponent", h.powerExponent);
+    f.Number("power scale", "power_scale", h.powerScale);
     f.U64("stored photons", "stored_count", t.storedCount);
     f.U64("chunks", "chunk_count", t.chunkCount);
     f.Vector("stored power", "stored_power", List(t.storedPower), " W");

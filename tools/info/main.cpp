@@ -3,7 +3,7 @@
 // Reads   FILE... : photon files (.mgph, magic "MGPHOT\r\n") and layer files (.mglayer, magic
 //         "MGLAYER\n"), told apart by their magic; "-" reads a photon file from stdin.
 //         Photon files: version, flags, scene hash, emitted paths, total power, bounds,
-//         origin, seed, max bounces, chunk paths, power exponent, and from the trailer: stored
+//         origin, seed, max bounces, chunk paths, power scale, and from the trailer: stored
 //         photons, chunks, stored power, content hash, file size. A regular file's trailer is
 //         read by seeking to the end (its CRC and size are checked, not the chunks); a pipe is
 //         read through. Layer files: every LayerHeader field.
