@@ -1,0 +1,119 @@
+#pragma once
+// mg-bench plumbing: a small JSON reader for the stages' --stats files, a stage runner that
+// spawns the executables beside mg-bench (stages/run/pipeline.h), text tables that also write
+// CSV, count lists ("1e5,1e6"), scratch directories and gnuplot.
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace mg::bench {
+
+// JSON ---------------------------------------------------------------------------------------
+
+struct JsonValue {
+    enum Kind { kNull, kBool, kNumber, kString, kArray, kObject } kind = kNull;
+    bool boolean = false;
+    double number = 0;
+    std::string string;
+    std::vector<JsonValue> array;
+    std::vector<std::pair<std::string, JsonValue>> object;
+
+    // The member at a dotted path ("times.emit_s"), or nullptr.
+    const JsonValue *Find(const std::string &dottedPath) const;
+    // The number at a dotted path; NaN for null (the stages write non-finite numbers as null).
+    // Throws std::runtime_error when the path is missing or not a number.
+    double Number(const std::string &dottedPath) const;
+    std::string String(const std::string &dottedPath) const;
+};
+
+// Throws std::runtime_error with the byte offset on malformed text.
+JsonValue ParseJson(const std::string &text);
+JsonValue ReadJsonFile(const std::string &path);
+
+// Stages -------------------------------------------------------------------------------------
+
+struct StageRun {
+    double wallSeconds = 0;  // the whole process, start to exit
+    JsonValue stats;         // its --stats file
+};
+
+class StageRunner {
+   public:
+    // binDir holds mg-emit, mg-layer, mg-render; threads 0 = all cores.
+    StageRunner(std::string binDir, int threads, bool verbose);
+    // Runs binDir/stage with args plus --threads, --quiet and --stats statsPath.
+    StageRun Run(const std::string &stage, std::vector<std::string> args,
+                 const std::string &statsPath) const;
+    const std::string &binDir() const { return binDir_; }
+    int threads() const { return threads_; }
+
+   private:
+    std::string binDir_;
+    int threads_;
+    bool verbose_;
+};
+
+// mg-emit SCENE -o photonFile --photons N --seed S.
+StageRun EmitPhotonFile(const StageRunner &runner, const std::string &scene, uint64_t photons,
+                        const std::string &photonFile, uint64_t seed = 1);
+
+// The layer chain as mg-run builds it: level 0 from the photons, then each level from the
+// previous one until its radius exceeds the scene diagonal (or maxLevels).
+struct LayerChain {
+    std::vector<std::string> files;
+    std::vector<StageRun> runs;
+    double wallSeconds = 0;  // all mg-layer calls
+    uint64_t totalBytes = 0;
+};
+LayerChain BuildLayerChain(const StageRunner &runner, const std::string &photonFile,
+                           const std::string &dir, double radius0 = 0, int maxLevels = 16);
+
+// Tables -------------------------------------------------------------------------------------
+
+class Table {
+   public:
+    explicit Table(std::vector<std::string> columns) : columns_(std::move(columns)) {}
+    void AddRow(std::vector<std::string> cells);
+    std::string Format() const;  // aligned columns, right-justified numbers
+    void WriteCsv(const std::string &path) const;
+    size_t rows() const { return rows_.size(); }
+
+   private:
+    std::vector<std::string> columns_;
+    std::vector<std::vector<std::string>> rows_;
+};
+
+// printf-style number formatting ("%.3g" by default); NaN prints as "nan".
+std::string Fmt(double v, const char *format = "%.3g");
+std::string Mb(uint64_t bytes);  // "12.3"
+
+// Options and files --------------------------------------------------------------------------
+
+// "1e5,1e6,1e7" -> {100000, 1000000, 10000000}; throws UsageError.
+std::vector<uint64_t> ParseCounts(const std::string &text, const std::string &option);
+std::vector<double> ParseNumbers(const std::string &text, const std::string &option);
+// "1e6" -> "1e6", 500000 -> "5e5": short labels for file names and tables.
+std::string CountLabel(uint64_t n);
+
+void MakeDirs(const std::string &path);  // mkdir -p
+// A fresh directory under $TMPDIR (or /tmp); removed with RemoveTree.
+std::string MakeScratchDir(const std::string &prefix);
+void RemoveTree(const std::string &path);
+std::string ReadTextFile(const std::string &path);
+void WriteTextFile(const std::string &path, const std::string &text);  // atomically
+bool FileExists(const std::string &path);
+
+// The bundled default scene next to the build tree (as mg-run finds it).
+std::string DefaultScene(const std::string &binDir);
+
+// gnuplot ------------------------------------------------------------------------------------
+
+// "pngcairo" when this gnuplot has it, else "png"; empty when gnuplot is not installed.
+std::string GnuplotPngTerminal();
+// Writes the script beside the plot and runs gnuplot on it; false (with a note on stderr)
+// when gnuplot is missing or fails. The script should not set the terminal or output.
+bool RunGnuplot(const std::string &scriptPath, const std::string &pngPath,
+                const std::string &body, int width = 900, int height = 600);
+
+}  // namespace mg::bench

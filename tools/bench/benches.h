@@ -1,0 +1,11 @@
+#pragma once
+// The mg-bench subcommands. Each takes its own argv (argv[0] = the subcommand's name), prints
+// its tables to stdout and writes CSV (and plots) under --out.
+namespace mg::bench {
+
+int EmitBench(int argc, char **argv);    // photons/s and rays/s against raw Embree
+int LayersBench(int argc, char **argv);  // the layer chain: time, memory, sizes, queries
+int RenderBench(int argc, char **argv);  // gather modes against rays-only; the paper's table
+int SweepBench(int argc, char **argv);   // speed against error
+
+}  // namespace mg::bench

@@ -1,0 +1,68 @@
+// mg-bench: benchmarks of the pipeline. Each subcommand runs the stage executables beside it
+// (build/bin) as separate processes and reads their --stats JSON, or calls the libraries
+// directly, and prints ratios measured side by side in one run (never wall-clock pass/fail).
+//
+// Reads:  a scene (default: the bundled scenes/room-spot.gltf)
+// Writes: CSV tables (and PNG plots for sweep) under --out DIR (default mg-bench-out);
+//         intermediate photon and layer files in a scratch directory under $TMPDIR, removed
+// Subcommands and their options (defaults):
+//   emit    [--scene S] [--counts 1e5,1e6,1e7] [--threads T] [--out DIR]
+//           photons/s, rays/s, raw RayTracer rays/s on the same scene, ratio, peak RSS
+//   layers  [--counts 1e6,1e7] [--queries 200000] [--repeats 3]
+//           each mg-layer call: time, peak RSS, estimates, sizes; query rate per layer
+//           against an in-memory kd-tree and unordered_map grid
+//   render  [--photons 1e6] [--fg-samples 200] [--height 128] [--paper-photons 5e5,1e6]
+//           [--paper-samples 200,800,1800] [--paper-height 64] [--rss-photons 1e5,1e6,1e7]
+//           [--skip modes,paper,rss]: modes against rays-only; photons vs footprint total
+//           time; footprint peak RSS against the photon count
+//   sweep   [--quick] [--photons 2e5,1e6] [--radii 0.03,0.06] [--samples 50,...,1800]
+//           [--modes ...] [--formulas solid-angle,paper] [--height 48] [--ref-samples 8192]
+//           [--ref-cache DIR] [--seed 1]: speed against error, plots, equal-time and
+//           equal-error ratios
+//   Every subcommand: --threads T (default all cores), --out DIR, --verbose, --help.
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "stages/core/cli.h"
+#include "tools/bench/benches.h"
+
+namespace {
+
+const char kHelp[] =
+    "usage: mg-bench SUBCOMMAND [options]   (mg-bench SUBCOMMAND --help for its options)\n"
+    "  emit     photons/s and rays/s of mg-emit against raw Embree on the same scene\n"
+    "           [--scene S] [--counts 1e5,1e6,1e7] [--threads T] [--out DIR]\n"
+    "  layers   the mg-layer chain: time, peak RSS, sizes, query rate vs in-memory indexes\n"
+    "           [--counts 1e6,1e7] [--queries 200000] [--repeats 3]\n"
+    "  render   gather modes against rays-only; photons vs footprint total time (the paper's\n"
+    "           table); footprint peak RSS against the photon count\n"
+    "           [--photons 1e6] [--fg-samples 200] [--height 128] [--paper-photons 5e5,1e6]\n"
+    "           [--paper-samples 200,800,1800] [--paper-height 64] [--rss-photons 1e5,1e6,1e7]\n"
+    "  sweep    speed against error against a cached path-traced reference; CSV, plots,\n"
+    "           equal-time / equal-error ratios [--quick] [--photons ...] [--radii ...]\n"
+    "           [--samples ...] [--height 48] [--ref-samples 8192]\n"
+    "  every subcommand: --threads T (default all cores), --out DIR (default mg-bench-out),\n"
+    "  --verbose (echo stage commands)\n"
+    "Timings are from one run on whatever else the machine is doing: compare the ratios.\n";
+
+}  // namespace
+
+int main(int argc, char **argv) {
+    return mg::RunMain("mg-bench", [&] {
+        if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+            std::fputs(kHelp, argc < 2 ? stderr : stdout);
+            return argc < 2 ? 2 : 0;
+        }
+        if (!std::strcmp(argv[1], "--version")) {
+            std::printf("mg-bench (mipgather) 0.1.0\n");
+            return 0;
+        }
+        const std::string sub = argv[1];
+        if (sub == "emit") return mg::bench::EmitBench(argc - 1, argv + 1);
+        if (sub == "layers") return mg::bench::LayersBench(argc - 1, argv + 1);
+        if (sub == "render") return mg::bench::RenderBench(argc - 1, argv + 1);
+        if (sub == "sweep") return mg::bench::SweepBench(argc - 1, argv + 1);
+        throw mg::UsageError("unknown subcommand '" + sub + "' (see --help)");
+    });
+}
