@@ -1,5 +1,5 @@
 #pragma once
-// 64-bit content hashes (FNV-1a over 8-byte words, then a final mix) that tie files together:
+// 64-bit content hashes (FNV-1a-style xor-multiply over 8-byte words, then a splitmix64 mix) that tie files together:
 // a layer records the hash of its parent file and of the scene, so a mismatched chain is refused.
 #include <cstddef>
 #include <cstdint>
@@ -14,8 +14,14 @@ class ContentHasher {
     uint64_t Digest() const;
 
   private:
+    void Mix(uint64_t w) {
+        state_ = (state_ ^ w) * 0x100000001b3ull;
+        state_ = (state_ << 23) | (state_ >> 41);
+    }
     uint64_t state_ = 0xcbf29ce484222325ull;
     uint64_t length_ = 0;
+    uint64_t word_ = 0;  // bytes not yet forming a whole word
+    int pending_ = 0;
 };
 
 uint64_t HashBytes(const void *data, size_t size);

@@ -38,6 +38,22 @@ TEST(ContentHash, DiffersOnOneBit) {
     EXPECT_EQ(HashBytes(a.data(), a.size()), HashBytes(a.data(), a.size()));
 }
 
+TEST(ContentHash, SplitAnywhereHashesTheSame) {
+    std::string s(1001, 'a');
+    for (size_t i = 0; i < s.size(); ++i) s[i] = char(i * 7 + 3);
+    uint64_t whole = HashBytes(s.data(), s.size());
+    for (size_t cut : {size_t(0), size_t(1), size_t(7), size_t(8), size_t(13), size_t(1000)}) {
+        ContentHasher h;
+        h.Update(s.data(), cut);
+        h.Update(s.data() + cut, s.size() - cut);
+        EXPECT_EQ(h.Digest(), whole) << cut;
+    }
+    // Trailing bytes matter, and so does length (zero padding is not a no-op).
+    EXPECT_NE(HashBytes(s.data(), 1000), whole);
+    std::string z1(5, '\0'), z2(6, '\0');
+    EXPECT_NE(HashBytes(z1.data(), z1.size()), HashBytes(z2.data(), z2.size()));
+}
+
 TEST(AtomicOutputFile, NothingUnderFinalNameUntilCommit) {
     std::string path = ::testing::TempDir() + "/atomic_test.bin";
     std::remove(path.c_str());

@@ -16,7 +16,7 @@ namespace {
 using namespace testing_util;
 
 const std::string kGoldenPath = std::string(MG_SOURCE_DIR) + "/tests/golden/photons/v1-small.mgph";
-constexpr uint64_t kGoldenContentHash = 0x21b9aa76b026bce3ull;             // of its first 440 bytes
+constexpr uint64_t kGoldenContentHash = 0x467c072a8bbf1577ull;             // of its first 440 bytes
 constexpr size_t kGoldenBytes = 120 + (40 + 6 * 24) + (40 + 4 * 24) + 80;  // 520
 
 PhotonHeader GoldenHeader() {
