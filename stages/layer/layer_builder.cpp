@@ -8,33 +8,33 @@
 #include <cmath>
 
 #include "stages/core/stats.h"
+#include "stages/layer/layer0_common.h"
 #include "stages/layer/morton_point_grid.h"
 
 namespace mg {
 
-std::vector<uint32_t> PruneSites(
-    const std::vector<Vec3> &positions, const std::vector<Vec3> &normals, float spacing,
-    float normalThreshold,
-    const std::function<void(uint32_t, const std::function<void(uint32_t)> &)> &neighbours) {
-    // Sequential by nature: whether a candidate is a site depends on every earlier site.
-    std::vector<uint8_t> marked(positions.size(), 0);
-    std::vector<uint32_t> sites;
+namespace {
+
+// The pruning loop of ALGORITHM.md §2, shared by PruneSites and layer 0. Sequential by nature:
+// whether a candidate is a site depends on every earlier site.
+template <typename Neighbours>
+void PruneLoop(const std::vector<Vec3> &positions, const std::vector<Vec3> &normals, float spacing,
+               float normalThreshold, size_t begin, size_t end, std::vector<uint8_t> *marked,
+               std::vector<uint32_t> *sites, Neighbours &&neighbours) {
     const float s2 = spacing * spacing;
-    for (uint32_t i = 0; i < positions.size(); ++i) {
-        if (marked[i]) continue;
-        sites.push_back(i);
-        marked[i] = 1;
+    std::vector<uint8_t> &m = *marked;
+    for (size_t i = begin; i < end; ++i) {
+        if (m[i]) continue;
+        sites->push_back(uint32_t(i));
+        m[i] = 1;
         const Vec3 p = positions[i], n = normals[i];
-        neighbours(i, [&](uint32_t j) {
-            if (marked[j]) return;
+        neighbours(uint32_t(i), [&](uint32_t j) {
+            if (m[j]) return;
             if (LengthSquared(positions[j] - p) <= s2 && Dot(normals[j], n) >= normalThreshold)
-                marked[j] = 1;
+                m[j] = 1;
         });
     }
-    return sites;
 }
-
-namespace {
 
 // Smallest grid level whose cell is at least `r`, given a fine cell size.
 int LevelFor(float fineCell, float r) {
@@ -45,47 +45,80 @@ int LevelFor(float fineCell, float r) {
 
 }  // namespace
 
-std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, float radius0,
-                                       const LayerOptions &options, LayerBuildStats *stats,
-                                       const ProgressFn &progress) {
-    const float spacing = radius0 * (options.spacing >= 0 ? options.spacing : kDefaultSpacing0);
-    const float thr = options.normalThreshold;
-    double t0 = NowSeconds();
+std::vector<uint32_t> PruneSites(
+    const std::vector<Vec3> &positions, const std::vector<Vec3> &normals, float spacing,
+    float normalThreshold,
+    const std::function<void(uint32_t, const std::function<void(uint32_t)> &)> &neighbours) {
+    std::vector<uint8_t> marked(positions.size(), 0);
+    std::vector<uint32_t> sites;
+    PruneLoop(positions, normals, spacing, normalThreshold, 0, positions.size(), &marked, &sites,
+              [&](uint32_t i, const std::function<void(uint32_t)> &f) { neighbours(i, f); });
+    return sites;
+}
+
+namespace layer0 {
+
+Grid MakeGrid(const Bounds3 &bounds, float radius0, const LayerOptions &options) {
+    Grid g;
+    g.spacing = radius0 * (options.spacing >= 0 ? options.spacing : kDefaultSpacing0);
+    g.radius0 = radius0;
+    g.thr = options.normalThreshold;
+    g.origin = bounds.Empty() ? Vec3() : bounds.lower;
+    g.fine = std::max(g.spacing, radius0 * 1e-3f);
+    // Keep the grid within 2^21 cells per axis.
+    g.fine = std::max(g.fine, MaxComponent(bounds.Diagonal()) / float(1u << 20));
+    g.pruneLevel = LevelFor(g.fine, g.spacing);
+    g.gatherLevel = LevelFor(g.fine, radius0);
+    return g;
+}
+
+std::vector<uint32_t> SortPhotons(const std::vector<Photon> &in, const Grid &grid,
+                                  SortedPhotons *out) {
     // Spatially coherent, deterministic visiting order: Morton order of a fine grid, input
     // order within a cell.
-    std::vector<Vec3> positions(input.size());
-    Bounds3 bounds;
-    for (size_t i = 0; i < input.size(); ++i) {
-        positions[i] = input[i].position;
-        bounds.Extend(positions[i]);
-    }
-    MortonPointGrid grid;
-    float fine = std::max(spacing, radius0 * 1e-3f);
-    // Keep the grid within 2^21 cells per axis.
-    fine = std::max(fine, MaxComponent(bounds.Diagonal()) / float(1u << 20));
-    std::vector<uint32_t> order = grid.Build(positions, bounds, fine);
-    std::vector<Vec3> normals(input.size()), dirs(input.size());
-    std::vector<Rgb> power(input.size());
+    out->positions.resize(in.size());
+    for (size_t i = 0; i < in.size(); ++i) out->positions[i] = in[i].position;
+    std::vector<uint32_t> order = out->index.Build(out->positions, grid.origin, grid.fine);
+    out->normals.resize(in.size());
+    out->dirs.resize(in.size());
+    out->power.resize(in.size());
     for (size_t i = 0; i < order.size(); ++i) {
-        const Photon &p = input[order[i]];
-        positions[i] = p.position;
-        normals[i] = p.normal;
-        dirs[i] = p.direction;
-        power[i] = p.power;
+        const Photon &p = in[order[i]];
+        out->positions[i] = p.position;
+        out->normals[i] = p.normal;
+        out->dirs[i] = p.direction;
+        out->power[i] = p.power;
     }
-    const int pruneLevel = LevelFor(fine, spacing), gatherLevel = LevelFor(fine, radius0);
-    std::vector<uint32_t> sites = PruneSites(
-        positions, normals, spacing, thr, [&](uint32_t i, const std::function<void(uint32_t)> &f) {
-            grid.ForEachCandidate(positions[i], spacing, pruneLevel, f);
-        });
-    double t1 = NowSeconds();
+    return order;
+}
 
+void MarkAround(const SortedPhotons &set, const Grid &grid, uint32_t site,
+                std::vector<uint8_t> *marked) {
+    // A one-candidate PruneLoop on an already marked site: only its marking runs.
+    std::vector<uint32_t> ignored;
+    uint8_t wasMarked = (*marked)[site];
+    (*marked)[site] = 0;
+    VisitRange(set, grid, site, site + 1, marked, &ignored);
+    (*marked)[site] = std::max<uint8_t>(wasMarked, 1);
+}
+
+void VisitRange(const SortedPhotons &set, const Grid &grid, size_t begin, size_t end,
+                std::vector<uint8_t> *marked, std::vector<uint32_t> *sites) {
+    PruneLoop(set.positions, set.normals, grid.spacing, grid.thr, begin, end, marked, sites,
+              [&](uint32_t i, auto &&f) {
+                  set.index.ForEachCandidate(set.positions[i], grid.spacing, grid.pruneLevel, f);
+              });
+}
+
+uint64_t EstimateSites(const SortedPhotons &set, const Grid &grid,
+                       const std::vector<uint32_t> &sites, LayerEstimate *out,
+                       tbb::task_arena &arena, const ProgressFn &progress) {
     // Christensen's estimate at each site: photons within r_0, related normal, front side.
-    std::vector<LayerEstimate> out(sites.size());
     std::atomic<uint64_t> contributors{0};
-    const float r2 = radius0 * radius0;
+    const float radius0 = grid.radius0, thr = grid.thr, r2 = radius0 * radius0;
     const double norm = 1.0 / (kPiD * double(radius0) * radius0);
-    tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+    const auto &positions = set.positions, &normals = set.normals, &dirs = set.dirs;
+    const auto &power = set.power;
     arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<size_t>(0, sites.size(), 256), [&](auto range) {
             uint64_t localCount = 0;
@@ -93,7 +126,7 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, float r
                 uint32_t i = sites[s];
                 const Vec3 x = positions[i], n = normals[i];
                 Vec3d sum;
-                grid.ForEachCandidate(x, radius0, gatherLevel, [&](uint32_t j) {
+                set.index.ForEachCandidate(x, radius0, grid.gatherLevel, [&](uint32_t j) {
                     if (LengthSquared(positions[j] - x) > r2) return;
                     if (Dot(normals[j], n) < thr || Dot(dirs[j], n) >= 0) return;
                     sum += Vec3d(power[j]);
@@ -111,6 +144,28 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, float r
             if (progress) progress(range.size());
         });
     });
+    return contributors;
+}
+
+}  // namespace layer0
+
+std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, float radius0,
+                                       const LayerOptions &options, LayerBuildStats *stats,
+                                       const ProgressFn &progress) {
+    double t0 = NowSeconds();
+    Bounds3 bounds;
+    for (const Photon &p : input) bounds.Extend(p.position);
+    const layer0::Grid grid = layer0::MakeGrid(bounds, radius0, options);
+    layer0::SortedPhotons set;
+    layer0::SortPhotons(input, grid, &set);
+    std::vector<uint8_t> marked(set.size(), 0);
+    std::vector<uint32_t> sites;
+    layer0::VisitRange(set, grid, 0, set.size(), &marked, &sites);
+    double t1 = NowSeconds();
+
+    std::vector<LayerEstimate> out(sites.size());
+    tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+    uint64_t contributors = layer0::EstimateSites(set, grid, sites, out.data(), arena, progress);
     if (stats) {
         stats->candidates = input.size();
         stats->sites = sites.size();
@@ -162,7 +217,8 @@ std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float r
                 });
                 LayerEstimate &e = out[s];
                 e = parent[i];
-                for (int a = 0; a < 3; ++a) e.irradiance[a] = float(sum[a] / double(std::max<uint64_t>(count, 1)));
+                for (int a = 0; a < 3; ++a)
+                    e.irradiance[a] = float(sum[a] / double(std::max<uint64_t>(count, 1)));
                 e.radius = radius;
                 localCount += count;
             }

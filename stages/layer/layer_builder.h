@@ -3,6 +3,7 @@
 // photons) and of layer k (from layer k-1 only).
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "formats/layer/layer_file.h"
@@ -19,8 +20,8 @@ constexpr float kDefaultFactor = 2.0f;
 constexpr float kDefaultNormalThreshold = 0.9f;
 
 struct LayerOptions {
-    float radius0 = 0;  // 0: kDefaultRadiusFraction * diagonal
-    float spacing = -1; // fraction of r_k; <0: the default of the level
+    float radius0 = 0;   // 0: kDefaultRadiusFraction * diagonal
+    float spacing = -1;  // fraction of r_k; <0: the default of the level
     float factor = kDefaultFactor;
     float normalThreshold = kDefaultNormalThreshold;
     int threads = 0;
@@ -48,6 +49,47 @@ std::vector<uint32_t> PruneSites(
 std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &photons, float radius0,
                                        const LayerOptions &options, LayerBuildStats *stats,
                                        const ProgressFn &progress = {});
+
+// ---- Layer 0 out of core ----
+// Peak bytes per stored photon of the in-memory layer-0 build (ReadAllPhotons, then the sorted
+// arrays and the index): measured 111 on room-spot (README.md here); rounded up.
+constexpr uint64_t kInMemoryBytesPerPhoton = 120;
+// Bytes per photon the partitioned build holds while sorting a run and while building a range
+// (records, codes, permutation; the sorted arrays, index and marks) -- counted in
+// layer0_partitioned.cpp, rounded up.
+constexpr uint64_t kRunBytesPerPhoton = 64;
+constexpr uint64_t kRangeBytesPerPhoton = 160;
+
+struct PartitionOptions {
+    uint64_t runPhotons = 1u << 20;    // photons per sorted run spilled to disk in pass 2
+    uint64_t rangePhotons = 1u << 20;  // target photons (own + halo) in memory per range
+    std::string spillDirectory = ".";  // scratch files, unlinked as soon as created
+};
+// Sizes runs and ranges so that the build stays under `budgetBytes`, given what the process
+// already holds (`baselineBytes`) and the photon count (the site bitmap and the estimates).
+PartitionOptions PartitionOptionsForBudget(uint64_t budgetBytes, uint64_t baselineBytes,
+                                           uint64_t photons);
+
+struct PartitionStats {
+    int bucketLevel = 0;  // bucket edge = fine cell x 2^bucketLevel
+    uint64_t runs = 0, buckets = 0, ranges = 0;
+    uint64_t loadedPhotons = 0;    // photons read back, halos included (>= the photon count)
+    uint64_t maxRangePhotons = 0;  // the largest range in memory (own + halo)
+    uint64_t spillBytes = 0;
+    double boundsSeconds = 0, partitionSeconds = 0, loadSeconds = 0;
+};
+
+// Layer 0 from a photon file (a regular file: it is read twice) without holding the photons in
+// memory. Pass 1 finds the photon bounds (so the grid is the in-memory build's); pass 2 spills
+// sorted runs of photons bucketed by a coarse Morton cell; pass 3 builds ranges of buckets in
+// Morton order, each with a one-bucket halo. The estimates are bit-identical to BuildLayer0 on
+// the same photons (ALGORITHM.md §2; README.md here explains why).
+std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath, float radius0,
+                                                  const LayerOptions &options,
+                                                  const PartitionOptions &partition,
+                                                  LayerBuildStats *stats,
+                                                  PartitionStats *partitionStats = nullptr,
+                                                  const ProgressFn &progress = {});
 
 // Layer k from layer k-1 only.
 std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float radius,

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 
@@ -101,7 +102,9 @@ TEST(LayerK, UniformPhotonsStayWithinNoiseAcrossLevels) {
     const double e = power / (side * side);
     const double rel = 1 / std::sqrt(n * kPiD * r0 * r0);  // at most the layer-0 noise
     for (const auto &x : l1)
-        if (Interior(x.Position(), side, 3 * r0)) EXPECT_NEAR(x.irradiance[0] / e, 1, 5 * rel);
+        if (Interior(x.Position(), side, 3 * r0)) {
+            EXPECT_NEAR(x.irradiance[0] / e, 1, 5 * rel);
+        }
 }
 
 TEST(Pruning, SitesAreSpacedAndCoverEveryCandidate) {
@@ -173,8 +176,14 @@ TEST(Layer0, PerpendicularWallsDoNotMix) {
     std::vector<Photon> photons;
     const int n = 100000;
     for (int i = 0; i < n; ++i) {
-        Photon floor{{rng.Uniform(), rng.Uniform(), 0}, {0, 0, 1}, Normalize(Vec3(0.2f, 0.1f, -1)), {1e-5f, 1e-5f, 1e-5f}};
-        Photon wall{{0, rng.Uniform(), rng.Uniform()}, {1, 0, 0}, Normalize(Vec3(-1, 0.1f, 0.2f)), {1e-4f, 1e-4f, 1e-4f}};
+        Photon floor{{rng.Uniform(), rng.Uniform(), 0},
+                     {0, 0, 1},
+                     Normalize(Vec3(0.2f, 0.1f, -1)),
+                     {1e-5f, 1e-5f, 1e-5f}};
+        Photon wall{{0, rng.Uniform(), rng.Uniform()},
+                    {1, 0, 0},
+                    Normalize(Vec3(-1, 0.1f, 0.2f)),
+                    {1e-4f, 1e-4f, 1e-4f}};
         photons.push_back(floor);
         photons.push_back(wall);
     }
@@ -214,6 +223,116 @@ TEST(Layer, SameBytesForOneAndTwoThreads) {
     }
     ASSERT_GT(bytes[0].size(), 1000u);
     EXPECT_TRUE(bytes[0] == bytes[1]);
+}
+
+// A photon file with varied density and orientation: a floor, a wall meeting it, a tilted
+// panel and a dense spot on the floor; a few photons arrive on the back side.
+std::string WriteVariedPhotonFile(const std::string &name, uint64_t n) {
+    Rng rng(31, 0);
+    std::vector<Photon> photons(n);
+    const Vec3 tilted = Normalize(Vec3(0.3f, -0.2f, 1));
+    for (uint64_t i = 0; i < n; ++i) {
+        Photon &p = photons[i];
+        float u = rng.Uniform(), v = rng.Uniform();
+        switch (rng.NextU32() % 5) {
+            case 0:
+                p.position = {u, v, 0}, p.normal = {0, 0, 1};
+                break;
+            case 1:
+                p.position = {0, u, v}, p.normal = {1, 0, 0};
+                break;
+            case 2:
+                p.position = {0.5f + 0.03f * u, 0.5f + 0.03f * v, 0}, p.normal = {0, 0, 1};
+                break;
+            case 3:
+                p.position = {0.5f + 0.3f * u, 0.2f + 0.5f * v, 0.3f + 0.09f * u - 0.06f * v};
+                p.normal = tilted;
+                break;
+            default:
+                p.position = {u, 0.4f * v, 0}, p.normal = {0, 0, 1};
+                break;
+        }
+        Vec3 d = Normalize(Vec3(rng.Uniform() - 0.5f, rng.Uniform() - 0.5f, -1 - rng.Uniform()));
+        // Travel against the normal (front side), one in eight on the back side.
+        p.direction = Dot(d, p.normal) < 0 ? d : -d;
+        if (rng.NextU32() % 8 == 0) p.direction = -p.direction;
+        float w = 1.0f / float(n) * (0.5f + rng.Uniform());
+        p.power = {w, 0.5f * w, 0.25f * w};
+    }
+    PhotonHeader h;
+    h.emittedCount = n;
+    h.totalPower = {1, 1, 1};
+    h.sceneBounds.Extend(Vec3(0, 0, 0));
+    h.sceneBounds.Extend(Vec3(1, 1, 1));
+    h.chunkPhotons = 4096;
+    std::string path = testing::TempPath(name);
+    PhotonWriter writer(path, h);
+    for (uint64_t first = 0; first < n; first += h.chunkPhotons) {
+        uint64_t count = std::min<uint64_t>(h.chunkPhotons, n - first);
+        writer.WriteChunk(photons.data() + first, count, first, count);
+    }
+    writer.Close();
+    return path;
+}
+
+TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
+    // Small runs split every bucket across runs; small ranges make most sites' discs and marks
+    // cross a range boundary, so the halo and the mark carry-over decide the result.
+    const uint64_t n = 120000;
+    const std::string photonPath = WriteVariedPhotonFile("ooc_photons.mgph", n);
+    const std::vector<Photon> photons = ReadAllPhotons(photonPath);
+    struct Case {
+        float spacing, threshold;
+        uint64_t rangePhotons;
+    };
+    // Default spacing (reach r_0) with ranges of about 15k photons and of one bucket each;
+    // spacing 1.5 r_0 (reach = the spacing) with a looser normal threshold.
+    for (const Case &c : {Case{-1, 0.9f, 15000}, Case{-1, 0.9f, 1}, Case{1.5f, 0.5f, 15000}}) {
+        SCOPED_TRACE("spacing " + std::to_string(c.spacing) + " range " +
+                     std::to_string(c.rangePhotons));
+        LayerOptions opt;
+        opt.spacing = c.spacing;
+        opt.normalThreshold = c.threshold;
+        const float r0 = 0.04f;
+        LayerBuildStats memStats, partStats;
+        std::vector<LayerEstimate> mem = BuildLayer0(photons, r0, opt, &memStats);
+        PartitionOptions po;
+        po.runPhotons = 7777;
+        po.rangePhotons = c.rangePhotons;
+        po.spillDirectory = ::testing::TempDir();
+        PartitionStats ps;
+        std::vector<LayerEstimate> part =
+            BuildLayer0Partitioned(photonPath, r0, opt, po, &partStats, &ps);
+        EXPECT_EQ(ps.runs, (n + po.runPhotons - 1) / po.runPhotons);
+        EXPECT_GT(ps.ranges, 20u);
+        EXPECT_GT(ps.loadedPhotons, n + n / 2) << "halos must be loaded";
+        EXPECT_EQ(partStats.candidates, n);
+        ASSERT_GT(mem.size(), 300u);
+        EXPECT_EQ(partStats.sites, memStats.sites);
+        EXPECT_EQ(partStats.meanContributors, memStats.meanContributors);
+        // Bit-identical files, and the estimates already in the same order before the writer
+        // sorts them.
+        ASSERT_EQ(part.size(), mem.size());
+        EXPECT_EQ(std::memcmp(part.data(), mem.data(), mem.size() * sizeof(LayerEstimate)), 0);
+        const std::string a = testing::TempPath("ooc_mem.mglayer"),
+                          b = testing::TempPath("ooc_part.mglayer");
+        WriteLayerFile(a, HeaderFor(r0, 0), mem);
+        WriteLayerFile(b, HeaderFor(r0, 0), part);
+        const std::string bytesA = Slurp(a), bytesB = Slurp(b);
+        ASSERT_GT(bytesA.size(), 1000u);
+        EXPECT_TRUE(bytesA == bytesB);
+    }
+}
+
+TEST(Layer0Partitioned, BudgetSizesRunsAndRanges) {
+    // 256 MiB with 40 MiB held and 10^7 photons: 256 - 40 - 1.2 (site bits) - 16 MiB fixed,
+    // three quarters of the rest for the runs (64 B a photon) and ranges (160 B a photon).
+    const uint64_t mib = 1 << 20, n = 10000000;
+    PartitionOptions po = PartitionOptionsForBudget(256 * mib, 40 * mib, n);
+    const double usable = (256.0 * mib - 40.0 * mib - n / 8.0 - 16.0 * mib) * 0.75;
+    EXPECT_NEAR(double(po.runPhotons), usable / kRunBytesPerPhoton, 2);
+    EXPECT_NEAR(double(po.rangePhotons), usable / kRangeBytesPerPhoton, 2);
+    EXPECT_THROW(PartitionOptionsForBudget(50 * mib, 40 * mib, n), std::invalid_argument);
 }
 
 }  // namespace

@@ -12,9 +12,24 @@
 //   --normal-threshold  n.n for related normals (default 0.9)
 //   --max-levels N      refuse to build level >= N (default 16)
 //   --threads T         worker threads (default all); output bytes do not depend on it
-//   --stats FILE        JSON summary; --quiet: no progress
+//   --memory SIZE       peak-memory budget, e.g. 256M or 2G (default: half the physical
+//                       memory). Layer 0 from a photon file whose in-memory build would not fit
+//                       is built out of core: photons spilled to scratch files in Morton-ordered
+//                       buckets, then processed in ranges with a halo (README.md, "Out of
+//                       core"); the output bytes do not depend on the budget.
+//   --temp-dir DIR      scratch files (default: the output's directory; $TMPDIR or /tmp for
+//                       stdout). They are unlinked as soon as created, so none is left behind.
+//                       Photons from stdin are first copied there (the build reads them twice).
+//   --stats FILE        JSON summary (memory_budget_bytes, peak_rss_bytes, the partition);
+//                       --quiet: no progress
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <memory>
+#include <stdexcept>
 
 #include "formats/common/content_hash.h"
 #include "formats/common/format_error.h"
@@ -24,6 +39,7 @@
 #include "stages/core/progress.h"
 #include "stages/core/stats.h"
 #include "stages/layer/layer_builder.h"
+#include "stages/layer/spill_file.h"
 
 namespace {
 
@@ -37,6 +53,9 @@ const char kHelp[] =
     "  --normal-threshold T related normals: n.n >= T (default 0.9)\n"
     "  --max-levels N       refuse to build level >= N (default 16)\n"
     "  --threads T          worker threads (default: all cores)\n"
+    "  --memory SIZE        peak-memory budget, e.g. 256M, 2G (default: half the physical\n"
+    "                       memory); layer 0 is built out of core when it would not fit\n"
+    "  --temp-dir DIR       scratch files (default: the output's directory, or $TMPDIR)\n"
     "  --stats FILE         write a JSON summary\n"
     "  --quiet              no progress output\n";
 
@@ -50,12 +69,52 @@ bool IsLayerFile(const std::string &path) {
     return n == 8 && std::memcmp(magic, mg::kLayerMagic, 8) == 0;
 }
 
+// Photons from stdin copied to a named scratch file (PhotonReader reads the file twice); removed
+// when this goes out of scope, on error too.
+class StdinCopy {
+   public:
+    explicit StdinCopy(const std::string &dir) {
+        std::string pattern = dir + "/mg-layer-stdin.XXXXXX";
+        std::vector<char> name(pattern.begin(), pattern.end());
+        name.push_back('\0');
+        int fd = mkstemp(name.data());
+        if (fd < 0)
+            throw mg::FormatError(pattern, mg::FormatError::kNoOffset,
+                                  std::string("cannot create: ") + std::strerror(errno));
+        path_ = name.data();
+        std::vector<char> buf(1 << 20);
+        for (;;) {
+            size_t n = std::fread(buf.data(), 1, buf.size(), stdin);
+            if (n == 0) break;
+            for (size_t done = 0; done < n;) {
+                ssize_t w = write(fd, buf.data() + done, n - done);
+                if (w < 0 && errno == EINTR) continue;
+                if (w <= 0) {
+                    close(fd);
+                    throw mg::FormatError(path_, mg::FormatError::kNoOffset,
+                                          std::string("write failed: ") + std::strerror(errno));
+                }
+                done += size_t(w);
+            }
+        }
+        bool readError = std::ferror(stdin);
+        if (close(fd) != 0 || readError)
+            throw mg::FormatError(readError ? "-" : path_, mg::FormatError::kNoOffset,
+                                  "copying stdin failed");
+    }
+    ~StdinCopy() { std::remove(path_.c_str()); }
+    const std::string &path() const { return path_; }
+
+   private:
+    std::string path_;
+};
+
 }  // namespace
 
 int main(int argc, char **argv) {
     return mg::RunMain("mg-layer", [&] {
         std::vector<std::string> positional;
-        std::string output, statsPath;
+        std::string output, statsPath, memoryText, tempDir;
         double radius = 0, spacing = -1, factor = mg::kDefaultFactor,
                threshold = mg::kDefaultNormalThreshold;
         int threads = 0, maxLevels = 16;
@@ -69,14 +128,23 @@ int main(int argc, char **argv) {
         args.AddOption("--normal-threshold", &threshold);
         args.AddOption("--max-levels", &maxLevels);
         args.AddOption("--threads", &threads);
+        args.AddOption("--memory", &memoryText);
+        args.AddOption("--temp-dir", &tempDir);
         args.AddOption("--stats", &statsPath);
         args.AddFlag("--quiet", &quiet);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o LAYER is required");
         if (args.Given("--radius") && !(radius > 0)) throw mg::UsageError("--radius must be > 0");
-        if (args.Given("--spacing") && !(spacing >= 0)) throw mg::UsageError("--spacing must be >= 0");
+        if (args.Given("--spacing") && !(spacing >= 0))
+            throw mg::UsageError("--spacing must be >= 0");
         if (!(factor > 1)) throw mg::UsageError("--factor must be > 1");
-        if (!(threshold >= -1 && threshold <= 1)) throw mg::UsageError("--normal-threshold must be in [-1, 1]");
+        if (!(threshold >= -1 && threshold <= 1))
+            throw mg::UsageError("--normal-threshold must be in [-1, 1]");
+
+        // Half the physical memory by default: room for the page cache and other processes.
+        const uint64_t budget =
+            args.Given("--memory") ? mg::ParseSize(memoryText) : mg::PhysicalMemoryBytes() / 2;
+        if (budget == 0) throw mg::UsageError("--memory must be > 0");
 
         mg::LayerOptions opt;
         opt.spacing = float(spacing);
@@ -88,12 +156,15 @@ int main(int argc, char **argv) {
         mg::LayerBuildStats stats;
         std::vector<mg::LayerEstimate> estimates;
         double t0 = mg::NowSeconds(), readSeconds = 0;
+        bool partitioned = false;
+        mg::PartitionStats partitionStats;
         if (IsLayerFile(input)) {
             if (args.Given("--radius")) throw mg::UsageError("--radius applies to layer 0 only");
             mg::IrradianceLayer parent(input);
             const mg::LayerHeader &ph = parent.header();
             if (int(ph.level) + 1 >= maxLevels)
-                throw mg::UsageError("level " + std::to_string(ph.level + 1) + " >= --max-levels " + std::to_string(maxLevels));
+                throw mg::UsageError("level " + std::to_string(ph.level + 1) + " >= --max-levels " +
+                                     std::to_string(maxLevels));
             if (ph.radius >= ph.sceneDiagonal)
                 throw mg::FormatError(input, mg::FormatError::kNoOffset,
                                       "the chain is complete: radius " + std::to_string(ph.radius) +
@@ -109,18 +180,23 @@ int main(int argc, char **argv) {
             estimates = mg::BuildNextLayer(parent, h.radius, opt, &stats,
                                            [&](uint64_t k) { progress.Add(k); });
         } else {
+            const std::string spillDir = mg::SpillDirectoryFor(tempDir, output);
+            std::unique_ptr<StdinCopy> stdinCopy;
+            if (input == "-") stdinCopy = std::make_unique<StdinCopy>(spillDir);
+            const std::string photonPath = stdinCopy ? stdinCopy->path() : input;
             mg::PhotonHeader photonHeader;
-            mg::PhotonTrailer trailer;
-            std::vector<mg::Photon> photons = mg::ReadAllPhotons(input, &photonHeader, &trailer);
-            readSeconds = mg::NowSeconds() - t0;
+            mg::PhotonTrailer trailer = mg::PeekPhotonTrailer(photonPath, &photonHeader);
+            // In memory when its measured peak fits the budget, else out of core.
+            const uint64_t baseline = mg::CurrentRssBytes();
+            partitioned = baseline + trailer.storedCount * mg::kInMemoryBytesPerPhoton > budget;
             float diagonal = mg::Length(photonHeader.sceneBounds.Diagonal());
             h.level = 0;
-            h.radius = args.Given("--radius") ? float(radius) : mg::kDefaultRadiusFraction * diagonal;
+            h.radius =
+                args.Given("--radius") ? float(radius) : mg::kDefaultRadiusFraction * diagonal;
             if (!(h.radius > 0))
                 throw mg::FormatError(input, mg::FormatError::kNoOffset,
                                       "the scene bounds are empty: give --radius");
             h.sceneHash = photonHeader.sceneHash;
-            h.parentHash = trailer.contentHash;
             h.origin = photonHeader.origin;
             h.sceneDiagonal = diagonal;
             h.radius0 = h.radius;
@@ -128,31 +204,78 @@ int main(int argc, char **argv) {
             h.spacing = opt.spacing >= 0 ? opt.spacing : mg::kDefaultSpacing0;
             h.normalThreshold = opt.normalThreshold;
             h.emittedPhotons = photonHeader.emittedCount;
-            mg::Progress progress("layer 0", photons.size(), quiet);
-            estimates = mg::BuildLayer0(photons, h.radius, opt, &stats,
-                                        [&](uint64_t k) { progress.Add(k); });
+            mg::Progress progress("layer 0", trailer.storedCount, quiet);
+            if (partitioned) {
+                // The reader checks every chunk and the content hash on both passes.
+                mg::PartitionOptions po;
+                try {
+                    po = mg::PartitionOptionsForBudget(budget, baseline, trailer.storedCount);
+                } catch (const std::invalid_argument &e) {
+                    throw mg::UsageError(std::string("--memory: ") + e.what());
+                }
+                po.spillDirectory = spillDir;
+                estimates = mg::BuildLayer0Partitioned(photonPath, h.radius, opt, po, &stats,
+                                                       &partitionStats,
+                                                       [&](uint64_t k) { progress.Add(k); });
+            } else {
+                std::vector<mg::Photon> photons = mg::ReadAllPhotons(photonPath, nullptr, &trailer);
+                readSeconds = mg::NowSeconds() - t0;
+                estimates = mg::BuildLayer0(photons, h.radius, opt, &stats,
+                                            [&](uint64_t k) { progress.Add(k); });
+            }
+            h.parentHash = trailer.contentHash;
         }
         uint64_t hash = mg::WriteLayerFile(output, h, std::move(estimates));
         double total = mg::NowSeconds() - t0;
         if (!statsPath.empty()) {
             mg::JsonObject params, counts, times;
-            params.Set("input", input).Set("output", output).Set("level", uint64_t(h.level))
-                .Set("radius", double(h.radius)).Set("radius0", double(h.radius0))
-                .Set("spacing", double(h.spacing)).Set("factor", double(h.factor))
-                .Set("normal_threshold", double(h.normalThreshold)).Set("threads", threads);
-            counts.Set("candidates", stats.candidates).Set("estimates", stats.sites)
+            params.Set("input", input)
+                .Set("output", output)
+                .Set("level", uint64_t(h.level))
+                .Set("radius", double(h.radius))
+                .Set("radius0", double(h.radius0))
+                .Set("spacing", double(h.spacing))
+                .Set("factor", double(h.factor))
+                .Set("normal_threshold", double(h.normalThreshold))
+                .Set("threads", threads)
+                .Set("temp_dir", tempDir);
+            counts.Set("candidates", stats.candidates)
+                .Set("estimates", stats.sites)
                 .Set("mean_contributors", stats.meanContributors);
-            times.Set("read_s", readSeconds).Set("prune_s", stats.pruneSeconds)
-                .Set("estimate_s", stats.estimateSeconds).Set("total_s", total);
+            times.Set("read_s", readSeconds)
+                .Set("prune_s", stats.pruneSeconds)
+                .Set("estimate_s", stats.estimateSeconds)
+                .Set("total_s", total);
+            mg::JsonObject partition;
+            partition.Set("mode", partitioned ? "partitioned" : "in-memory");
+            if (partitioned) {
+                const mg::PartitionStats &ps = partitionStats;
+                partition.Set("bucket_level", ps.bucketLevel)
+                    .Set("runs", ps.runs)
+                    .Set("buckets", ps.buckets)
+                    .Set("ranges", ps.ranges)
+                    .Set("loaded_photons", ps.loadedPhotons)
+                    .Set("max_range_photons", ps.maxRangePhotons)
+                    .Set("spill_bytes", ps.spillBytes);
+                times.Set("bounds_s", ps.boundsSeconds)
+                    .Set("partition_s", ps.partitionSeconds)
+                    .Set("load_s", ps.loadSeconds);
+            }
             mg::JsonObject root;
-            root.Set("stage", "mg-layer").Set("parameters", params).Set("counts", counts)
-                .Set("times", times).Set("peak_rss_bytes", mg::PeakRssBytes())
+            root.Set("stage", "mg-layer")
+                .Set("parameters", params)
+                .Set("counts", counts)
+                .Set("times", times)
+                .Set("partition", partition)
+                .Set("memory_budget_bytes", budget)
+                .Set("peak_rss_bytes", mg::PeakRssBytes())
                 .Set("content_hash", mg::HashToHex(hash))
                 .Set("parent_hash", mg::HashToHex(h.parentHash));
             root.WriteFile(statsPath);
         }
         if (!quiet && output != "-")
-            std::fprintf(stderr, "mg-layer: level %u, radius %g: %llu estimates from %llu in %.2fs -> %s\n",
+            std::fprintf(stderr,
+                         "mg-layer: level %u, radius %g: %llu estimates from %llu in %.2fs -> %s\n",
                          h.level, h.radius, (unsigned long long)stats.sites,
                          (unsigned long long)stats.candidates, total, output.c_str());
         return 0;

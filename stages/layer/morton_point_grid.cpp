@@ -15,19 +15,27 @@ uint64_t SpreadBits3(uint32_t v) {
     return x;
 }
 
+uint32_t CompactBits3(uint64_t x) {
+    x &= 0x1249249249249249ull;
+    x = (x | x >> 2) & 0x10c30c30c30c30c3ull;
+    x = (x | x >> 4) & 0x100f00f00f00f00full;
+    x = (x | x >> 8) & 0x1f0000ff0000ffull;
+    x = (x | x >> 16) & 0x1f00000000ffffull;
+    x = (x | x >> 32) & 0x1fffff;
+    return uint32_t(x);
+}
+
 std::vector<uint32_t> MortonPointGrid::Build(const std::vector<Vec3> &points, const Bounds3 &bounds,
                                              float fineCell) {
-    origin_ = bounds.Empty() ? Vec3() : bounds.lower;
+    return Build(points, bounds.Empty() ? Vec3() : bounds.lower, fineCell);
+}
+
+std::vector<uint32_t> MortonPointGrid::Build(const std::vector<Vec3> &points, const Vec3 &origin,
+                                             float fineCell) {
+    origin_ = origin;
     fineCell_ = fineCell;
     std::vector<uint64_t> codes(points.size());
-    for (size_t i = 0; i < points.size(); ++i) {
-        uint32_t c[3];
-        for (int a = 0; a < 3; ++a) {
-            float f = (points[i][a] - origin_[a]) / fineCell;
-            c[a] = f > 0 ? uint32_t(std::min<float>(f, float(kMaxCoord))) : 0;
-        }
-        codes[i] = SpreadBits3(c[0]) | SpreadBits3(c[1]) << 1 | SpreadBits3(c[2]) << 2;
-    }
+    for (size_t i = 0; i < points.size(); ++i) codes[i] = FineCellCode(points[i], origin, fineCell);
     std::vector<uint32_t> order(points.size());
     std::iota(order.begin(), order.end(), 0u);
     std::stable_sort(order.begin(), order.end(),

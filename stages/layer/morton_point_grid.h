@@ -3,6 +3,8 @@
 // Because a Morton code shifted right by 3l bits is the code of the enclosing cell 2^l times
 // larger, one sort serves queries at every power-of-two coarser cell size: a cell's points
 // are one contiguous range, found by binary search on the sorted codes.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -11,10 +13,14 @@
 namespace mg {
 
 class MortonPointGrid {
-  public:
+   public:
     // Sorts nothing itself: Build() returns the permutation that sorts `points` (stable, so
     // ties keep input order) and keeps the sorted codes. The caller reorders its data.
     std::vector<uint32_t> Build(const std::vector<Vec3> &points, const Bounds3 &bounds,
+                                float fineCell);
+    // The same with the grid origin given (the out-of-core build loads subsets of the photons
+    // but must index them on the grid of the whole set).
+    std::vector<uint32_t> Build(const std::vector<Vec3> &points, const Vec3 &origin,
                                 float fineCell);
 
     float fineCell() const { return fineCell_; }
@@ -23,14 +29,26 @@ class MortonPointGrid {
     template <typename F>
     void ForEachCandidate(const Vec3 &p, float r, int level, F &&f) const;
 
-  private:
     static constexpr uint32_t kMaxCoord = (1u << 21) - 1;
+
+   private:
     std::vector<uint64_t> codes_;  // sorted
     Vec3 origin_;
     float fineCell_ = 1;
 };
 
 uint64_t SpreadBits3(uint32_t v);
+uint32_t CompactBits3(uint64_t x);  // the inverse: every third bit from bit 0
+
+// Morton code of p's fine cell: the single definition Build() and the out-of-core partition use.
+inline uint64_t FineCellCode(const Vec3 &p, const Vec3 &origin, float fineCell) {
+    uint32_t c[3];
+    for (int a = 0; a < 3; ++a) {
+        float f = (p[a] - origin[a]) / fineCell;
+        c[a] = f > 0 ? uint32_t(std::min<float>(f, float(MortonPointGrid::kMaxCoord))) : 0;
+    }
+    return SpreadBits3(c[0]) | SpreadBits3(c[1]) << 1 | SpreadBits3(c[2]) << 2;
+}
 
 template <typename F>
 void MortonPointGrid::ForEachCandidate(const Vec3 &p, float r, int level, F &&f) const {
