@@ -30,8 +30,12 @@ AtomicOutputFile::~AtomicOutputFile() {
 
 void AtomicOutputFile::Write(const void *data, size_t size) {
     if (size == 0) return;
-    if (std::fwrite(data, 1, size, file_) != size)
-        throw FormatError(path_, offset_, "write failed: " + std::string(std::strerror(errno)));
+    // The offset is the first byte that did not go out (not the start of this call): on a
+    // full disk it says how far the file got.
+    const size_t written = std::fwrite(data, 1, size, file_);
+    if (written != size)
+        throw FormatError(path_, offset_ + written,
+                          "write failed: " + std::string(std::strerror(errno)));
     offset_ += size;
 }
 

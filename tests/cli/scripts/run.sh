@@ -1,0 +1,40 @@
+# usage: run.sh BIN WORK MODE
+# mg-run on the bundled scene with tiny settings leaves image.exr, image.png, summary.json and
+# the layer chain it lists, every layer verified; the photon file is deleted (MODE default) or
+# kept and valid (MODE keep: --keep-photons). No temporaries anywhere.
+. "$(dirname "$0")/common.sh"
+bin=$1 WORK=$2 mode=$3
+new_dir "$WORK"
+out=$WORK/out
+extra=()
+[ "$mode" = keep ] && extra=(--keep-photons)
+run "$bin/mg-run" -o "$out" --photons 20000 --height 16 --fg-samples 8 --quiet "${extra[@]}"
+expect_rc 0
+expect_empty "$LAST_ERR"
+for f in image.exr image.png summary.json; do
+    [ -s "$out/$f" ] || fail "$out/$f is missing or empty"
+done
+[ "$(od -An -tx1 -N4 "$out/image.exr" | tr -d ' ')" = 762f3101 ] || fail "image.exr is not an EXR"
+[ "$(od -An -tx1 -N8 "$out/image.png" | tr -d ' ')" = 89504e470d0a1a0a ] || fail "image.png is not a PNG"
+expect_in "$out/summary.json" '"layers": [1-9][0-9]*'
+# Every layer the summary lists exists, verifies, and the levels are 0, 1, 2, ... in order.
+layers=$(tr -d '\n' <"$out/summary.json" | sed -n 's/.*"layer_files": \[\([^]]*\)\].*/\1/p' |
+    tr -d '" ' | tr ',' ' ')
+[ -n "$layers" ] || fail "summary.json lists no layer_files"
+level=0
+for l in $layers; do
+    run "$bin/mg-info" --verify "$l"
+    expect_rc 0
+    expect_in "$LAST_OUT" "^  level: +$level$"
+    level=$((level + 1))
+done
+count=$(sed -n 's/.*"layers": \([0-9]*\).*/\1/p' "$out/summary.json")
+[ "$count" -eq "$level" ] || fail "summary.json says $count layers but lists $level"
+if [ "$mode" = keep ]; then
+    run "$bin/mg-info" --verify "$out/photons.mgph"
+    expect_rc 0
+else
+    [ ! -e "$out/photons.mgph" ] || fail "photons.mgph was left without --keep-photons"
+fi
+expect_no_tmp "$WORK"
+exit 0

@@ -1,0 +1,97 @@
+# Behaviour tests of the stage executables through their command lines: the contract scripts
+# rely on (--help/--version/usage errors, "-" for pipes, one-line errors with the byte offset,
+# no partial outputs, thread-count independence, mg-run's outputs). The checks are bash scripts
+# in cli/scripts/ (README.md there lists them); every file they write is under
+# ${CMAKE_BINARY_DIR}/cli-work/<test>/. Label: cli.
+if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND TARGET mg-info)
+  set(MG_STAGES_SCRIPTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/scripts)
+  set(MG_STAGES_WORK ${CMAKE_BINARY_DIR}/cli-work)
+  set(MG_STAGES_INPUTS ${MG_STAGES_WORK}/inputs)
+  set(MG_STAGES_BIN $<TARGET_FILE_DIR:mg-emit>)
+  set(MG_STAGES_SCENE ${PROJECT_SOURCE_DIR}/scenes/room-spot.gltf)
+
+  # mg_stages_test(NAME SCRIPT ARGS...): bash SCRIPT ARGS..., after the shared inputs exist
+  # (except for usage.* and run.*, which need none). Exit 77 means skipped.
+  function(mg_stages_test name script)
+    add_test(NAME stages_cli.${name} COMMAND bash ${MG_STAGES_SCRIPTS}/${script} ${ARGN})
+    set_tests_properties(stages_cli.${name} PROPERTIES LABELS cli TIMEOUT 60
+                         SKIP_RETURN_CODE 77)
+    if(NOT name MATCHES "^(usage|run)\\.")
+      set_tests_properties(stages_cli.${name} PROPERTIES FIXTURES_REQUIRED stages_cli_inputs)
+    endif()
+  endfunction()
+
+  add_test(NAME stages_cli.inputs
+           COMMAND bash ${MG_STAGES_SCRIPTS}/fixture.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                   ${MG_STAGES_INPUTS})
+  set_tests_properties(stages_cli.inputs PROPERTIES LABELS cli TIMEOUT 60
+                       FIXTURES_SETUP stages_cli_inputs)
+
+  # --help, --version, an unknown option.
+  set(MG_STAGES_EXES mg-emit mg-layer mg-render mg-run mg-info)
+  foreach(exe mg-compare mg-export-vdb)
+    if(TARGET ${exe})
+      list(APPEND MG_STAGES_EXES ${exe})
+    endif()
+  endforeach()
+  foreach(exe ${MG_STAGES_EXES})
+    mg_stages_test(usage.${exe} usage.sh $<TARGET_FILE:${exe}> ${exe}
+                   ${MG_STAGES_WORK}/usage.${exe})
+  endforeach()
+
+  # "-" for stdin and stdout.
+  mg_stages_test(pipe pipe.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE} ${MG_STAGES_INPUTS}
+                 ${MG_STAGES_WORK}/pipe)
+
+  # Damaged inputs: reader x format x damage.
+  set(MG_STAGES_DAMAGE truncated flip magic empty newer missing)
+  foreach(tool layer info render render-photons)
+    foreach(format photons layer)
+      if((tool STREQUAL "render" AND format STREQUAL "photons") OR
+         (tool STREQUAL "render-photons" AND format STREQUAL "layer"))
+        continue()
+      endif()
+      set(cases ${MG_STAGES_DAMAGE})
+      if(format STREQUAL "layer")
+        list(APPEND cases cells)
+      endif()
+      foreach(case ${cases})
+        mg_stages_test(bad_input.${tool}.${format}.${case} bad_input.sh ${MG_STAGES_BIN}
+                       ${MG_STAGES_SCENE} ${MG_STAGES_INPUTS}
+                       ${MG_STAGES_WORK}/bad_input.${tool}.${format}.${case}
+                       ${tool} ${format} ${case})
+      endforeach()
+    endforeach()
+  endforeach()
+
+  # Output bytes independent of --threads.
+  foreach(part emit layer)
+    mg_stages_test(determinism.${part} determinism.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                   ${MG_STAGES_WORK}/determinism.${part} ${part})
+  endforeach()
+  if(TARGET mg-compare)
+    mg_stages_test(determinism.render determinism.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                   ${MG_STAGES_WORK}/determinism.render render $<TARGET_FILE:mg-compare>)
+  endif()
+
+  # Atomic outputs: SIGKILL mid-write, and a full disk.
+  foreach(mode replace new)
+    mg_stages_test(atomic_kill.${mode} atomic_kill.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                   ${MG_STAGES_INPUTS} ${MG_STAGES_WORK}/atomic_kill.${mode} ${mode})
+  endforeach()
+  foreach(stage emit emit-small emit-replace emit-stdout layer render)
+    mg_stages_test(disk_full.${stage} disk_full.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                   ${MG_STAGES_INPUTS} ${MG_STAGES_WORK}/disk_full.${stage} ${stage})
+  endforeach()
+
+  # Progress only on a terminal.
+  foreach(stage emit layer0 layer1 render)
+    mg_stages_test(progress.${stage} progress.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                   ${MG_STAGES_INPUTS} ${MG_STAGES_WORK}/progress.${stage} ${stage})
+  endforeach()
+
+  # The whole pipeline.
+  foreach(mode default keep)
+    mg_stages_test(run.${mode} run.sh ${MG_STAGES_BIN} ${MG_STAGES_WORK}/run.${mode} ${mode})
+  endforeach()
+endif()
