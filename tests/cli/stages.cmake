@@ -91,7 +91,7 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
   endforeach()
 
   # The whole pipeline.
-  foreach(mode default keep)
+  foreach(mode default keep bad-scene)
     mg_stages_test(run.${mode} run.sh ${MG_STAGES_BIN} ${MG_STAGES_WORK}/run.${mode} ${mode})
   endforeach()
 endif()

@@ -15,8 +15,12 @@ out=$WORK/out.mgph
 "$bin/mg-emit" "$scene" -o "$out" --photons 2000000 --threads 1 --quiet &
 pid=$!
 tmp=$out.tmp.$pid
-for _ in $(seq 200); do  # up to 10 s for the first bytes to reach the temporary
-    [ -s "$tmp" ] && break
+state() { stat -c %s "$out" 2>/dev/null || echo none; }
+before=$(state)
+# Up to 10 s for the first bytes to reach the temporary (or, were the writer not atomic, for
+# the final name to change).
+for _ in $(seq 200); do
+    [ -s "$tmp" ] || [ "$(state)" != "$before" ] && break
     kill -0 $pid 2>/dev/null || break
     sleep 0.05
 done
@@ -24,7 +28,6 @@ sleep 0.3
 kill -0 $pid 2>/dev/null || fail "mg-emit ended before it could be killed (raise --photons)"
 kill -9 $pid
 wait $pid 2>/dev/null
-[ -s "$tmp" ] || fail "mg-emit wrote nothing to $tmp before the kill"
 if [ "$mode" = replace ]; then
     cmp "$out" "$inputs/photons.mgph" || fail "the old $out was replaced by a partial file"
     run "$bin/mg-info" --verify "$out"
@@ -32,6 +35,7 @@ if [ "$mode" = replace ]; then
 else
     [ ! -e "$out" ] || fail "$out exists after the writer was killed"
 fi
+[ -s "$tmp" ] || fail "mg-emit wrote nothing to $tmp before the kill"
 run "$bin/mg-info" --verify "$tmp"
 [ "$rc" -ne 0 ] || fail "the temporary is a complete file: the kill did not come mid-write"
 left=$(cd "$WORK" && ls | grep -v -e '^out\.mgph$' -e "^out\\.mgph\\.tmp\\.$pid\$" -e '^last\.')

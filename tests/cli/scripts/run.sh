@@ -2,10 +2,25 @@
 # mg-run on the bundled scene with tiny settings leaves image.exr, image.png, summary.json and
 # the layer chain it lists, every layer verified; the photon file is deleted (MODE default) or
 # kept and valid (MODE keep: --keep-photons). No temporaries anywhere.
+# MODE bad-scene: a scene that is not glTF (a photon file): mg-run exits 1, its stderr holds
+# mg-emit's own error line naming the scene, then mg-run's "mg-run: error: stage failed ..."
+# as the last line, and nothing is left in the output directory.
 . "$(dirname "$0")/common.sh"
 bin=$1 WORK=$2 mode=$3
 new_dir "$WORK"
 out=$WORK/out
+if [ "$mode" = bad-scene ]; then
+    head -c 4000 /dev/zero | tr '\0' x >"$WORK/bad.gltf"
+    run "$bin/mg-run" "$WORK/bad.gltf" -o "$out" --photons 20000 --height 16 --quiet
+    expect_error_rc
+    grep -Eq "^mg-emit: error: ([^ ]*/)?bad\.gltf: " "$LAST_ERR" ||
+        fail "no mg-emit error line naming bad.gltf"
+    tail -n 1 "$LAST_ERR" | grep -Eq '^mg-run: error: stage failed' ||
+        fail "the last line is not mg-run's 'stage failed'"
+    left=$(ls -A "$out" 2>/dev/null)
+    [ -z "$left" ] || fail "left in $out: $left"
+    exit 0
+fi
 extra=()
 [ "$mode" = keep ] && extra=(--keep-photons)
 run "$bin/mg-run" -o "$out" --photons 20000 --height 16 --fg-samples 8 --quiet "${extra[@]}"
