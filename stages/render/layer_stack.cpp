@@ -7,7 +7,7 @@
 
 namespace mg {
 
-LayerStack::LayerStack(const std::vector<std::string> &paths, const Scene &scene) {
+LayerStack::LayerStack(const std::vector<std::string> &paths, const Scene &scene, bool verify) {
     for (size_t k = 0; k < paths.size(); ++k) {
         auto layer = std::make_unique<IrradianceLayer>(paths[k]);
         const LayerHeader &h = layer->header();
@@ -27,6 +27,9 @@ LayerStack::LayerStack(const std::vector<std::string> &paths, const Scene &scene
                                   HashToHex(layers_[k - 1]->header().contentHash) + ")");
         if (k > 0 && !(h.radius > radii_.back()))
             throw FormatError(path, FormatError::kNoOffset, "radius does not grow along the chain");
+        // Every estimate's checksum: a damaged layer must not render silently. One sequential
+        // pass (about 10 ms per MB); the pages stay clean and the OS may drop them again.
+        if (verify) layer->Verify();
         struct stat st {};
         if (stat(path.c_str(), &st) == 0) totalBytes_ += uint64_t(st.st_size);
         radii_.push_back(h.radius);

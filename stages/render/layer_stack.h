@@ -13,8 +13,9 @@ namespace mg {
 
 class LayerStack {
    public:
-    // Throws FormatError naming the offending file when the chain does not belong together.
-    LayerStack(const std::vector<std::string> &paths, const Scene &scene);
+    // Throws FormatError naming the offending file when the chain does not belong together,
+    // or (with `verify`) when a layer's estimates fail their checksum.
+    LayerStack(const std::vector<std::string> &paths, const Scene &scene, bool verify = true);
 
     size_t size() const { return layers_.size(); }
     const IrradianceLayer &operator[](size_t k) const { return *layers_[k]; }

@@ -17,7 +17,7 @@
 //   --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)
 //   --max-depth D        path mode: path length cap (default 64)
 //   --seed S, --threads T, --crop X0,Y0,X1,Y1, --png OUT.png, --exposure E (0 = auto),
-//   --stats FILE.json, --quiet
+//   --no-verify-layers (skip estimate checksums at open), --stats FILE.json, --quiet
 #include <cstdio>
 
 #include "formats/common/content_hash.h"
@@ -50,6 +50,7 @@ const char kHelp[] =
     "  --crop X0,Y0,X1,Y1   render only this window (the rest stays black)\n"
     "  --png OUT.png        tone-mapped sRGB preview\n"
     "  --exposure E         preview exposure, 0 = auto (default 0)\n"
+    "  --no-verify-layers   skip the layers' estimate checksums at open\n"
     "  --stats FILE         write a JSON summary\n"
     "  --quiet              no progress output\n";
 
@@ -63,8 +64,9 @@ int main(int argc, char **argv) {
         mg::RenderOptions opt;
         int height = 0, width = 0, knn = 50;
         double knnRadius = 0, exposure = 0;
-        bool quiet = false;
+        bool quiet = false, noVerify = false;
         mg::ArgParser args("mg-render", kHelp);
+        args.AddFlag("--no-verify-layers", &noVerify);
         args.AddPositional(&positional, 1, 1);
         args.AddOption("-o", &output);
         args.AddOption("--gather", &gather);
@@ -141,7 +143,7 @@ int main(int argc, char **argv) {
         lookupOptions.knn = knn;
         lookupOptions.knnRadius =
             knnRadius > 0 ? float(knnRadius) : mg::kDefaultRadiusFraction * scene.Diagonal();
-        if (needLayers) layers = std::make_unique<mg::LayerStack>(layerPaths, scene);
+        if (needLayers) layers = std::make_unique<mg::LayerStack>(layerPaths, scene, !noVerify);
         if (opt.mode == mg::GatherMode::kPhotons) {
             mg::PhotonHeader ph;
             mg::PhotonTrailer pt;

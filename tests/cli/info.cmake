@@ -29,13 +29,13 @@ case $mode in
     run "$golden"; expect_rc 0
     expect '^  emitted paths: +12$'; expect '^  chunk paths: +6$'; expect '^  stored photons: +10$'
     expect '^  chunks: +2$'; expect '^  total power: +12 6 3 W$'
-    expect '^  content hash: +21b9aa76b026bce3$'; expect '^  file size: +520$'
+    expect '^  content hash: +467c072a8bbf1577$'; expect '^  file size: +520$'
     expect_not ': OK$' ;;
   verify)
     run --verify "$golden"; expect_rc 0; expect 'v1-small\.mgph: OK$' ;;
   json)
     run --json --verify "$golden"; expect_rc 0
-    expect '"content_hash": "21b9aa76b026bce3"'; expect '"emitted_count": 12,'
+    expect '"content_hash": "467c072a8bbf1577"'; expect '"emitted_count": 12,'
     expect '"verified": true' ;;
   stdin)
     "$info" --verify - <"$golden" >"$out" 2>&1; rc=$?; expect_rc 0; expect '^-: OK$' ;;

@@ -22,6 +22,20 @@ void SetRgb(Image &image, int x, int y, float v) {
         (*image.FindChannel(name))[size_t(y) * size_t(image.width) + size_t(x)] = v;
 }
 
+TEST(Compare, BoxDownsampleAveragesBlocks) {
+    Image big(4, 2);
+    for (const char *name : {"R", "G", "B"}) {
+        auto &c = big.AddChannel(name);
+        for (int i = 0; i < 8; ++i) c[i] = float(i);  // rows 0..3 and 4..7
+    }
+    Image small = BoxDownsample(big, 2);
+    ASSERT_EQ(small.width, 2);
+    ASSERT_EQ(small.height, 1);
+    EXPECT_FLOAT_EQ((*small.FindChannel("G"))[0], (0 + 1 + 4 + 5) / 4.0f);
+    EXPECT_FLOAT_EQ((*small.FindChannel("G"))[1], (2 + 3 + 6 + 7) / 4.0f);
+    EXPECT_THROW(BoxDownsample(big, 3), std::invalid_argument);
+}
+
 TEST(Compare, ConstantOffset) {
     // 0.5 and 0.75 are exact in float, so every metric has an exact expected value.
     CompareResult r = CompareImages(Constant(8, 4, 0.75f), Constant(8, 4, 0.5f));

@@ -1,5 +1,7 @@
 #include "tools/compare/image_metrics.h"
 
+#include <stdexcept>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -242,6 +244,29 @@ std::vector<float> RelativeErrorMap(const Image &test, const Image &reference,
                                  : NAN);
         }
     return map;
+}
+
+Image BoxDownsample(const Image &image, int n) {
+    if (n < 1 || image.width % n != 0 || image.height % n != 0)
+        throw std::invalid_argument("size " + std::to_string(image.width) + "x" +
+                                    std::to_string(image.height) + " is not a multiple of " +
+                                    std::to_string(n));
+    Image out(image.width / n, image.height / n);
+    out.stringAttributes = image.stringAttributes;
+    for (const char *name : {"R", "G", "B"}) {
+        const std::vector<float> *src = image.FindChannel(name);
+        if (!src) throw std::invalid_argument(std::string("no channel ") + name);
+        std::vector<float> &dst = out.AddChannel(name);
+        for (int y = 0; y < out.height; ++y)
+            for (int x = 0; x < out.width; ++x) {
+                double sum = 0;
+                for (int j = 0; j < n; ++j)
+                    for (int i = 0; i < n; ++i)
+                        sum += (*src)[size_t(y * n + j) * image.width + size_t(x * n + i)];
+                dst[size_t(y) * out.width + x] = float(sum / (double(n) * n));
+            }
+    }
+    return out;
 }
 
 }  // namespace mg

@@ -98,6 +98,11 @@ struct RgbImage {
 // A perceptual (viridis) colour for t in [0,1].
 std::array<uint8_t, 3> Viridis(double t);
 
+// The R, G, B channels box-filtered over n x n blocks (width and height must be multiples of
+// n; throws std::invalid_argument otherwise): compares a render with a reference made at n
+// times its resolution, e.g. a 1024^2 reference with a 256^2 render.
+Image BoxDownsample(const Image &image, int n);
+
 // The region's error map, colour-mapped on a log scale from kHeatmapMinError to
 // kHeatmapMaxError (values outside are clamped), NaN pixels magenta, with a legend bar and
 // decade tick labels to the right. The canvas is at least tall enough for the legend.

@@ -16,6 +16,8 @@ static const char kHelp[] =
     "                        region, viridis on a log scale 1e-3..1e1 with a legend; NaN/Inf\n"
     "                        pixels magenta                                         (none)\n"
     "  --epsilon E           eps of relMSE and of the heatmap, > 0                  (0.01)\n"
+    "  --downsample-reference N  box-filter REF over NxN blocks first (a reference\n"
+    "                        rendered at N times the test's resolution)             (1)\n"
     "  --help, --version\n";
 
 #include <cstdio>
@@ -36,6 +38,8 @@ int main(int argc, char **argv) {
         args.AddFlag("--json", &json);
         args.AddOption("--heatmap", &heatmapPath);
         args.AddOption("--epsilon", &epsilon);
+        int downsample = 1;
+        args.AddOption("--downsample-reference", &downsample);
         if (!args.Parse(argc, argv)) return 0;
         if (!(epsilon > 0)) throw mg::UsageError("--epsilon must be positive");
 
@@ -47,7 +51,15 @@ int main(int argc, char **argv) {
             options.region = {r[0], r[1], r[2], r[3]};
         }
         const mg::Image test = mg::ReadExr(files[0]);
-        const mg::Image reference = mg::ReadExr(files[1]);
+        mg::Image reference = mg::ReadExr(files[1]);
+        if (downsample < 1) throw mg::UsageError("--downsample-reference must be >= 1");
+        if (downsample > 1) {
+            try {
+                reference = mg::BoxDownsample(reference, downsample);
+            } catch (const std::invalid_argument &e) {
+                throw mg::FormatError(files[1], mg::FormatError::kNoOffset, e.what());
+            }
+        }
         mg::CompareResult result;
         std::vector<float> errorMap;
         try {
