@@ -5,3 +5,6 @@ mg_executable(mg-render SOURCES main.cpp LINKS mg_render mg_layer mg_format_imag
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/render_test.cpp)
   mg_gtest(render_test SOURCES render_test.cpp LINKS mg_render mg_layer mg_emit mg_test_support)
 endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/lookup_test.cpp)
+  mg_gtest(lookup_test SOURCES lookup_test.cpp LINKS mg_render mg_layer mg_test_support)
+endif()

@@ -547,7 +547,7 @@ TEST(BundledScene, EveryModeAgreesWithPathTracing) {
 // do not depend on the thread count.
 TEST_F(UniformBoxTest, SameBytesForOneAndTwoThreads) {
     for (GatherMode m : {GatherMode::kFootprint, GatherMode::kPhotons, GatherMode::kPath}) {
-        RenderOptions o = SmallOptions(16, 16);
+        RenderOptions o = SmallOptions(32, 32, 5);
         RenderResult one = rig_->Run(m, o);
         o.threads = 2;
         RenderResult two = rig_->Run(m, o);

@@ -1,0 +1,306 @@
+// The lookups of ALGORITHM.md §3-§4 on layer files written by hand, so that every answer is
+// known: which layer is used, which estimates are averaged, every fallback and its counter,
+// grazing hits, and the chain checks of LayerStack (each error names the offending file).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "formats/common/format_error.h"
+#include "formats/layer/layer_file.h"
+#include "stages/render/irradiance_lookup.h"
+#include "stages/render/layer_stack.h"
+#include "tests/support/test_scenes.h"
+
+namespace mg {
+namespace {
+
+constexpr uint64_t kSceneHash = 0xabcdef12345ull;
+
+LayerEstimate Estimate(const Vec3 &p, const Vec3 &n, float value, float radius) {
+    LayerEstimate e{};
+    e.position[0] = p.x;
+    e.position[1] = p.y;
+    e.position[2] = p.z;
+    EncodeOct16(n, e.normal);
+    e.irradiance[0] = value;
+    e.irradiance[1] = 2 * value;
+    e.irradiance[2] = 3 * value;
+    e.radius = radius;
+    return e;
+}
+
+// Writes layers[k] as level k with radius radii[k], chained by content hashes.
+std::vector<std::string> WriteChain(const std::string &tag,
+                                    const std::vector<std::vector<LayerEstimate>> &layers,
+                                    const std::vector<float> &radii) {
+    std::vector<std::string> paths;
+    uint64_t parent = 0x9999;
+    for (size_t k = 0; k < layers.size(); ++k) {
+        LayerHeader h;
+        h.level = uint32_t(k);
+        h.radius = radii[k];
+        h.radius0 = radii[0];
+        h.sceneHash = kSceneHash;
+        h.parentHash = parent;
+        h.sceneDiagonal = 10;
+        paths.push_back(testing::TempPath(tag + "_" + std::to_string(k) + ".mglayer"));
+        parent = WriteLayerFile(paths.back(), h, layers[k]);
+    }
+    return paths;
+}
+
+Scene HashedScene() {
+    Scene s;
+    s.path = "<lookup test scene>";
+    s.contentHash = kSceneHash;
+    return s;
+}
+
+LookupOptions Options(int M) {
+    LookupOptions o;
+    o.gatherSamples = M;
+    o.maxFootprint = 10;
+    return o;
+}
+
+// A gather ray straight down onto the plane z = 0 at p, after travelling t: the transfer does
+// not stretch it, so R = t β = t / sqrt(M) (solid-angle formula, cos θ = 1).
+GatherHit DownHit(const Vec3 &p, float t) { return GatherHit{p, {0, 0, 1}, {0, 0, -1}, t, 1.0f}; }
+
+float Radius(const LookupOptions &o, const GatherHit &h) {
+    return GatherRayFootprint(o.formula, o.gatherSamples, h.direction, h.cosTheta, h.t, h.n,
+                              o.maxFootprint)
+        .radius;
+}
+
+const Vec3 kUp(0, 0, 1), kDown(0, 0, -1);
+const std::vector<float> kRadii = {0.1f, 0.2f, 0.4f};
+
+// A grid of estimates on z = 0 with spacing s, value = base + x (so a mean identifies the set).
+std::vector<LayerEstimate> Grid(float s, int n, float base, float radius) {
+    std::vector<LayerEstimate> out;
+    for (int i = -n; i <= n; ++i)
+        for (int j = -n; j <= n; ++j)
+            out.push_back(Estimate({i * s, j * s, 0}, kUp, base + i * s, radius));
+    return out;
+}
+
+class LookupTest : public ::testing::Test {
+   protected:
+    void SetUp() override {
+        // Layer k holds a grid with values 10k + x: the tens digit names the layer.
+        paths_ = WriteChain(
+            "grid", {Grid(0.025f, 40, 0, 0.1f), Grid(0.15f, 6, 10, 0.2f), Grid(0.3f, 3, 20, 0.4f)},
+            kRadii);
+        stack_ = std::make_unique<LayerStack>(paths_, scene_);
+    }
+    Scene scene_ = HashedScene();
+    std::vector<std::string> paths_;
+    std::unique_ptr<LayerStack> stack_;
+};
+
+// Footprint Mode
+TEST_F(LookupTest, FootprintSmallerThanR0TakesTheNearestEstimate) {
+    LookupOptions o = Options(100);
+    GatherHit hit = DownHit({0.26f, 0.01f, 0}, 0.5f);  // R = 0.05 < r_0
+    ASSERT_LT(Radius(o, hit), kRadii[0]);
+    LookupCounters c;
+    Rgb e = MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit, &c);
+    EXPECT_FLOAT_EQ(e.x, 0.25f);  // the layer-0 estimate at (0.25, 0)
+    EXPECT_FLOAT_EQ(e.z, 0.75f);
+    EXPECT_EQ(c.lookups, 1u);
+    EXPECT_EQ(c.nearestOnly, 1u);
+    EXPECT_EQ(c.fallbacks, 0u);
+    EXPECT_EQ(c.estimatesAveraged, 1u);
+}
+
+// The mean over the ellipse of the layer one finer than the closest, against a brute-force
+// mean over the same layer with the same (separately tested) ellipse.
+TEST_F(LookupTest, FootprintAveragesTheEllipseInTheLayerOneFinerThanTheClosest) {
+    for (float t : {1.6f, 3.0f, 100.0f}) {  // R = 0.16 (closest 1), 0.3 (closest 2), capped 10
+        LookupOptions o = Options(100);
+        GatherHit hit = DownHit({0.01f, -0.02f, 0}, t);
+        Footprint fp = GatherRayFootprint(o.formula, o.gatherSamples, hit.direction, hit.cosTheta,
+                                          hit.t, hit.n, o.maxFootprint);
+        LayerChoice choice = ChooseLayer(fp.radius, kRadii);
+        ASSERT_FALSE(choice.nearestOnly);
+        const IrradianceLayer &layer = (*stack_)[choice.layer];
+        FootprintEllipse ellipse(fp);
+        double sum = 0;
+        uint64_t n = 0;
+        for (uint64_t i = 0; i < layer.size(); ++i)
+            if (ellipse.Contains(layer[i].Position() - hit.p) &&
+                Length(layer[i].Position() - hit.p) <= fp.radius) {
+                sum += layer[i].irradiance[0];
+                ++n;
+            }
+        ASSERT_GT(n, 0u);
+        LookupCounters c;
+        Rgb e = MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit, &c);
+        EXPECT_NEAR(e.x, sum / n, 1e-5) << "t " << t;
+        EXPECT_EQ(c.estimatesAveraged, n);
+        EXPECT_EQ(c.layerSum, double(choice.layer));
+        EXPECT_EQ(c.fallbacks, 0u);
+        EXPECT_EQ(int(std::floor(e.x / 10 + 0.5)), choice.layer);  // the tens digit
+    }
+    // Larger than every layer: closest is the last (2), one finer is layer 1.
+    GatherHit huge = DownHit({0, 0, 0}, 1e4f);
+    LayerChoice choice = ChooseLayer(Radius(Options(100), huge), kRadii);
+    EXPECT_EQ(choice.layer, 1);
+}
+
+TEST_F(LookupTest, EmptyEllipseFallsBackToTheNearestFacingEstimateAndIsCounted) {
+    // One layer-0 estimate 0.18 from the hit, R = 0.15: outside the ellipse (R), inside the
+    // fallback's 2 r_0 = 0.2; layer 1 and 2 are far away.
+    auto paths = WriteChain("sparse",
+                            {{Estimate({0.18f, 0, 0}, kUp, 7, 0.1f)},
+                             {Estimate({5, 5, 0}, kUp, 8, 0.2f)},
+                             {Estimate({5, 5, 0}, kUp, 9, 0.4f)}},
+                            kRadii);
+    LayerStack stack(paths, scene_);
+    LookupOptions o = Options(100);
+    GatherHit hit = DownHit({0, 0, 0}, 1.5f);
+    ASSERT_NEAR(Radius(o, hit), 0.15f, 1e-5f);
+    LookupCounters c;
+    Rgb e = MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit, &c);
+    EXPECT_FLOAT_EQ(e.x, 7);
+    EXPECT_EQ(c.fallbacks, 1u);
+    EXPECT_EQ(c.empty, 0u);
+    EXPECT_EQ(c.estimatesAveraged, 1u);
+    // Beyond every fallback radius: nothing, zero, counted as empty.
+    LookupCounters c2;
+    for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest}) {
+        Rgb z = MakeLookup(m, o, &stack, nullptr)->Irradiance(DownHit({-3, 0, 0}, 1.5f), &c2);
+        EXPECT_EQ(z.x, 0.0f) << GatherModeName(m);
+        EXPECT_EQ(z.y, 0.0f);
+        EXPECT_EQ(z.z, 0.0f);
+    }
+    EXPECT_EQ(c2.lookups, 3u);
+    EXPECT_EQ(c2.empty, 3u);
+    EXPECT_EQ(c2.fallbacks, 3u);
+    EXPECT_EQ(c2.estimatesAveraged, 0u);
+}
+
+// Two sides of a thin wall at the same place: only the side facing the ray counts.
+TEST_F(LookupTest, EstimatesFacingAwayAreIgnored) {
+    std::vector<LayerEstimate> two = {Estimate({0, 0, 0}, kUp, 5, 0.1f),
+                                      Estimate({0.01f, 0, 0}, kDown, 1000, 0.1f)};
+    auto paths = WriteChain("sides", {two, two}, {0.1f, 0.2f});
+    LayerStack stack(paths, scene_);
+    for (float t : {0.5f, 1.5f, 50.0f})  // nearest-only, ellipse in layer 0, capped
+        for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest}) {
+            LookupCounters c;
+            Rgb e = MakeLookup(m, Options(100), &stack, nullptr)
+                        ->Irradiance(DownHit({0.01f, 0, 0}, t), &c);
+            EXPECT_FLOAT_EQ(e.x, 5) << GatherModeName(m) << " t " << t;
+            // From below, the other side: the estimate facing down.
+            GatherHit below{{0.01f, 0, 0}, kDown, kUp, t, 1.0f};
+            e = MakeLookup(m, Options(100), &stack, nullptr)->Irradiance(below, &c);
+            EXPECT_FLOAT_EQ(e.x, 1000) << GatherModeName(m) << " t " << t;
+        }
+}
+
+TEST_F(LookupTest, SingleEstimateLayersAnswerEverywhereWithinReach) {
+    auto paths = WriteChain("single", {{Estimate({0, 0, 0}, kUp, 3, 0.1f)}}, {0.1f});
+    LayerStack stack(paths, scene_);
+    ASSERT_EQ(stack.size(), 1u);
+    for (float t : {0.5f, 1.5f, 1e3f})
+        for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest}) {
+            LookupCounters c;
+            Rgb e = MakeLookup(m, Options(100), &stack, nullptr)
+                        ->Irradiance(DownHit({0.05f, 0.05f, 0}, t), &c);
+            EXPECT_FLOAT_EQ(e.x, 3) << GatherModeName(m) << " t " << t;
+            EXPECT_EQ(c.empty, 0u);
+        }
+}
+
+TEST_F(LookupTest, ZeroEstimateLayerGivesZeroCountedAsEmpty) {
+    auto paths = WriteChain("none", {{}}, {0.1f});
+    LayerStack stack(paths, scene_);
+    for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest}) {
+        LookupCounters c;
+        Rgb e = MakeLookup(m, Options(100), &stack, nullptr)->Irradiance(DownHit({0, 0, 0}, 2), &c);
+        EXPECT_EQ(e.x, 0.0f) << GatherModeName(m);
+        EXPECT_EQ(c.empty, 1u) << GatherModeName(m);
+    }
+    PhotonKnn noPhotons({}, 0.9f);
+    LookupCounters c;
+    Rgb e = MakeLookup(GatherMode::kPhotons, Options(100), nullptr, &noPhotons)
+                ->Irradiance(DownHit({0, 0, 0}, 2), &c);
+    EXPECT_EQ(e.x, 0.0f);
+    EXPECT_EQ(c.empty, 1u);
+}
+
+// Grazing gather rays (cos θ at the shading point → 0) and grazing hits (D·n_y → 0), far:
+// every lookup stays finite and returns a mean of stored values (within their range).
+TEST_F(LookupTest, GrazingHitsStayFinite) {
+    const float cosines[] = {1e-6f, 0.0f, 1e-3f, 1.0f};
+    const float hitCos[] = {1e-6f, 1e-3f, 0.5f};
+    const float distances[] = {1e-6f, 1.0f, 1e6f, 1e30f};
+    for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest})
+        for (float ct : cosines)
+            for (float hc : hitCos)
+                for (float t : distances) {
+                    // A ray arriving at angle acos(hc) to the plane's normal.
+                    Vec3 d = Normalize(Vec3(std::sqrt(1 - hc * hc), 0, -hc));
+                    GatherHit hit{{0.1f, 0.2f, 0}, kUp, d, t, ct};
+                    LookupCounters c;
+                    Rgb e = MakeLookup(m, Options(200), stack_.get(), nullptr)->Irradiance(hit, &c);
+                    ASSERT_TRUE(IsFinite(e))
+                        << GatherModeName(m) << " " << ct << " " << hc << " " << t;
+                    EXPECT_GE(e.x, -1.0f - 1e-4f);  // values span -1 .. 20.9
+                    EXPECT_LE(e.x, 20.9f + 1e-4f);
+                    EXPECT_EQ(c.empty, 0u);
+                }
+}
+
+// Nearest and atlas: which layer answers.
+TEST_F(LookupTest, NearestUsesLayer0AndAtlasTheClosestLayer) {
+    LookupOptions o = Options(100);
+    for (float t : {0.5f, 1.6f, 3.0f, 100.0f}) {
+        GatherHit hit = DownHit({0.01f, 0.02f, 0}, t);
+        LookupCounters c;
+        Rgb e = MakeLookup(GatherMode::kNearest, o, stack_.get(), nullptr)->Irradiance(hit, &c);
+        EXPECT_FLOAT_EQ(e.x, 0.0f);  // layer 0's estimate at the origin
+        const float R = Radius(o, hit);
+        int closest = 0;
+        for (int k = 1; k < 3; ++k)
+            if (std::fabs(std::log(R / kRadii[k])) < std::fabs(std::log(R / kRadii[closest])))
+                closest = k;
+        e = MakeLookup(GatherMode::kAtlas, o, stack_.get(), nullptr)->Irradiance(hit, &c);
+        EXPECT_FLOAT_EQ(e.x, 10.0f * closest) << "t " << t;  // the estimate at the origin
+    }
+}
+
+// LayerStack Chain Checks
+void ExpectRefused(const std::vector<std::string> &paths, const Scene &scene,
+                   const std::string &offender, const std::string &what) {
+    try {
+        LayerStack stack(paths, scene);
+        ADD_FAILURE() << "accepted a bad chain (" << what << ")";
+    } catch (const FormatError &e) {
+        EXPECT_EQ(e.path(), offender) << e.what();
+        EXPECT_NE(std::string(e.what()).find(offender), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+}
+
+TEST_F(LookupTest, LayerStackRefusesChainsThatDoNotBelongTogether) {
+    // Wrong scene: the first file that does not match is named.
+    Scene other = scene_;
+    other.contentHash = kSceneHash + 1;
+    ExpectRefused(paths_, other, paths_[0], "another scene");
+    // A gap: levels 0 and 2.
+    ExpectRefused({paths_[0], paths_[2]}, scene_, paths_[2], "gap");
+    // Wrong parent: layer 1 of another chain at the same radius.
+    auto foreign =
+        WriteChain("foreign", {Grid(0.1f, 2, 0, 0.1f), Grid(0.2f, 2, 0, 0.2f)}, {0.1f, 0.2f});
+    ExpectRefused({paths_[0], foreign[1]}, scene_, foreign[1], "was not built from");
+    // The right chain opens.
+    EXPECT_NO_THROW(LayerStack(paths_, scene_));
+}
+
+}  // namespace
+}  // namespace mg

@@ -1,0 +1,74 @@
+# CLI tests of mg-render: --help, usage errors, and a layer file from another scene refused with
+# a message naming the file. The fixture render_cli_inputs emits 2000 photons for
+# scenes/room-area.gltf and builds its layer 0 (a second or so); the tests render tiny images.
+if(TARGET mg-render AND TARGET mg-emit AND TARGET mg-layer)
+  set(MG_RENDER_DIR ${CMAKE_CURRENT_BINARY_DIR}/render_cli)
+  set(MG_RENDER_DRIVER ${MG_RENDER_DIR}/render_cli.sh)
+  file(MAKE_DIRECTORY ${MG_RENDER_DIR})
+  # usage: render_cli.sh EXPECT REGEX COMMAND...; EXPECT is "ok" (exit 0) or "fail" (exit 1 or
+  # 2, not a crash); the output must match REGEX (grep -E) either way.
+  file(WRITE ${MG_RENDER_DRIVER} [=[
+set -u
+expect=$1 regex=$2
+shift 2
+out=$("$@" 2>&1); rc=$?
+fail() { echo "FAIL: $*"; echo "--- output (exit status $rc):"; echo "$out"; exit 1; }
+case $expect in
+  ok) [ "$rc" -eq 0 ] || fail "exit status $rc, expected 0" ;;
+  fail) [ "$rc" -eq 1 ] || [ "$rc" -eq 2 ] || fail "exit status $rc, expected 1 or 2" ;;
+esac
+echo "$out" | grep -Eq -- "$regex" || fail "no line matches /$regex/"
+echo "ok: exit status $rc, output matches /$regex/"
+]=])
+
+  set(MG_AREA ${PROJECT_SOURCE_DIR}/scenes/room-area.gltf)
+  set(MG_SPOT ${PROJECT_SOURCE_DIR}/scenes/room-spot.gltf)
+
+  add_test(NAME render_cli_emit_area
+           COMMAND $<TARGET_FILE:mg-emit> ${MG_AREA} -o ${MG_RENDER_DIR}/area.mgph
+                   --photons 2000 --quiet)
+  add_test(NAME render_cli_layer_area
+           COMMAND $<TARGET_FILE:mg-layer> ${MG_RENDER_DIR}/area.mgph
+                   -o ${MG_RENDER_DIR}/area0.mglayer --quiet)
+  set_tests_properties(render_cli_emit_area PROPERTIES FIXTURES_SETUP render_cli_photons
+                       LABELS cli)
+  set_tests_properties(render_cli_layer_area PROPERTIES FIXTURES_SETUP render_cli_inputs
+                       FIXTURES_REQUIRED render_cli_photons LABELS cli)
+
+  # name, ok|fail, regex, arguments...
+  function(mg_render_cli_test name expect regex)
+    add_test(NAME render_cli_${name}
+             COMMAND bash ${MG_RENDER_DRIVER} ${expect} ${regex} $<TARGET_FILE:mg-render> ${ARGN})
+    set_tests_properties(render_cli_${name} PROPERTIES LABELS cli)
+  endfunction()
+
+  set(MG_TINY --width 8 --height 8 --fg-samples 4 --quiet)
+  mg_render_cli_test(help ok "--gather MODE +footprint\\|atlas\\|nearest" --help)
+  mg_render_cli_test(unknown_gather fail "unknown --gather mode 'bogus'"
+                     ${MG_SPOT} -o ${MG_RENDER_DIR}/x.exr --gather bogus ${MG_TINY})
+  mg_render_cli_test(footprint_needs_layers fail "--gather footprint needs --layers"
+                     ${MG_SPOT} -o ${MG_RENDER_DIR}/x.exr --gather footprint ${MG_TINY})
+  mg_render_cli_test(photons_needs_photons fail "--gather photons needs --photons"
+                     ${MG_SPOT} -o ${MG_RENDER_DIR}/x.exr --gather photons ${MG_TINY})
+  mg_render_cli_test(unknown_option fail "--no-such-option"
+                     ${MG_SPOT} -o ${MG_RENDER_DIR}/x.exr --gather path --no-such-option)
+  # The area room's layer against the spot room: refused, naming the layer file, no image.
+  mg_render_cli_test(foreign_layer fail
+                     "mg-render: error: [^ ]*area0\\.mglayer: built for another scene"
+                     ${MG_SPOT} -o ${MG_RENDER_DIR}/foreign.exr --gather footprint
+                     --layers ${MG_RENDER_DIR}/area0.mglayer ${MG_TINY})
+  # The same layer with its own scene renders (so the refusal above is about the scene).
+  mg_render_cli_test(own_layer ok "^"
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/own.exr --gather footprint
+                     --layers ${MG_RENDER_DIR}/area0.mglayer ${MG_TINY})
+  set_tests_properties(render_cli_foreign_layer render_cli_own_layer PROPERTIES
+                       FIXTURES_REQUIRED render_cli_inputs)
+  add_test(NAME render_cli_own_layer_wrote_image
+           COMMAND ${CMAKE_COMMAND} -E sha256sum ${MG_RENDER_DIR}/own.exr)
+  set_tests_properties(render_cli_own_layer_wrote_image PROPERTIES
+                       DEPENDS render_cli_own_layer LABELS cli)
+  add_test(NAME render_cli_foreign_layer_wrote_nothing
+           COMMAND ${CMAKE_COMMAND} -E sha256sum ${MG_RENDER_DIR}/foreign.exr)
+  set_tests_properties(render_cli_foreign_layer_wrote_nothing PROPERTIES
+                       DEPENDS render_cli_foreign_layer WILL_FAIL TRUE LABELS cli)
+endif()
