@@ -50,7 +50,7 @@ failed=0
 printf '%-18s %12s %8s %s\n' target executions corpus result
 for t in "${targets[@]}"; do
   rc=$(cat "$build/$t.rc")
-  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$build/$t.log" | grep -o '[0-9]*$' || echo '?')
+  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$build/$t.log" | tail -1 | grep -o '[0-9]*$' || echo '?')
   files=$(find "$build/corpus/$t" -type f | wc -l)
   result=ok
   if [[ $rc != 0 ]]; then

@@ -302,7 +302,9 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
     for (int a = 0; a < 3; ++a)
         if (!std::isfinite(gridOrigin_[a]) || gridDims_[a] < 1 || gridDims_[a] > kMaxGridDim)
             failAt(gridOffset, "bad grid origin or dimensions");
-    if (!(cellSize_ > 0) || !std::isfinite(cellSize_)) failAt(gridOffset + 24, "bad cell size");
+    // A denormal cell size would make 1 / cellSize infinite and every grid coordinate NaN.
+    if (!(cellSize_ > 0) || !std::isfinite(cellSize_) || !std::isfinite(1 / cellSize_))
+        failAt(gridOffset + 24, "bad cell size");
     invCellSize_ = 1 / cellSize_;
     if (slots == 0 || (slots & (slots - 1)) != 0 || slots > (uint64_t(1) << 40))
         failAt(gridOffset + 48, "cell slot count not a power of two");
@@ -413,13 +415,19 @@ void IrradianceLayer::Verify() const {
         if (c.key == 0) continue;
         for (uint64_t i = c.begin; i < uint64_t(c.begin) + c.count; ++i) {
             const LayerEstimate &e = estimates_[i];
+            const uint64_t at = estimatesOffset_ + i * sizeof(LayerEstimate);
             uint32_t xyz[3];
-            for (int a = 0; a < 3; ++a)
-                xyz[a] =
-                    uint32_t(CellCoord(e.position[a], gridOrigin_[a], invCellSize_, gridDims_[a]));
-            if (!IsFinite(e.Position()) || MortonCode3(xyz[0], xyz[1], xyz[2]) + 1 != c.key)
-                throw FormatError(p, estimatesOffset_ + i * sizeof(LayerEstimate),
-                                  "estimate outside its cell");
+            for (int a = 0; a < 3; ++a) {
+                // Unclamped (CellCoord clamps): an estimate beyond the grid would be filed in an
+                // edge cell that the clipped query boxes near it never visit. The writer's grid
+                // always covers the estimates.
+                double g = std::floor((double(e.position[a]) - gridOrigin_[a]) * invCellSize_);
+                if (!(g >= 0 && g < double(gridDims_[a])))
+                    throw FormatError(p, at, "estimate outside the grid (or not finite)");
+                xyz[a] = uint32_t(g);
+            }
+            if (MortonCode3(xyz[0], xyz[1], xyz[2]) + 1 != c.key)
+                throw FormatError(p, at, "estimate outside its cell");
         }
     }
     const unsigned char *base = file_->data();

@@ -1,5 +1,8 @@
 #include "stages/core/cli.h"
 
+#include <cerrno>
+#include <climits>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <new>
@@ -92,7 +95,9 @@ bool ArgParser::Parse(int argc, const char *const *argv) {
             case Spec::kString: *static_cast<std::string *>(spec->out) = value; break;
             case Spec::kInt: {
                 double d = ParseNumber(a, value);
-                if (d != double(int(d))) throw UsageError(a + ": not an integer: '" + value + "'");
+                // Range first: converting an out-of-range double to int is undefined.
+                if (!(d >= INT_MIN && d <= INT_MAX) || d != std::trunc(d))
+                    throw UsageError(a + ": not an integer: '" + value + "'");
                 *static_cast<int *>(spec->out) = int(d);
                 break;
             }
@@ -127,7 +132,8 @@ uint64_t ParseSize(const std::string &text) {
     else if (unit == "M" || unit == "MiB") mul = 1024.0 * 1024;
     else if (unit == "G" || unit == "GiB") mul = 1024.0 * 1024 * 1024;
     else throw UsageError("bad size '" + text + "' (use e.g. 512M or 2G)");
-    if (!(v >= 0)) throw UsageError("bad size '" + text + "'");
+    // 2^64 and above (inf too) would be an undefined conversion.
+    if (!(v >= 0) || !(v * mul < 0x1p64)) throw UsageError("bad size '" + text + "'");
     return uint64_t(v * mul);
 }
 
@@ -138,8 +144,10 @@ std::vector<int> ParseIntList(const std::string &text, size_t expected) {
         size_t comma = text.find(',', start);
         std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
         char *end = nullptr;
+        errno = 0;
         long v = std::strtol(item.c_str(), &end, 10);
-        if (item.empty() || *end != '\0') throw UsageError("bad integer list '" + text + "'");
+        if (item.empty() || *end != '\0' || errno == ERANGE || v < INT_MIN || v > INT_MAX)
+            throw UsageError("bad integer list '" + text + "'");
         out.push_back(int(v));
         if (comma == std::string::npos) break;
         start = comma + 1;

@@ -355,6 +355,9 @@ void Loader::AddLight(size_t node, const Mat4 &world) {
     Vec3d dir = TransformVector(world, Vec3d(0, 0, -1));
     if (!(Length(dir) > 0)) reader_.Fail(Indexed("nodes", node) + ": degenerate transform");
     l.direction = Vec3(Normalize(dir));
+    // A finite but huge transform can overflow inside Normalize (to zero or NaN).
+    if (!IsFinite(pl.position) || !(std::fabs(Length(l.direction) - 1) < 1e-3f))
+        reader_.Fail(Indexed("nodes", node) + ": degenerate transform");
     lights_.push_back(pl);
 }
 
@@ -383,6 +386,10 @@ void Loader::SetCamera(size_t node, const Mat4 &world) {
     f = Normalize(f);
     r = Normalize(Cross(f, u));
     u = Cross(r, f);  // orthonormal even under shear or non-uniform scale
+    // A finite but huge transform can overflow inside Normalize (to zero or NaN).
+    if (!IsFinite(f) || !IsFinite(r) || !(std::fabs(Length(f) - 1) < 1e-6) ||
+        !(std::fabs(Length(r) - 1) < 1e-6))
+        reader_.Fail(Indexed("nodes", node) + ": degenerate camera transform");
     Camera &c = scene_.camera;
     c.forward = Vec3(f);
     c.up = Vec3(u);
@@ -408,17 +415,24 @@ void Loader::Finish() {
             reader_.Fail("POSITION: a vertex lies beyond float range of the scene centre");
     }
     for (uint32_t i : scene_.indices) scene_.bounds.Extend(scene_.positions[i]);
+    // Every stage scales offsets and the default camera by the diagonal: it must be a float.
+    if (!std::isfinite(scene_.Diagonal()))
+        reader_.Fail("POSITION: the scene's extent overflows float (bounding-box diagonal)");
     for (uint32_t t = 0; t < scene_.TriangleCount(); ++t)
         if (scene_.materials[scene_.triangleMaterial[t]].IsEmissive() && scene_.TriangleArea(t) > 0)
             scene_.emissiveTriangles.push_back(t);
     for (PendingLight &pl : lights_) {
         pl.light.position = Vec3(pl.position - scene_.origin);
+        if (!IsFinite(pl.light.position))
+            reader_.Fail("KHR_lights_punctual: a light lies beyond float range of the scene centre");
         scene_.lights.push_back(pl.light);
     }
     if (haveCamera_)
         scene_.camera.position = Vec3(cameraPosition_ - scene_.origin);
     else
         DefaultCamera();
+    if (!IsFinite(scene_.camera.position))
+        reader_.Fail("camera: lies beyond float range of the scene centre");
 }
 
 // Outside the bounding sphere on the +Z side, a little above, looking at the centre.

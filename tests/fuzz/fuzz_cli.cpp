@@ -6,10 +6,12 @@
 // UsageError; nothing else escapes.
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
 #include "stages/core/cli.h"
+#include "tests/fuzz/fuzz_util.h"
 
 namespace {
 
@@ -145,7 +147,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         } catch (const UsageError &) {
         }
         try {
-            ParseIntList(s, 0);
+            // Each value is the integer its text spells (no silent wrap-around).
+            std::vector<int> list = ParseIntList(s, 0);
+            size_t at = 0;
+            for (int value : list) {
+                size_t comma = s.find(',', at);
+                std::string item = s.substr(at, comma == std::string::npos ? comma : comma - at);
+                FUZZ_CHECK(std::strtoll(item.c_str(), nullptr, 10) == value);
+                at = comma + 1;
+            }
             ParseIntList(s, 4);
         } catch (const UsageError &) {
         }

@@ -89,9 +89,11 @@ void CheckScene(const Scene &s) {
         FUZZ_CHECK(t.width > 0 && t.height > 0 &&
                    t.rgba.size() == size_t(t.width) * size_t(t.height) * 4);
     for (uint32_t t : s.emissiveTriangles) FUZZ_CHECK(t < s.TriangleCount());
+    auto unit = [](const Vec3 &v) { return IsFinite(v) && std::fabs(Length(v) - 1) < 1e-3f; };
     for (const PunctualLight &l : s.lights)
-        FUZZ_CHECK(IsFinite(l.position) && IsFinite(l.direction) && IsFinite(l.intensity));
-    FUZZ_CHECK(IsFinite(s.camera.position) && IsFinite(s.camera.forward));
+        FUZZ_CHECK(IsFinite(l.position) && unit(l.direction) && IsFinite(l.intensity));
+    const Camera &c = s.camera;
+    FUZZ_CHECK(IsFinite(c.position) && unit(c.forward) && unit(c.up) && unit(c.right));
 }
 
 void CastRays(const Scene &scene) {
