@@ -9,9 +9,16 @@
 //   --max-bounces B   cap on path length, 0 = none (default 64; Russian roulette ends paths)
 //   --chunk C         emitted paths per file chunk (default 16384)
 //   --threads T       worker threads (default: all cores); output bytes do not depend on it
+//   --memory SIZE     peak-memory budget, e.g. 256M (default: half the physical memory). The
+//                     emitter holds a wave of 4 chunks per thread; threads are capped so the
+//                     wave fits (stored photons per path <= 1/(1 - largest albedo), at most
+//                     --max-bounces); the output bytes do not depend on it
 //   --stats FILE      JSON summary: parameters, counts, timings, peak RSS
 //   --quiet           no progress bar and no notes on stderr
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <thread>
 
 #include "formats/common/content_hash.h"
 #include "formats/photons/photon_file.h"
@@ -32,6 +39,7 @@ const char kHelp[] =
     "  --max-bounces B   cap on path length, 0 = none (default 64)\n"
     "  --chunk C         emitted paths per file chunk (default 16384)\n"
     "  --threads T       worker threads (default: all cores)\n"
+    "  --memory SIZE     peak-memory budget, e.g. 256M (default: half the physical memory)\n"
     "  --stats FILE      write a JSON summary\n"
     "  --quiet           no progress output\n";
 
@@ -41,7 +49,7 @@ int main(int argc, char **argv) {
     return mg::RunMain("mg-emit", [&] {
         mg::EmitOptions opt;
         std::vector<std::string> positional;
-        std::string output, statsPath;
+        std::string output, statsPath, memoryText;
         uint64_t maxBounces = opt.maxBounces, chunk = opt.chunkPaths;
         bool quiet = false;
         mg::ArgParser args("mg-emit", kHelp);
@@ -52,6 +60,7 @@ int main(int argc, char **argv) {
         args.AddOption("--max-bounces", &maxBounces);
         args.AddOption("--chunk", &chunk);
         args.AddOption("--threads", &opt.threads);
+        args.AddOption("--memory", &memoryText);
         args.AddOption("--stats", &statsPath);
         args.AddFlag("--quiet", &quiet);
         if (!args.Parse(argc, argv)) return 0;
@@ -66,6 +75,31 @@ int main(int argc, char **argv) {
         loadOptions.quiet = quiet;
         mg::Scene scene = mg::LoadScene(positional[0], loadOptions);
         double loadSeconds = mg::NowSeconds() - t0;
+
+        // The budget caps the threads: EmitPhotons traces a wave of 4 chunks per thread before
+        // writing them, each chunkPaths x (stored photons per path) photons of 48 bytes, twice
+        // that as vector capacity. Russian roulette survives with the largest albedo rho, so a
+        // path stores at most 1/(1 - rho) photons on average, and never more than --max-bounces.
+        const uint64_t budget = args.Given("--memory") ? mg::ParseSize(memoryText)
+                                                       : mg::PhysicalMemoryBytes() / 2;
+        if (budget == 0) throw mg::UsageError("--memory must be > 0");
+        float rho = 0;
+        for (const auto &m : scene.materials) rho = std::max(rho, mg::MaxComponent(m.baseColor));
+        double perPath = rho < 1 ? 1 / (1 - double(rho)) : 1e9;
+        if (opt.maxBounces > 0) perPath = std::min(perPath, double(opt.maxBounces));
+        const double chunkBytes = 2.0 * sizeof(mg::Photon) * double(opt.chunkPaths) * perPath;
+        const uint64_t held = mg::CurrentRssBytes();
+        const double room = budget > held ? double(budget - held) : 0;
+        const int maxThreads = int(std::clamp(std::floor(room / (4 * chunkBytes)), 1.0, 1e6));
+        const int wanted = opt.threads > 0 ? opt.threads
+                                           : int(std::max(1u, std::thread::hardware_concurrency()));
+        if (wanted > maxThreads) {
+            if (!quiet)
+                std::fprintf(stderr,
+                             "mg-emit: note: %d threads instead of %d to stay within --memory\n",
+                             maxThreads, wanted);
+            opt.threads = maxThreads;
+        }
 
         mg::PhotonWriter writer(output, mg::MakePhotonHeader(scene, opt));
         mg::Progress progress("emit", opt.photons, quiet);
@@ -86,7 +120,8 @@ int main(int argc, char **argv) {
                 .Set("rays_per_s", stats.raysCast / std::max(stats.seconds, 1e-9));
             mg::JsonObject root;
             root.Set("stage", "mg-emit").Set("parameters", params).Set("counts", counts)
-                .Set("times", times).Set("peak_rss_bytes", mg::PeakRssBytes())
+                .Set("times", times).Set("memory_budget_bytes", budget)
+                .Set("peak_rss_bytes", mg::PeakRssBytes())
                 .Set("scene_hash", mg::HashToHex(scene.contentHash))
                 .Set("content_hash", mg::HashToHex(trailer.contentHash))
                 .Set("ignored", scene.ignored);

@@ -2,16 +2,16 @@
 //
 // The in-memory build visits photons in fine-cell Morton order (input order within a cell) and
 // each site marks related photons within the spacing s; each estimate sums photons within r_0.
-// A bucket is a coarse Morton cell whose edge (2^L fine cells) is at least h = max(r_0, s) plus
-// rounding slack, so a fine-order prefix is a union of whole buckets and everything a photon
-// needs lies in its own bucket or the 26 around it.
+// A bucket is a coarse Morton cell (edge 2^L fine cells), so a fine-order prefix is a union of
+// whole buckets; the halo of a bucket is the buckets within ceil(H / 2^L) rings, H being the reach
+// h = max(r_0, s) in fine cells plus rounding slack, so everything a photon needs is loaded.
 //   pass 1  read the photon file: bounds of all photons -> the very grid of the in-memory build
 //   pass 2  read it again: runs of photons, stably sorted by bucket, spilled to scratch files
 //   pass 3  walk the buckets in Morton order in ranges (contiguous buckets, own + halo photons
 //           under the budget). A range loads its buckets and their neighbours, sorts them on the
 //           global grid (the same stable order, restricted), pre-marks every photon of an
 //           earlier range and replays the marks of the earlier ranges' sites found in the halo
-//           (a per-photon site bit kept for every bucket), visits its own photons, and estimates
+//           (one site bit per photon, kept for every bucket), visits its own photons, and estimates
 //           its sites with the halo present. Sites come out in the global visiting order.
 // Identity with the in-memory build: a candidate query returns the loaded subsequence of the
 // in-memory candidate list, and every photon that can pass a distance test (within h of a
@@ -95,7 +95,8 @@ class BucketTable {
    public:
     // Merges the runs' spans: every non-empty bucket, its photon count and the index of its
     // first photon in bucket order (which addresses its site bits).
-    BucketTable(const std::vector<Run> &runs, int level) : level_(level) {
+    BucketTable(const std::vector<Run> &runs, int level, int rings)
+        : level_(level), rings_(rings) {
         std::vector<std::pair<uint64_t, uint64_t>> all;
         for (const Run &r : runs)
             for (const Span &s : r.spans) all.push_back({s.bucket, s.count});
@@ -114,15 +115,16 @@ class BucketTable {
     uint64_t code(size_t k) const { return codes_[k]; }
     uint64_t count(size_t k) const { return counts_[k]; }
     uint64_t first(size_t k) const { return first_[k]; }
-    // Indices of the non-empty buckets among the 26 around bucket k.
+    // Indices of the non-empty buckets within `rings` buckets of bucket k (Chebyshev), k excluded.
     void Neighbours(size_t k, std::vector<size_t> *out) const {
         out->clear();
         const uint64_t c = codes_[k];
         const int64_t x = CompactBits3(c), y = CompactBits3(c >> 1), z = CompactBits3(c >> 2);
         const int64_t maxCoord = int64_t(MortonPointGrid::kMaxCoord >> level_);
-        for (int64_t dz = -1; dz <= 1; ++dz)
-            for (int64_t dy = -1; dy <= 1; ++dy)
-                for (int64_t dx = -1; dx <= 1; ++dx) {
+        const int64_t h = rings_;
+        for (int64_t dz = -h; dz <= h; ++dz)
+            for (int64_t dy = -h; dy <= h; ++dy)
+                for (int64_t dx = -h; dx <= h; ++dx) {
                     const int64_t nx = x + dx, ny = y + dy, nz = z + dz;
                     if ((dx | dy | dz) == 0 || nx < 0 || ny < 0 || nz < 0 || nx > maxCoord ||
                         ny > maxCoord || nz > maxCoord)
@@ -136,7 +138,7 @@ class BucketTable {
     }
 
    private:
-    int level_;
+    int level_, rings_;
     std::vector<uint64_t> codes_, counts_, first_;
 };
 
@@ -176,12 +178,17 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     if (total >= (uint64_t(1) << 32))
         throw FormatError(photonPath, FormatError::kNoOffset, "more than 2^32-1 photons");
     const layer0::Grid grid = layer0::MakeGrid(bounds, radius0, options);
-    // Bucket edge: at least the reach h of a photon plus slack for the float rounding of cell
-    // coordinates, so that all a photon needs lies in the 27 buckets around it.
+    // Reach: a photon of the range needs every photon within h = max(r_0, s) of it. In fine
+    // cells, computed coordinates carry at most 1/4 cell of float rounding each (they stay
+    // below 2^21), so such photons lie within H = floor(h / fine + 1/2) + 1 cells (Chebyshev)
+    // of it; one more for safety. Buckets of edge E = 2^L >= H / 3 fine cells and a halo of
+    // ceil(H / E) rings keep the halo within a third of H of the minimum while the rings stay
+    // few (at most 7^3 neighbours).
     const float reach = std::max(grid.radius0, grid.spacing);
-    const double slackCells = std::ceil(double(reach) / double(grid.fine)) + 3;
+    const int64_t haloCells = int64_t(std::floor(double(reach) / double(grid.fine) + 0.5)) + 2;
     int level = 0;
-    while (double(1u << level) < slackCells && level < 20) ++level;
+    while (3 * (int64_t(1) << level) < haloCells && level < 20) ++level;
+    const int rings = int((haloCells + (int64_t(1) << level) - 1) >> level);
     ps.bucketLevel = level;
     const int shift = 3 * level;
     double t1 = NowSeconds();
@@ -215,7 +222,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
                               "the photon file changed between two reads");
     }
     std::vector<Photon>().swap(chunk);
-    const BucketTable table(runs, level);
+    const BucketTable table(runs, level, rings);
     ps.runs = runs.size();
     ps.buckets = table.size();
     for (const Run &r : runs) ps.spillBytes += r.file->size();
@@ -257,17 +264,14 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
 
         double tl = NowSeconds();
         std::vector<Photon> loaded;
-        std::vector<uint64_t> ids;  // photon index in bucket order, for the site bits
         loaded.reserve(inMemory);
-        ids.reserve(inMemory);
         size_t ownBegin = 0, ownEnd = 0;
         for (size_t b : loadList) {
             if (b == i0) ownBegin = loaded.size();
             LoadBucket(runs, table.code(b), &loaded);
-            for (uint64_t i = 0; i < table.count(b); ++i) ids.push_back(table.first(b) + i);
             if (b + 1 == i1) ownEnd = loaded.size();
         }
-        if (loaded.size() != inMemory || ids.size() != inMemory)
+        if (loaded.size() != inMemory)
             throw FormatError(runs.front().file->name(), FormatError::kNoOffset,
                               "scratch files disagree with their index");
         ps.loadedPhotons += loaded.size();
@@ -279,14 +283,14 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         // Buckets are prefixes of the fine code, so sorting keeps each bucket's block in place:
         // the range's own photons stay [ownBegin, ownEnd).
         layer0::SortedPhotons set;
-        std::vector<uint32_t> order = layer0::SortPhotons(loaded, grid, &set);
+        std::vector<uint32_t> ids = layer0::SortPhotons(loaded, grid, &set);
         std::vector<Photon>().swap(loaded);
-        {
-            std::vector<uint64_t> sortedIds(order.size());
-            for (size_t i = 0; i < order.size(); ++i) sortedIds[i] = ids[order[i]];
-            ids.swap(sortedIds);
+        // ids[i]: from the load index to the photon's index in bucket order (its site bit).
+        for (size_t j = 0, start = 0; j < loadList.size(); ++j) {
+            const size_t b = loadList[j], end = start + size_t(table.count(b));
+            for (size_t i = start; i < end; ++i) ids[i] = uint32_t(table.first(b) + ids[i] - start);
+            start = end;
         }
-        std::vector<uint32_t>().swap(order);
         std::vector<uint8_t> marked(set.size(), 0);
         // Everything before the range was visited already; its sites mark into the range.
         std::fill(marked.begin(), marked.begin() + ownBegin, 1);

@@ -58,7 +58,7 @@ constexpr uint64_t kInMemoryBytesPerPhoton = 120;
 // (records, codes, permutation; the sorted arrays, index and marks) -- counted in
 // layer0_partitioned.cpp, rounded up.
 constexpr uint64_t kRunBytesPerPhoton = 64;
-constexpr uint64_t kRangeBytesPerPhoton = 160;
+constexpr uint64_t kRangeBytesPerPhoton = 128;
 
 struct PartitionOptions {
     uint64_t runPhotons = 1u << 20;    // photons per sorted run spilled to disk in pass 2
@@ -82,7 +82,7 @@ struct PartitionStats {
 // Layer 0 from a photon file (a regular file: it is read twice) without holding the photons in
 // memory. Pass 1 finds the photon bounds (so the grid is the in-memory build's); pass 2 spills
 // sorted runs of photons bucketed by a coarse Morton cell; pass 3 builds ranges of buckets in
-// Morton order, each with a one-bucket halo. The estimates are bit-identical to BuildLayer0 on
+// Morton order, each with a halo of the buckets within reach. The estimates are bit-identical to BuildLayer0 on
 // the same photons (ALGORITHM.md §2; README.md here explains why).
 std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath, float radius0,
                                                   const LayerOptions &options,

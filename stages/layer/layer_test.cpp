@@ -326,7 +326,7 @@ TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
 
 TEST(Layer0Partitioned, BudgetSizesRunsAndRanges) {
     // 256 MiB with 40 MiB held and 10^7 photons: 256 - 40 - 1.2 (site bits) - 16 MiB fixed,
-    // three quarters of the rest for the runs (64 B a photon) and ranges (160 B a photon).
+    // three quarters of the rest for the runs (64 B a photon) and ranges (128 B a photon).
     const uint64_t mib = 1 << 20, n = 10000000;
     PartitionOptions po = PartitionOptionsForBudget(256 * mib, 40 * mib, n);
     const double usable = (256.0 * mib - 40.0 * mib - n / 8.0 - 16.0 * mib) * 0.75;
