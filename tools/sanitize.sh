@@ -1,13 +1,12 @@
 #!/usr/bin/env bash
 # AddressSanitizer + UndefinedBehaviorSanitizer build of everything, then the unit tests:
-#   tools/sanitize.sh        configures build-asan/ with -DMG_SANITIZE=ON, builds, runs ctest -L unit
-# Environment: MG_ASAN_BUILD (build-asan), MG_SANITIZE_LABELS (unit; e.g. 'unit|fuzz-replay'
-# also replays the fuzz corpus under the sanitizers), MG_JOBS (nproc).
+#   tools/sanitize.sh   configures build-asan/ with -DMG_SANITIZE=ON, builds, runs ctest -L unit,
+#                       then replays the fuzz corpus under the sanitizers (ctest -L fuzz-replay)
+# Environment: MG_ASAN_BUILD (build-asan), MG_JOBS (nproc).
 # Prints the configure/build and test times; exit status is ctest's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${MG_ASAN_BUILD:-build-asan}
-labels=${MG_SANITIZE_LABELS:-unit}
 jobs=${MG_JOBS:-$(nproc)}
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
@@ -16,7 +15,8 @@ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMG_SANITIZE=ON >/dev/
 cmake --build "$build" -j"$jobs"
 built=$(date +%s)
 rc=0
-ctest --test-dir "$build" -L "$labels" --output-on-failure -j"$jobs" --timeout 600 || rc=$?
+ctest --test-dir "$build" -L unit --output-on-failure -j"$jobs" --timeout 600 || rc=$?
+ctest --test-dir "$build" -L fuzz-replay --output-on-failure -j"$jobs" --timeout 600 || rc=$?
 done_=$(date +%s)
 echo "sanitize: build $((built - start)) s, tests $((done_ - built)) s, total $((done_ - start)) s"
 exit $rc
