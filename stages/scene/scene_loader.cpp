@@ -321,7 +321,12 @@ void Loader::AddLight(size_t node, const Mat4 &world) {
     const tinygltf::Value &v = model_.nodes[node].extensions.at("KHR_lights_punctual");
     const tinygltf::Value &index = v.Get("light");
     if (!index.IsNumber()) reader_.Fail(jp + ": no light index");
-    int li = index.GetNumberAsInt();
+    // Range first: tinygltf's GetNumberAsInt() converts any double (1e20: undefined).
+    const double number = index.GetNumberAsDouble();
+    if (!(number >= 0 && number < double(model_.lights.size()) && number == std::floor(number)))
+        reader_.Fail(jp + ".light: index " + std::to_string(number) + " out of range (" +
+                     std::to_string(model_.lights.size()) + " entries)");
+    int li = int(number);
     CheckIndex(li, model_.lights.size(), jp + ".light");
     const tinygltf::Light &gl = model_.lights[li];
     std::string lp = "extensions.KHR_lights_punctual." + Indexed("lights", li);
