@@ -48,7 +48,7 @@ TEST(CurveCompare, OutsideAndNonPositiveGiveNothing) {
 TEST(CurveCompare, FirstCrossingOnANonMonotonicCurve) {
     // x goes 1 -> 4 -> 2 (a noisy timing): x = 3 lies on the first segment only.
     Curve c = {{1, 1}, {4, 16}, {2, 1}};
-    EXPECT_NEAR(*LogLogAt(c, 3), 9, 1e-12);   // y = x^2 on the first segment
+    EXPECT_NEAR(*LogLogAt(c, 3), 9, 1e-12);  // y = x^2 on the first segment
     EXPECT_NEAR(*LogLogAt(c, 1.5), 2.25, 1e-12);
 }
 
@@ -170,7 +170,9 @@ TEST(RayCastRate, EveryRayInAClosedBoxHits) {
 TEST(BenchJson, ReadsWhatTheStagesWrite) {
     JsonObject inner, root;
     inner.Set("emit_s", 1.25).Set("bad", double(NAN));
-    root.Set("stage", "mg-emit").Set("times", inner).Set("peak_rss_bytes", uint64_t(123456789))
+    root.Set("stage", "mg-emit")
+        .Set("times", inner)
+        .Set("peak_rss_bytes", uint64_t(123456789))
         .Set("list", std::vector<std::string>{"a", "b\"c"});
     JsonValue v = ParseJson(root.ToString());
     EXPECT_EQ(v.String("stage"), "mg-emit");
@@ -186,8 +188,7 @@ TEST(BenchJson, ReadsWhatTheStagesWrite) {
 }
 
 TEST(BenchOptions, CountsAndLabels) {
-    EXPECT_EQ(ParseCounts("1e5,2.5e6,7", "--counts"),
-              (std::vector<uint64_t>{100000, 2500000, 7}));
+    EXPECT_EQ(ParseCounts("1e5,2.5e6,7", "--counts"), (std::vector<uint64_t>{100000, 2500000, 7}));
     EXPECT_THROW(ParseCounts("1.5", "--counts"), UsageError);
     EXPECT_THROW(ParseCounts("1e5,,1e6", "--counts"), UsageError);
     EXPECT_THROW(ParseCounts("-3", "--counts"), UsageError);

@@ -66,11 +66,21 @@ class JsonParser {
             if (i_ >= s_.size()) Fail("unterminated escape");
             char e = s_[i_++];
             switch (e) {
-                case 'n': out += '\n'; break;
-                case 't': out += '\t'; break;
-                case 'r': out += '\r'; break;
-                case 'b': out += '\b'; break;
-                case 'f': out += '\f'; break;
+                case 'n':
+                    out += '\n';
+                    break;
+                case 't':
+                    out += '\t';
+                    break;
+                case 'r':
+                    out += '\r';
+                    break;
+                case 'b':
+                    out += '\b';
+                    break;
+                case 'f':
+                    out += '\f';
+                    break;
                 case 'u': {
                     if (i_ + 4 > s_.size()) Fail("short \\u escape");
                     unsigned code = unsigned(std::stoul(s_.substr(i_, 4), nullptr, 16));
@@ -78,7 +88,8 @@ class JsonParser {
                     out += code < 0x80 ? char(code) : '?';  // stats files hold ASCII
                     break;
                 }
-                default: out += e;
+                default:
+                    out += e;
             }
         }
         if (i_ >= s_.size()) Fail("unterminated string");
@@ -139,8 +150,8 @@ const JsonValue *JsonValue::Find(const std::string &path) const {
     size_t start = 0;
     while (v && start <= path.size()) {
         size_t dot = path.find('.', start);
-        std::string key = path.substr(start, dot == std::string::npos ? std::string::npos
-                                                                      : dot - start);
+        std::string key =
+            path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
         const JsonValue *next = nullptr;
         if (v->kind == kObject)
             for (const auto &kv : v->object)
@@ -162,8 +173,7 @@ double JsonValue::Number(const std::string &path) const {
 
 std::string JsonValue::String(const std::string &path) const {
     const JsonValue *v = Find(path);
-    if (!v || v->kind != kString)
-        throw std::runtime_error("stats: no string field '" + path + "'");
+    if (!v || v->kind != kString) throw std::runtime_error("stats: no string field '" + path + "'");
     return v->string;
 }
 
@@ -338,8 +348,10 @@ void RemoveTree(const std::string &path) {
             if (name == "." || name == "..") continue;
             std::string child = path + "/" + name;
             struct stat st {};
-            if (lstat(child.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) RemoveTree(child);
-            else std::remove(child.c_str());
+            if (lstat(child.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
+                RemoveTree(child);
+            else
+                std::remove(child.c_str());
         }
         closedir(d);
     }
@@ -395,8 +407,8 @@ std::string GnuplotPngTerminal() {
     return terminal;
 }
 
-bool RunGnuplot(const std::string &scriptPath, const std::string &pngPath,
-                const std::string &body, int width, int height) {
+bool RunGnuplot(const std::string &scriptPath, const std::string &pngPath, const std::string &body,
+                int width, int height) {
     const std::string terminal = GnuplotPngTerminal();
     if (terminal.empty()) {
         std::fprintf(stderr, "mg-bench: gnuplot not found; no plot %s\n", pngPath.c_str());

@@ -113,7 +113,7 @@ std::string DefaultScene(const std::string &binDir);
 std::string GnuplotPngTerminal();
 // Writes the script beside the plot and runs gnuplot on it; false (with a note on stderr)
 // when gnuplot is missing or fails. The script should not set the terminal or output.
-bool RunGnuplot(const std::string &scriptPath, const std::string &pngPath,
-                const std::string &body, int width = 900, int height = 600);
+bool RunGnuplot(const std::string &scriptPath, const std::string &pngPath, const std::string &body,
+                int width = 900, int height = 600);
 
 }  // namespace mg::bench

@@ -48,9 +48,8 @@ int EmitBench(int argc, char **argv) {
     quiet.quiet = true;
     Scene sc = LoadScene(scene, quiet);
     RayTracer tracer(sc);
-    Table table({"photons", "emit_s", "photons/s", "stored", "rays", "rays/s",
-                 "raw_surface_rays/s", "raw_interior_rays/s", "emit/raw_surface",
-                 "emit/raw_interior", "peak_rss_MB"});
+    Table table({"photons", "emit_s", "photons/s", "stored", "rays", "rays/s", "raw_surface_rays/s",
+                 "raw_interior_rays/s", "emit/raw_surface", "emit/raw_interior", "peak_rss_MB"});
     std::vector<double> rss;
     try {
         for (uint64_t photons : n) {
@@ -60,10 +59,8 @@ int EmitBench(int argc, char **argv) {
             const JsonValue &s = run.stats;
             uint64_t rays = uint64_t(s.Number("counts.rays_cast"));
             double raysPerS = s.Number("times.rays_per_s");
-            RayCastRate surface =
-                CastRandomRays(sc, tracer, RaySource::kSurface, rays, threads);
-            RayCastRate interior =
-                CastRandomRays(sc, tracer, RaySource::kInterior, rays, threads);
+            RayCastRate surface = CastRandomRays(sc, tracer, RaySource::kSurface, rays, threads);
+            RayCastRate interior = CastRandomRays(sc, tracer, RaySource::kInterior, rays, threads);
             rss.push_back(s.Number("peak_rss_bytes"));
             table.AddRow({CountLabel(photons), Fmt(s.Number("times.emit_s"), "%.3f"),
                           Fmt(s.Number("times.photons_per_s"), "%.4g"),

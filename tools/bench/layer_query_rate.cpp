@@ -59,8 +59,7 @@ QueryRates MeasureQueryRates(const IrradianceLayer &layer, const std::vector<Vec
 
     // A running sum the optimiser cannot drop: every index touches each hit's position.
     float sink = 0;
-    std::vector<uint32_t> layerHits(points.size()), kdHits(points.size()),
-        gridHits(points.size());
+    std::vector<uint32_t> layerHits(points.size()), kdHits(points.size()), gridHits(points.size());
     out.layerPerS = MedianRate(points, repeats, &layerHits, [&](const Vec3 &q) {
         size_t n = 0;
         layer.ForEachWithin(q, radius, [&](const LayerEstimate &e, uint64_t) {

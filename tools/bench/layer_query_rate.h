@@ -15,7 +15,7 @@ std::vector<Vec3> QueryPointsOnLayer(const IrradianceLayer &layer, size_t count,
 struct QueryRates {
     size_t queries = 0;
     double layerPerS = 0, kdTreePerS = 0, hashGridPerS = 0;  // queries per second, one thread
-    double hitsPerQuery = 0;                                   // from the layer file
+    double hitsPerQuery = 0;                                 // from the layer file
     double kdBuildS = 0, gridBuildS = 0;
     bool agree = true;  // every index found the same number of hits for every query
 };

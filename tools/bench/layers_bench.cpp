@@ -55,7 +55,7 @@ int LayersBench(int argc, char **argv) {
     Table totals({"photons", "photon_file_MB", "layers", "mipmap_MB", "mipmap/photon_file",
                   "chain_wall_s", "max_peak_rss_MB"});
     Table q({"photons", "level", "radius", "estimates", "hits/query", "layer_Mq/s", "kdtree_Mq/s",
-             "hashgrid_Mq/s", "kdtree/layer", "hashgrid/layer", "hits_agree"});
+             "hashgrid_Mq/s", "layer/kdtree", "layer/hashgrid", "hits_agree"});
     bool allAgree = true;
     for (uint64_t photons : n) {
         const std::string scratch = MakeScratchDir("mg-bench-layers");
@@ -103,12 +103,13 @@ int LayersBench(int argc, char **argv) {
         }
         RemoveTree(scratch);
     }
-    std::printf("mg-bench layers: %s, threads %d (0 = all cores)\n\n== mg-layer calls ==\n%s\n"
-                "== mipmap vs photon file ==\n%s\n"
-                "== fixed-radius queries at the layer radius (%llu queries, one thread, median "
-                "of %d; x/layer = layer file's speed-up) ==\n%s",
-                scene.c_str(), threads, calls.Format().c_str(), totals.Format().c_str(),
-                (unsigned long long)queries, repeats, q.Format().c_str());
+    std::printf(
+        "mg-bench layers: %s, threads %d (0 = all cores)\n\n== mg-layer calls ==\n%s\n"
+        "== mipmap vs photon file ==\n%s\n"
+        "== fixed-radius queries at the layer radius (%llu queries, one thread, median "
+        "of %d; layer/x = the layer file's speed over x) ==\n%s",
+        scene.c_str(), threads, calls.Format().c_str(), totals.Format().c_str(),
+        (unsigned long long)queries, repeats, q.Format().c_str());
     calls.WriteCsv(out + "/layers.csv");
     totals.WriteCsv(out + "/layers_totals.csv");
     q.WriteCsv(out + "/layer_queries.csv");

@@ -12,7 +12,7 @@
 //           each mg-layer call: time, peak RSS, estimates, sizes; query rate per layer
 //           against an in-memory kd-tree and unordered_map grid
 //   render  [--photons 1e6] [--fg-samples 200] [--height 128] [--paper-photons 5e5,1e6]
-//           [--paper-samples 200,800,1800] [--paper-height 64] [--rss-photons 1e5,1e6,1e7]
+//           [--paper-samples 200,800,1800] [--paper-height 32] [--rss-photons 1e5,1e6,1e7]
 //           [--skip modes,paper,rss]: modes against rays-only; photons vs footprint total
 //           time; footprint peak RSS against the photon count
 //   sweep   [--quick] [--photons 2e5,1e6] [--radii 0.03,0.06] [--samples 50,...,1800]
@@ -38,7 +38,7 @@ const char kHelp[] =
     "  render   gather modes against rays-only; photons vs footprint total time (the paper's\n"
     "           table); footprint peak RSS against the photon count\n"
     "           [--photons 1e6] [--fg-samples 200] [--height 128] [--paper-photons 5e5,1e6]\n"
-    "           [--paper-samples 200,800,1800] [--paper-height 64] [--rss-photons 1e5,1e6,1e7]\n"
+    "           [--paper-samples 200,800,1800] [--paper-height 32] [--rss-photons 1e5,1e6,1e7]\n"
     "  sweep    speed against error against a cached path-traced reference; CSV, plots,\n"
     "           equal-time / equal-error ratios [--quick] [--photons ...] [--radii ...]\n"
     "           [--samples ...] [--height 48] [--ref-samples 8192]\n"

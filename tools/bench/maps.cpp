@@ -14,7 +14,9 @@ const PreparedMaps &MapCache::Get(uint64_t photons, double radius0) {
     auto ph = photons_.find(photons);
     if (ph == photons_.end()) {
         std::string file = dir_ + "/photons-" + CountLabel(photons) + ".mgph";
-        ph = photons_.emplace(photons, std::make_pair(file, EmitPhotonFile(runner_, scene_, photons, file)))
+        ph = photons_
+                 .emplace(photons,
+                          std::make_pair(file, EmitPhotonFile(runner_, scene_, photons, file)))
                  .first;
     }
     PreparedMaps m;
@@ -42,8 +44,15 @@ void MapCache::Drop(uint64_t photons, double radius0) {
 StageRun RenderWith(const StageRunner &runner, const std::string &scene, const std::string &mode,
                     int samples, int height, const PreparedMaps *maps, const std::string &exr,
                     const std::vector<std::string> &extra) {
-    std::vector<std::string> args = {scene,          "-o", exr, "--gather", mode, "--fg-samples",
-                                     std::to_string(samples), "--height", std::to_string(height)};
+    std::vector<std::string> args = {scene,
+                                     "-o",
+                                     exr,
+                                     "--gather",
+                                     mode,
+                                     "--fg-samples",
+                                     std::to_string(samples),
+                                     "--height",
+                                     std::to_string(height)};
     args.insert(args.end(), extra.begin(), extra.end());
     if (mode == "photons" && maps) {
         args.insert(args.end(), {"--photons", maps->photonFile});

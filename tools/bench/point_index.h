@@ -16,8 +16,7 @@ namespace mg::bench {
 // Implicit kd-tree: the point array itself, median split on the widest axis, leaves of <= 8.
 class ImplicitKdTree {
    public:
-    explicit ImplicitKdTree(std::vector<Vec3> points)
-        : p_(std::move(points)), axis_(p_.size()) {
+    explicit ImplicitKdTree(std::vector<Vec3> points) : p_(std::move(points)), axis_(p_.size()) {
         Build(0, p_.size());
     }
     // Calls f() for every point within r of q; returns the count.

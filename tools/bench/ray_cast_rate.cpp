@@ -33,7 +33,8 @@ RayCastRate CastRandomRays(const Scene &scene, const RayTracer &tracer, RaySourc
     tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
     arena.execute([&] {
         tbb::parallel_for(
-            tbb::blocked_range<uint64_t>(0, rays, 4096), [&](const tbb::blocked_range<uint64_t> &r) {
+            tbb::blocked_range<uint64_t>(0, rays, 4096),
+            [&](const tbb::blocked_range<uint64_t> &r) {
                 EnableFlushToZero();
                 uint64_t h = 0;
                 for (uint64_t i = r.begin(); i != r.end(); ++i) {

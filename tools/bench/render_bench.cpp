@@ -21,7 +21,7 @@ const char kHelp[] =
     "  --height H           image height (default 128)\n"
     "  --paper-photons LIST the paper's comparison: photon counts (default 5e5,1e6)\n"
     "  --paper-samples LIST ... and gather samples (default 200,800,1800)\n"
-    "  --paper-height H     ... image height (default 64)\n"
+    "  --paper-height H     ... image height (default 32)\n"
     "  --rss-photons LIST   footprint peak RSS for layers from these counts (default 1e5,1e6,1e7)\n"
     "  --skip LIST          parts to skip: modes, paper, rss\n"
     "  --threads T          threads per stage (default: all cores)\n"
@@ -35,7 +35,7 @@ int RenderBench(int argc, char **argv) {
     std::string scene, out = "mg-bench-out", paperPhotons = "5e5,1e6",
                        paperSamples = "200,800,1800", rssPhotons = "1e5,1e6,1e7", skip;
     uint64_t photons = 1000000;
-    int samples = 200, height = 128, paperHeight = 64, threads = 0;
+    int samples = 200, height = 128, paperHeight = 32, threads = 0;
     bool verbose = false;
     ArgParser args("mg-bench render", kHelp);
     args.AddOption("--scene", &scene);
@@ -97,8 +97,9 @@ int RenderBench(int argc, char **argv) {
             }
             std::printf("\n== gather modes: %s photons, M = %d, height %d ==\n%s",
                         CountLabel(photons).c_str(), samples, height, t.Format().c_str());
-            std::printf("footprint / rays-only = %.2f (target <= 1.5: %s)\n",
-                        footprint / raysOnly, footprint <= 1.5 * raysOnly ? "met" : "NOT met");
+            std::printf("footprint / rays-only = %.2f (target <= 1.5: %s)\n", footprint / raysOnly,
+                        footprint <= 1.5 * raysOnly ? "met" : "NOT met");
+            std::fflush(stdout);
             t.WriteCsv(out + "/render_modes.csv");
         }
 
@@ -124,16 +125,18 @@ int RenderBench(int argc, char **argv) {
                               Fmt(100 * (1 - fpTotal / phTotal), "%.1f")});
                 }
             }
-            std::printf("\n== the paper's comparison: total time, height %d (paper: footprint "
-                        "9-32%% below photons) ==\n%s",
-                        paperHeight, t.Format().c_str());
+            std::printf(
+                "\n== the paper's comparison: total time, height %d (paper: footprint "
+                "9-32%% below photons) ==\n%s",
+                paperHeight, t.Format().c_str());
+            std::fflush(stdout);
             t.WriteCsv(out + "/render_paper.csv");
         }
 
         // Footprint memory must not depend on the photon count: only layers are mapped.
         if (!skipped("rss")) {
-            Table t({"photons", "layers", "mipmap_MB", "layer0_estimates", "render_s",
-                     "peak_rss_MB"});
+            Table t(
+                {"photons", "layers", "mipmap_MB", "layer0_estimates", "render_s", "peak_rss_MB"});
             for (uint64_t n : rssN) {
                 const PreparedMaps &m = maps.Get(n);
                 StageRun r = RenderWith(runner, scene, "footprint", samples, height, &m,
@@ -146,8 +149,9 @@ int RenderBench(int argc, char **argv) {
                 // Keep the small ones for later parts; the 1e7 photon file is large.
                 if (n > photons) maps.Drop(n);
             }
-            std::printf("\n== footprint peak RSS against the photon count (M = %d, height %d) ==\n%s",
-                        samples, height, t.Format().c_str());
+            std::printf(
+                "\n== footprint peak RSS against the photon count (M = %d, height %d) ==\n%s",
+                samples, height, t.Format().c_str());
             t.WriteCsv(out + "/render_rss.csv");
         }
     } catch (...) {

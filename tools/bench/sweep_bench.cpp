@@ -41,8 +41,8 @@ const char kHelp[] =
     "  --out DIR           sweep.csv, sweep_ratios.csv, *.png (default mg-bench-out)\n"
     "  --verbose           echo each stage's command line\n";
 
-const char *const kSweepColumns[] = {"mode",     "photons", "radius",  "M",    "footprint",
-                                     "render_s", "total_s", "rmse",    "relmse", "bias"};
+const char *const kSweepColumns[] = {"mode",     "photons", "radius", "M",      "footprint",
+                                     "render_s", "total_s", "rmse",   "relmse", "bias"};
 
 struct Variant {
     std::string mode, formula;  // formula "none" where the mode has no footprint
@@ -74,10 +74,15 @@ std::vector<std::string> SplitList(const std::string &text) {
 std::string Reference(const StageRunner &runner, const std::string &scene,
                       const std::string &sceneHash, int samples, int height, uint64_t seed,
                       const std::string &cacheDir) {
-    std::vector<std::string> args = {scene,        "--gather", "path",
-                                     "--fg-samples", std::to_string(samples),
-                                     "--height",   std::to_string(height),
-                                     "--seed",     std::to_string(seed)};
+    std::vector<std::string> args = {scene,
+                                     "--gather",
+                                     "path",
+                                     "--fg-samples",
+                                     std::to_string(samples),
+                                     "--height",
+                                     std::to_string(height),
+                                     "--seed",
+                                     std::to_string(seed)};
     std::string command = "mg-render";
     for (size_t i = 1; i < args.size(); ++i) command += " " + args[i];  // path-free: keyed by hash
     const std::string keyText = sceneHash + "\n" + command;
@@ -96,8 +101,12 @@ std::string Reference(const StageRunner &runner, const std::string &scene,
     full.insert(full.begin() + 1, {"-o", exr});
     StageRun r = runner.Run("mg-render", full, exr + ".stats.json");
     JsonObject meta;
-    meta.Set("key", key).Set("command", command).Set("scene", scene).Set("scene_hash", sceneHash)
-        .Set("seed", seed).Set("render_s", r.stats.Number("times.render_s"))
+    meta.Set("key", key)
+        .Set("command", command)
+        .Set("scene", scene)
+        .Set("scene_hash", sceneHash)
+        .Set("seed", seed)
+        .Set("render_s", r.stats.Number("times.render_s"))
         .Set("wall_s", r.wallSeconds);
     meta.WriteFile(json);
     std::printf("reference: rendered %s in %.1f s (%s)\n", exr.c_str(), r.wallSeconds,
@@ -139,7 +148,8 @@ int SweepBench(int argc, char **argv) {
     if (!args.Parse(argc, argv)) return 0;
     if (quick) {
         for (const char *o : {"--photons", "--radii", "--samples", "--height", "--ref-samples"})
-            if (args.Given(o)) throw UsageError(std::string(o) + " cannot be combined with --quick");
+            if (args.Given(o))
+                throw UsageError(std::string(o) + " cannot be combined with --quick");
         photonsList = "2e4", radiiList = "0.03", samplesList = "50,200";
         height = 12, refSamples = 256;
     }
@@ -192,28 +202,35 @@ int SweepBench(int argc, char **argv) {
                 for (const Variant &v : variants)
                     for (uint64_t M : ms) {
                         std::vector<std::string> extra = {"--seed", std::to_string(seed)};
-                        if (v.formula != "none") extra.insert(extra.end(), {"--footprint", v.formula});
+                        if (v.formula != "none")
+                            extra.insert(extra.end(), {"--footprint", v.formula});
                         char rbuf[32];
                         std::snprintf(rbuf, sizeof rbuf, "%.9g", r0);
                         if (v.mode == "photons") extra.insert(extra.end(), {"--knn-radius", rbuf});
                         const std::string exr = scratch + "/" + DatName(v.Name()) + ".exr";
-                        StageRun r = RenderWith(runner, scene, v.mode, int(M), height, &m, exr, extra);
+                        StageRun r =
+                            RenderWith(runner, scene, v.mode, int(M), height, &m, exr, extra);
                         CompareResult c = CompareImages(ReadExr(exr), reference);
                         double total = m.emit.wallSeconds + r.wallSeconds +
                                        (v.mode == "photons" ? 0 : m.chain.wallSeconds);
-                        Sample s{n,     r0,
-                                 v,     int(M),
-                                 r.stats.Number("times.render_s"), total,
-                                 c.combined.rmse, c.combined.relMse,
+                        Sample s{n,
+                                 r0,
+                                 v,
+                                 int(M),
+                                 r.stats.Number("times.render_s"),
+                                 total,
+                                 c.combined.rmse,
+                                 c.combined.relMse,
                                  c.combined.biasRatio - 1};
                         samples.push_back(s);
                         csv.AddRow({v.mode, std::to_string(n), Fmt(r0, "%.6g"), std::to_string(M),
                                     v.formula, Fmt(s.renderS, "%.4f"), Fmt(s.totalS, "%.4f"),
                                     Fmt(s.rmse, "%.6g"), Fmt(s.relMse, "%.6g"),
                                     Fmt(s.bias, "%.6g")});
-                        std::fprintf(stderr, "sweep: %-22s N=%s r0=%.4g M=%-5llu render %.3fs relMSE %.4g\n",
-                                     v.Name().c_str(), CountLabel(n).c_str(), r0,
-                                     (unsigned long long)M, s.renderS, s.relMse);
+                        std::fprintf(
+                            stderr, "sweep: %-22s N=%s r0=%.4g M=%-5llu render %.3fs relMSE %.4g\n",
+                            v.Name().c_str(), CountLabel(n).c_str(), r0, (unsigned long long)M,
+                            s.renderS, s.relMse);
                     }
             }
     } catch (...) {
@@ -232,8 +249,8 @@ int SweepBench(int argc, char **argv) {
                 c.push_back({total ? s.totalS : s.renderS, s.relMse});
         return c;
     };
-    Table ratios({"photons", "radius", "time", "footprint vs", "equal_time_relmse_ratio",
-                  "at_s", "equal_error_time_ratio", "at_relmse"});
+    Table ratios({"photons", "radius", "time", "footprint vs", "equal_time_relmse_ratio", "at_s",
+                  "equal_error_time_ratio", "at_relmse"});
     const std::string base = "footprint/solid-angle";
     for (uint64_t n : photonCounts)
         for (double fraction : radii)
@@ -252,9 +269,10 @@ int SweepBench(int argc, char **argv) {
                                    ee ? Fmt(ee->at, "%.3g") : "-"});
                 }
     ratios.WriteCsv(out + "/sweep_ratios.csv");
-    std::printf("\n== footprint/solid-angle against each variant (ratio > 1: footprint better; "
-                "log-log interpolation at the middle of the overlap) ==\n%s",
-                ratios.Format().c_str());
+    std::printf(
+        "\n== footprint/solid-angle against each variant (ratio > 1: footprint better; "
+        "log-log interpolation at the middle of the overlap) ==\n%s",
+        ratios.Format().c_str());
 
     // Plots for the largest photon count and the first radius: one curve per variant.
     const uint64_t plotN = *std::max_element(photonCounts.begin(), photonCounts.end());
@@ -274,17 +292,20 @@ int SweepBench(int argc, char **argv) {
                " using 1:4 with linespoints title '" + v.Name() + "'";
     }
     WriteTextFile(out + "/sweep_curves.dat", dat);
-    const std::string title = "set title '" + CountLabel(plotN) + " photons, r0 = " +
-                              Fmt(plotR, "%.3g") + ", height " + std::to_string(height) +
-                              " (one noisy run)'\nset logscale xy\nset grid\nset key outside\n";
+    const std::string title =
+        "set title '" + CountLabel(plotN) + " photons, r0 = " + Fmt(plotR, "%.3g") + ", height " +
+        std::to_string(height) + " (one noisy run)'\nset logscale xy\nset grid\nset key outside\n";
     RunGnuplot(out + "/sweep_error_vs_time.gp", out + "/sweep_error_vs_time.png",
-               title + "set xlabel 'total time (emit + layers + render), s'\n"
-                       "set ylabel 'relative MSE'\n" + byTime + "\n");
+               title +
+                   "set xlabel 'total time (emit + layers + render), s'\n"
+                   "set ylabel 'relative MSE'\n" +
+                   byTime + "\n");
     RunGnuplot(out + "/sweep_error_vs_M.gp", out + "/sweep_error_vs_M.png",
                title + "set xlabel 'gather samples M'\nset ylabel 'relative MSE'\n" + byM + "\n");
-    std::printf("-> %s/sweep.csv, sweep_ratios.csv, sweep_error_vs_time.png, "
-                "sweep_error_vs_M.png\n",
-                out.c_str());
+    std::printf(
+        "-> %s/sweep.csv, sweep_ratios.csv, sweep_error_vs_time.png, "
+        "sweep_error_vs_M.png\n",
+        out.c_str());
     return 0;
 }
 
