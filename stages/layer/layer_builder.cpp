@@ -162,6 +162,8 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, float r
     std::vector<uint32_t> sites;
     layer0::VisitRange(set, grid, 0, set.size(), &marked, &sites);
     double t1 = NowSeconds();
+    // Progress counts candidates: the pruned ones are done now, the sites as they are estimated.
+    if (progress) progress(set.size() - sites.size());
 
     std::vector<LayerEstimate> out(sites.size());
     tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
@@ -195,6 +197,7 @@ std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float r
                                  [&](const LayerEstimate &, uint64_t j) { f(uint32_t(j)); });
         });
     double t1 = NowSeconds();
+    if (progress) progress(n - sites.size());
 
     // Mean of the parent estimates entirely inside the new disc, with related normals.
     std::vector<LayerEstimate> out(sites.size());

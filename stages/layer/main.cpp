@@ -161,6 +161,7 @@ int main(int argc, char **argv) {
         if (IsLayerFile(input)) {
             if (args.Given("--radius")) throw mg::UsageError("--radius applies to layer 0 only");
             mg::IrradianceLayer parent(input);
+            parent.Verify();  // every estimate is read anyway: a damaged parent must not pass
             const mg::LayerHeader &ph = parent.header();
             if (int(ph.level) + 1 >= maxLevels)
                 throw mg::UsageError("level " + std::to_string(ph.level + 1) + " >= --max-levels " +
@@ -179,7 +180,7 @@ int main(int argc, char **argv) {
             mg::Progress progress("layer " + std::to_string(h.level), parent.size(), quiet);
             estimates = mg::BuildNextLayer(parent, h.radius, opt, &stats,
                                            [&](uint64_t k) { progress.Add(k); });
-        } else {
+        } else try {
             const std::string spillDir = mg::SpillDirectoryFor(tempDir, output);
             std::unique_ptr<StdinCopy> stdinCopy;
             if (input == "-") stdinCopy = std::make_unique<StdinCopy>(spillDir);
@@ -224,6 +225,11 @@ int main(int argc, char **argv) {
                                             [&](uint64_t k) { progress.Add(k); });
             }
             h.parentHash = trailer.contentHash;
+        } catch (const mg::FormatError &e) {
+            // Photons from stdin are read from a scratch copy: name the input the user gave.
+            if (input == "-" && e.path() != "-" && e.path() != output)
+                throw mg::FormatError("-", e.offset(), e.detail());
+            throw;
         }
         uint64_t hash = mg::WriteLayerFile(output, h, std::move(estimates));
         double total = mg::NowSeconds() - t0;

@@ -60,6 +60,11 @@ class NearestLookup : public IrradianceLookup {
         : layers_(layers), options_(o), atlas_(atlas) {}
 
     Rgb Irradiance(const GatherHit &hit, LookupCounters *c) const override {
+        if (layers_.size() == 0) {
+            ++c->lookups;
+            ++c->empty;
+            return Rgb(0, 0, 0);
+        }
         int layer = 0;
         if (atlas_) {
             Footprint fp =

@@ -46,6 +46,8 @@ PhotonKnn::Result PhotonKnn::Estimate(const Vec3 &p, const Vec3 &n, int k, float
     Entry heapStorage[256];
     const int kk = std::min(k, 256);
     int heapSize = 0;
+    // maxRadius <= 0 (or NaN) means no cap.
+    if (!(maxRadius > 0)) maxRadius = INFINITY;
     float limit2 = maxRadius * maxRadius;
     struct Range {
         uint32_t b, e;
@@ -82,10 +84,11 @@ PhotonKnn::Result PhotonKnn::Estimate(const Vec3 &p, const Vec3 &n, int k, float
         if (top < 63) stack[top++] = farSide;
         stack[top++] = nearSide;
     }
+    if (heapSize == 0) return result;
     Vec3d sum;
     for (int i = 0; i < heapSize; ++i) sum += Vec3d(photons_[heapStorage[i].index].power);
     // With k photons found the disc is the k-th distance; with fewer, the cap.
-    float r2 = heapSize == kk ? heapStorage[0].d2 : maxRadius * maxRadius;
+    float r2 = heapSize == kk || !std::isfinite(maxRadius) ? heapStorage[0].d2 : maxRadius * maxRadius;
     result.found = heapSize;
     result.radius = std::sqrt(r2);
     if (r2 > 0) result.irradiance = Rgb(sum / (kPiD * double(r2)));

@@ -20,7 +20,7 @@ class PhotonKnn {
         int found = 0;     // photons used (<= k)
         float radius = 0;  // the radius of the disc
     };
-    // n: the surface normal facing the querying ray.
+    // n: the surface normal facing the querying ray. maxRadius <= 0 means no cap.
     Result Estimate(const Vec3 &p, const Vec3 &n, int k, float maxRadius) const;
     size_t size() const { return photons_.size(); }
 
