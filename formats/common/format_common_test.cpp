@@ -1,3 +1,4 @@
+#include <unistd.h>
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -55,7 +56,7 @@ TEST(ContentHash, SplitAnywhereHashesTheSame) {
 }
 
 TEST(AtomicOutputFile, NothingUnderFinalNameUntilCommit) {
-    std::string path = ::testing::TempDir() + "/atomic_test.bin";
+    std::string path = ::testing::TempDir() + "/atomic_test_" + std::to_string(getpid()) + ".bin";
     std::remove(path.c_str());
     {
         AtomicOutputFile out(path);

@@ -20,7 +20,10 @@ namespace {
 
 // ---- helpers ----
 
-std::string TempPath(const std::string &name) { return ::testing::TempDir() + "/" + name; }
+// Per process: ctest -j runs the cases of one binary in parallel processes.
+std::string TempPath(const std::string &name) {
+    return ::testing::TempDir() + "/mg_layer_" + std::to_string(getpid()) + "_" + name;
+}
 
 std::vector<unsigned char> ReadAll(const std::string &path) {
     std::ifstream in(path, std::ios::binary);

@@ -1,5 +1,6 @@
 #pragma once
 // Helpers shared by the photon-file tests: temporary files, random photons, byte patching.
+#include <unistd.h>
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -18,7 +19,7 @@ namespace mg {
 namespace testing_util {
 
 inline std::string TempPath(const std::string &name) {
-    return ::testing::TempDir() + "/mg_photon_" + name;
+    return ::testing::TempDir() + "/mg_photon_" + std::to_string(getpid()) + "_" + name;
 }
 
 inline std::vector<unsigned char> ReadFileBytes(const std::string &path) {

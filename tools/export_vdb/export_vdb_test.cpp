@@ -27,7 +27,7 @@ namespace vdb = openvdb;
 namespace vp = openvdb::points;
 
 std::string Temp(const std::string &name) {
-    return ::testing::TempDir() + "/mg_export_vdb_" + name;
+    return ::testing::TempDir() + "/mg_export_vdb_" + std::to_string(getpid()) + "_" + name;
 }
 bool Exists(const std::string &path) { return std::ifstream(path).good(); }
 std::string TempOf(const std::string &out) { return out + ".tmp." + std::to_string(getpid()); }
