@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "stages/core/sampling.h"
 
@@ -16,11 +18,18 @@ Rgb LightDistribution::TrianglePower(const Scene &scene, uint32_t tri) {
 LightDistribution::LightDistribution(const Scene &scene) : scene_(scene) {
     for (uint32_t i = 0; i < scene.lights.size(); ++i) {
         Rgb p = scene.lights[i].Power();
+        if (!IsFinite(p))
+            throw std::runtime_error(scene.path + ": light " + std::to_string(i) +
+                                     ": power overflows float");
         if (MaxComponent(p) > 0) sources_.push_back({LightSource::kPunctual, i, p});
     }
     for (uint32_t tri : scene.emissiveTriangles) {
         Rgb p = TrianglePower(scene, tri);
-        if (!(MaxComponent(p) > 0) || !IsFinite(p)) continue;
+        // Dropping an emitter whose power overflows would render a wrong image silently.
+        if (!IsFinite(p))
+            throw std::runtime_error(scene.path + ": emissive triangle " + std::to_string(tri) +
+                                     ": power (pi x radiance x area) overflows float");
+        if (!(MaxComponent(p) > 0)) continue;
         sources_.push_back({LightSource::kTriangle, tri, p});
         emitters_.push_back(tri);
         triangleTotal_ += double(p.x) + p.y + p.z;

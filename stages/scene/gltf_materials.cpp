@@ -124,6 +124,10 @@ void ConvertMaterials(const tinygltf::Model &model, const GltfReader &reader, Sc
                     std::max(0.0f, Finite(gm.emissiveFactor[k], reader, jp + ".emissiveFactor")) *
                     strength;
         }
+        // Finite doubles can still overflow float (strength 1e39, or factor x strength): Inf
+        // or 0 x Inf = NaN radiance would emit NaN photons or be dropped silently.
+        if (!IsFinite(m.emission))
+            reader.Fail(jp + ": emissiveFactor x emissiveStrength overflows float");
         m.doubleSided = gm.doubleSided;
         if (gm.alphaMode == "MASK") {
             m.alphaMode = AlphaMode::kMask;

@@ -355,6 +355,9 @@ void Loader::AddLight(size_t node, const Mat4 &world) {
         l.cosInner = float(std::cos(inner));
         l.cosOuter = float(std::cos(outer));
     }
+    // Photon power (4 pi I for a point light) must be a float too, or the light CDF is NaN.
+    if (!IsFinite(l.Power()))
+        reader_.Fail(lp + ": intensity x color overflows float in the light's power");
     if (gl.range > 0) ignored_.Add("light range (inverse-square falloff used)");
     pl.position = TransformPoint(world, Vec3d(0, 0, 0));
     Vec3d dir = TransformVector(world, Vec3d(0, 0, -1));
