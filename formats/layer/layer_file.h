@@ -85,6 +85,18 @@ class IrradianceLayer {
     template <typename F>
     void ForEachWithin(const Vec3 &p, float radius, F &&f) const;
 
+    // The occupied cells ForEachWithin scans, in the same order, for callers that test the
+    // estimates themselves (several at a time): f(const CellRange&) per cell whose box may hold
+    // an estimate within `radius` of p.
+    struct CellRange {
+        const LayerEstimate *estimates;
+        uint32_t begin, count;  // index of the first estimate, estimates in the cell
+        uint32_t x, y, z;       // cell coordinates: the box gridOrigin + [x, x + 1] * cellSize
+    };
+    template <typename F>
+    void ForEachCellWithin(const Vec3 &p, float radius, F &&f) const;
+    const double *gridOrigin() const { return gridOrigin_; }
+
     // Index of the closest estimate within maxRadius of p for which pred(const LayerEstimate&)
     // is true, or -1. Ties go to the lowest index, so the answer is deterministic.
     template <typename Pred>
@@ -222,38 +234,53 @@ void IrradianceLayer::ScanAllCells(const CellBox &box, V &&visit) const {
 }
 
 template <typename F>
-void IrradianceLayer::ForEachWithin(const Vec3 &p, float radius, F &&f) const {
+void IrradianceLayer::ForEachCellWithin(const Vec3 &p, float radius, F &&f) const {
     CellBox box;
     if (header_.count == 0 || !(radius >= 0) || !MakeBox(p, radius, &box)) return;
+    auto visit = [&](const Cell &cell) {
+        const uint64_t m = cell.key - 1;
+        f(CellRange{estimates_ + cell.begin, cell.begin, cell.count, layer_detail::CompactBits3(m),
+                    layer_detail::CompactBits3(m >> 1), layer_detail::CompactBits3(m >> 2)});
+    };
+    const uint64_t n = uint64_t(box.hi[0] - box.lo[0] + 1) * uint64_t(box.hi[1] - box.lo[1] + 1) *
+                       uint64_t(box.hi[2] - box.lo[2] + 1);
+    if (n > slotMask_ + 1) return ScanAllCells(box, visit);
+    const double rg2 = box.rg * box.rg;
+    // Distance from g to the cell [c, c + 1] along one axis (0 inside).
+    auto gap = [](double g, int64_t c) {
+        double lo = double(c) - g, hi = g - double(c + 1);
+        return lo > 0 ? lo : (hi > 0 ? hi : 0.0);
+    };
+    for (int64_t z = box.lo[2]; z <= box.hi[2]; ++z) {
+        const double dz = gap(box.g[2], z);
+        const uint64_t mz = layer_detail::SpreadBits3(uint32_t(z)) << 2;
+        for (int64_t y = box.lo[1]; y <= box.hi[1]; ++y) {
+            const double dy = gap(box.g[1], y);
+            const double dyz2 = dy * dy + dz * dz;
+            if (dyz2 > rg2) continue;
+            const uint64_t myz = mz | layer_detail::SpreadBits3(uint32_t(y)) << 1;
+            for (int64_t x = box.lo[0]; x <= box.hi[0]; ++x) {
+                const double dx = gap(box.g[0], x);
+                if (dx * dx + dyz2 > rg2) continue;  // cell misses the sphere
+                if (const Cell *cell = FindCell(myz | layer_detail::SpreadBits3(uint32_t(x))))
+                    f(CellRange{estimates_ + cell->begin, cell->begin, cell->count, uint32_t(x),
+                                uint32_t(y), uint32_t(z)});
+            }
+        }
+    }
+}
+
+template <typename F>
+void IrradianceLayer::ForEachWithin(const Vec3 &p, float radius, F &&f) const {
     const float r2 = radius * radius;
-    auto scan = [&](const Cell &cell) {
-        const LayerEstimate *e = estimates_ + cell.begin;
+    ForEachCellWithin(p, radius, [&](const CellRange &cell) {
+        const LayerEstimate *e = cell.estimates;
         for (uint32_t i = 0; i < cell.count; ++i) {
             float dx = e[i].position[0] - p.x, dy = e[i].position[1] - p.y,
                   dz = e[i].position[2] - p.z;
             if (dx * dx + dy * dy + dz * dz <= r2) f(e[i], uint64_t(cell.begin) + i);
         }
-    };
-    const uint64_t n = uint64_t(box.hi[0] - box.lo[0] + 1) * uint64_t(box.hi[1] - box.lo[1] + 1) *
-                       uint64_t(box.hi[2] - box.lo[2] + 1);
-    if (n > slotMask_ + 1) return ScanAllCells(box, scan);
-    const double rg2 = box.rg * box.rg;
-    for (int64_t z = box.lo[2]; z <= box.hi[2]; ++z) {
-        double dz = std::max({0.0, double(z) - box.g[2], box.g[2] - double(z + 1)});
-        const uint64_t mz = layer_detail::SpreadBits3(uint32_t(z)) << 2;
-        for (int64_t y = box.lo[1]; y <= box.hi[1]; ++y) {
-            double dy = std::max({0.0, double(y) - box.g[1], box.g[1] - double(y + 1)});
-            double dyz2 = dy * dy + dz * dz;
-            if (dyz2 > rg2) continue;
-            const uint64_t myz = mz | layer_detail::SpreadBits3(uint32_t(y)) << 1;
-            for (int64_t x = box.lo[0]; x <= box.hi[0]; ++x) {
-                double dx = std::max({0.0, double(x) - box.g[0], box.g[0] - double(x + 1)});
-                if (dx * dx + dyz2 > rg2) continue;  // cell misses the sphere
-                if (const Cell *cell = FindCell(myz | layer_detail::SpreadBits3(uint32_t(x))))
-                    scan(*cell);
-            }
-        }
-    }
+    });
 }
 
 template <typename Pred>

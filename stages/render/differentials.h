@@ -124,6 +124,11 @@ class FootprintEllipse {
     // The least-squares coordinates (α, β) of d; for a disc, α = ‖d‖ / radius and β = 0.
     void Coordinates(const Vec3 &d, float *alpha, float *beta) const;
     bool IsDisc() const { return isDisc_; }
+    // The dual basis (zero for a disc) and radius², for callers that test several d at a time
+    // with exactly the arithmetic of Contains.
+    const Vec3 &DualA() const { return dualA_; }
+    const Vec3 &DualB() const { return dualB_; }
+    float Radius2() const { return radius2_; }
 
    private:
     Vec3 dualA_, dualB_;

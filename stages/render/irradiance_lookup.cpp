@@ -1,5 +1,11 @@
 #include "stages/render/irradiance_lookup.h"
 
+#include <algorithm>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace mg {
 
 const char *GatherModeName(GatherMode mode) {
@@ -49,6 +55,118 @@ const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const Ga
 }
 
 namespace {
+
+// FootprintLookup's per-estimate test: within R of y (|d|² ≤ R² in float, as ForEachWithin),
+// inside the ellipse (FootprintEllipse::Contains) and facing the ray (D · n < 0, the
+// unnormalised decoded normal), summing the irradiance of those that pass in index order, in
+// double. The SSE2 path tests four estimates at a time with the same float operations in the
+// same order as the scalar tests, so exactly the same estimates pass and the sum is the same.
+class EllipseSum {
+   public:
+    EllipseSum(const Vec3 &p, float radius, const FootprintEllipse &ellipse, const Vec3 &dir)
+        : p_(p), dir_(dir), ellipse_(ellipse), r2_(radius * radius) {}
+
+    void Cell(const LayerEstimate *e, uint32_t n) {
+#if defined(__SSE2__)
+        const __m128 px = _mm_set1_ps(p_.x), py = _mm_set1_ps(p_.y), pz = _mm_set1_ps(p_.z);
+        const __m128 r2 = _mm_set1_ps(r2_), one = _mm_set1_ps(1.0f);
+        const bool disc = ellipse_.IsDisc();
+        const Vec3 &a = ellipse_.DualA(), &b = ellipse_.DualB();
+        const __m128 ax = _mm_set1_ps(a.x), ay = _mm_set1_ps(a.y), az = _mm_set1_ps(a.z);
+        const __m128 bx = _mm_set1_ps(b.x), by = _mm_set1_ps(b.y), bz = _mm_set1_ps(b.z);
+        const __m128 discR2 = _mm_set1_ps(ellipse_.Radius2());
+        const __m128 dirX = _mm_set1_ps(dir_.x), dirY = _mm_set1_ps(dir_.y),
+                     dirZ = _mm_set1_ps(dir_.z);
+        const __m128i k32767 = _mm_set1_epi32(32767), zeroI = _mm_setzero_si128();
+        const __m128i lane = _mm_set_epi32(3, 2, 1, 0);
+        // The running sum continues across cells (a per-cell partial sum would round
+        // differently).
+        __m128d sumRG = _mm_set_pd(sum.y, sum.x), sumB = _mm_set_sd(sum.z);
+        // Four estimates e0..e3; lanes at or past `valid` are masked off (the tail of a cell
+        // repeats its last estimate).
+        auto group = [&](const LayerEstimate *e0, const LayerEstimate *e1, const LayerEstimate *e2,
+                         const LayerEstimate *e3, const __m128 valid) {
+            __m128 x = _mm_loadu_ps(e0->position), y = _mm_loadu_ps(e1->position),
+                   z = _mm_loadu_ps(e2->position), nrm = _mm_loadu_ps(e3->position);
+            _MM_TRANSPOSE4_PS(x, y, z, nrm);  // x, y, z, packed normal of 4 estimates
+            const __m128 dx = _mm_sub_ps(x, px), dy = _mm_sub_ps(y, py), dz = _mm_sub_ps(z, pz);
+            const __m128 d2 =
+                _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+            __m128 in = _mm_cmple_ps(d2, r2);
+            if (disc) {
+                in = _mm_and_ps(in, _mm_cmple_ps(d2, discR2));
+            } else {
+                const __m128 alpha = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ax, dx), _mm_mul_ps(ay, dy)),
+                                                _mm_mul_ps(az, dz));
+                const __m128 beta = _mm_add_ps(_mm_add_ps(_mm_mul_ps(bx, dx), _mm_mul_ps(by, dy)),
+                                               _mm_mul_ps(bz, dz));
+                const __m128 q = _mm_add_ps(_mm_mul_ps(alpha, alpha), _mm_mul_ps(beta, beta));
+                in = _mm_and_ps(in, _mm_cmple_ps(q, one));
+            }
+            in = _mm_and_ps(in, valid);
+            if (!_mm_movemask_ps(in)) return;
+            // DecodeOct16Unnormalized, four at a time: the int16 pair sits in the fourth float.
+            const __m128i v = _mm_castps_si128(nrm);
+            __m128i ox = _mm_srai_epi32(_mm_slli_epi32(v, 16), 16), oy = _mm_srai_epi32(v, 16);
+            const __m128i sx = _mm_srai_epi32(ox, 31), sy = _mm_srai_epi32(oy, 31);
+            const __m128i absX = _mm_sub_epi32(_mm_xor_si128(ox, sx), sx),
+                          absY = _mm_sub_epi32(_mm_xor_si128(oy, sy), sy);
+            const __m128i oz = _mm_sub_epi32(_mm_sub_epi32(k32767, absX), absY);
+            const __m128i fold = _mm_cmpgt_epi32(zeroI, oz);  // z < 0: the lower hemisphere
+            // (32767 - |y|) · sign(x) and (32767 - |x|) · sign(y), sign(0) = +1.
+            const __m128i fx = _mm_sub_epi32(_mm_xor_si128(_mm_sub_epi32(k32767, absY), sx), sx);
+            const __m128i fy = _mm_sub_epi32(_mm_xor_si128(_mm_sub_epi32(k32767, absX), sy), sy);
+            ox = _mm_or_si128(_mm_and_si128(fold, fx), _mm_andnot_si128(fold, ox));
+            oy = _mm_or_si128(_mm_and_si128(fold, fy), _mm_andnot_si128(fold, oy));
+            const __m128 facing = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dirX, _mm_cvtepi32_ps(ox)),
+                                                        _mm_mul_ps(dirY, _mm_cvtepi32_ps(oy))),
+                                             _mm_mul_ps(dirZ, _mm_cvtepi32_ps(oz)));
+            in = _mm_and_ps(in, _mm_cmplt_ps(facing, _mm_setzero_ps()));
+            static constexpr uint8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
+            count += kBits[_mm_movemask_ps(in)];  // no popcnt in baseline x86-64
+            // Every lane is added in index order, those that fail as +0, which leaves a double
+            // sum unchanged: the same sum as adding only the passing estimates, without the
+            // branches. (A repeated tail lane is masked, so nothing is counted twice.)
+            auto add = [&](const LayerEstimate *est, __m128 laneMask) {
+                const __m128 rgb = _mm_and_ps(_mm_loadu_ps(est->irradiance), laneMask);
+                sumRG = _mm_add_pd(sumRG, _mm_cvtps_pd(rgb));
+                sumB = _mm_add_sd(sumB, _mm_cvtps_pd(_mm_movehl_ps(rgb, rgb)));
+            };
+            add(e0, _mm_shuffle_ps(in, in, _MM_SHUFFLE(0, 0, 0, 0)));
+            add(e1, _mm_shuffle_ps(in, in, _MM_SHUFFLE(1, 1, 1, 1)));
+            add(e2, _mm_shuffle_ps(in, in, _MM_SHUFFLE(2, 2, 2, 2)));
+            add(e3, _mm_shuffle_ps(in, in, _MM_SHUFFLE(3, 3, 3, 3)));
+        };
+        const __m128 all = _mm_castsi128_ps(_mm_set1_epi32(-1));
+        uint32_t i = 0;
+        for (; i + 4 <= n; i += 4) group(e + i, e + i + 1, e + i + 2, e + i + 3, all);
+        if (i < n) {
+            const uint32_t last = n - 1;
+            group(e + i, e + std::min(i + 1, last), e + std::min(i + 2, last), e + last,
+                  _mm_castsi128_ps(_mm_cmpgt_epi32(_mm_set1_epi32(int(n - i)), lane)));
+        }
+        double rg[2];
+        _mm_storeu_pd(rg, sumRG);
+        sum = Vec3d(rg[0], rg[1], _mm_cvtsd_f64(sumB));
+#else
+        for (uint32_t i = 0; i < n; ++i) {
+            const Vec3 d = e[i].Position() - p_;
+            if (!(d.x * d.x + d.y * d.y + d.z * d.z <= r2_) || !ellipse_.Contains(d)) continue;
+            if (Dot(dir_, DecodeOct16Unnormalized(e[i].normal)) >= 0) continue;
+            sum += Vec3d(e[i].Irradiance());
+            ++count;
+        }
+#endif
+    }
+
+    Vec3d sum;
+    uint64_t count = 0;
+
+   private:
+    Vec3 p_, dir_;
+    const FootprintEllipse &ellipse_;
+    float r2_;
+};
 
 Rgb FromEstimate(const LayerEstimate *e) { return e ? e->Irradiance() : Rgb(0, 0, 0); }
 
@@ -134,17 +252,13 @@ class FootprintLookup : public IrradianceLookup {
             return FromEstimate(e);
         }
         const IrradianceLayer &layer = layers_[choice.layer];
-        FootprintEllipse ellipse(fp);
-        Vec3d sum;
-        uint64_t count = 0;
-        layer.ForEachWithin(hit.p, fp.radius, [&](const LayerEstimate &e, uint64_t) {
-            Vec3 d = e.Position() - hit.p;
-            if (!ellipse.Contains(d)) return;
-            // Faces away from the ray? The sign needs no normalised normal.
-            if (Dot(hit.direction, DecodeOct16Unnormalized(e.normal)) >= 0) return;
-            sum += Vec3d(e.Irradiance());
-            ++count;
+        const FootprintEllipse ellipse(fp);
+        EllipseSum acc(hit.p, fp.radius, ellipse, hit.direction);
+        layer.ForEachCellWithin(hit.p, fp.radius, [&](const IrradianceLayer::CellRange &cell) {
+            acc.Cell(cell.estimates, cell.count);
         });
+        const Vec3d sum = acc.sum;
+        const uint64_t count = acc.count;
         c->layerSum += choice.layer;
         if (count > 0) {
             c->estimatesAveraged += count;
