@@ -12,9 +12,12 @@ export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_strin
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 start=$(date +%s)
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMG_SANITIZE=ON >/dev/null
-cmake --build "$build" -j"$jobs"
-built=$(date +%s)
+# Keep going past a target that fails to build (another folder mid-edit), test what built,
+# and still fail at the end.
 rc=0
+cmake --build "$build" -j"$jobs" -- -k || rc=$?
+built=$(date +%s)
+[[ $rc == 0 ]] || echo "sanitize: the build failed (rc $rc); testing what built" >&2
 ctest --test-dir "$build" -L unit --output-on-failure -j"$jobs" --timeout 600 || rc=$?
 ctest --test-dir "$build" -L fuzz-replay --output-on-failure -j"$jobs" --timeout 600 || rc=$?
 done_=$(date +%s)
