@@ -36,19 +36,23 @@ bool ParseGatherMode(const std::string &name, GatherMode *out) {
     return false;
 }
 
+bool OnHitSurface(const LayerEstimate &e, const GatherHit &hit, float normalThreshold) {
+    const Vec3 n = DecodeOct16Unnormalized(e.normal);
+    if (!(Dot(hit.direction, n) < 0) || !RelatedOct16(e.normal, hit.n, normalThreshold))
+        return false;
+    const Vec3 d = e.Position() - hit.p;
+    const float h = Dot(d, hit.n);
+    return h * h <= (1 - normalThreshold * normalThreshold) * Dot(d, d);
+}
+
 const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const GatherHit &hit,
-                                   float normalThreshold, bool related) {
-    auto accept = [&](const LayerEstimate &e) {
-        return Dot(hit.direction, DecodeOct16Unnormalized(e.normal)) < 0 &&
-               (!related || RelatedOct16(e.normal, hit.n, normalThreshold));
-    };
-    const int count = int(layers.size());
-    // Finer layers first (more local), then coarser ones.
-    for (int step = 0; step < count; ++step) {
-        int k = step <= first ? first - step : step;
-        if (k >= count) break;
+                                   float normalThreshold) {
+    auto accept = [&](const LayerEstimate &e) { return OnHitSurface(e, hit, normalThreshold); };
+    // From the chosen layer to finer ones only, within each layer's own reach: a coarser
+    // layer's reach crosses walls (a light in a closed box would light the room outside).
+    for (int k = std::min(first, int(layers.size()) - 1); k >= 0; --k) {
         const IrradianceLayer &layer = layers[k];
-        int64_t i = layer.Nearest(hit.p, 2 * layers.radii()[k], accept);
+        int64_t i = layer.Nearest(hit.p, layers.radii()[k], accept);
         if (i >= 0) return &layer[uint64_t(i)];
     }
     return nullptr;
@@ -57,14 +61,16 @@ const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const Ga
 namespace {
 
 // FootprintLookup's per-estimate test: within R of y (|d|² ≤ R² in float, as ForEachWithin),
-// inside the ellipse (FootprintEllipse::Contains) and facing the ray (D · n < 0, the
-// unnormalised decoded normal), summing the irradiance of those that pass in index order, in
+// inside the ellipse (FootprintEllipse::Contains), and on the hit's surface as OnHitSurface
+// defines it (facing the ray, related normal, offset within the tangent-plane cone), summing the irradiance of those that pass in index order, in
 // double. The SSE2 path tests four estimates at a time with the same float operations in the
 // same order as the scalar tests, so exactly the same estimates pass and the sum is the same.
 class EllipseSum {
    public:
-    EllipseSum(const Vec3 &p, float radius, const FootprintEllipse &ellipse, const Vec3 &dir)
-        : p_(p), dir_(dir), ellipse_(ellipse), r2_(radius * radius) {}
+    EllipseSum(const Vec3 &p, float radius, const FootprintEllipse &ellipse, const Vec3 &dir,
+               const Vec3 &n, float normalThreshold)
+        : p_(p), dir_(dir), n_(n), ellipse_(ellipse), r2_(radius * radius),
+          cone_(1 - normalThreshold * normalThreshold) {}
 
     void Cell(const LayerEstimate *e, uint32_t n) {
 #if defined(__SSE2__)
@@ -77,6 +83,8 @@ class EllipseSum {
         const __m128 discR2 = _mm_set1_ps(ellipse_.Radius2());
         const __m128 dirX = _mm_set1_ps(dir_.x), dirY = _mm_set1_ps(dir_.y),
                      dirZ = _mm_set1_ps(dir_.z);
+        const __m128 nX = _mm_set1_ps(n_.x), nY = _mm_set1_ps(n_.y), nZ = _mm_set1_ps(n_.z);
+        const __m128 cone = _mm_set1_ps(cone_), thr2 = _mm_set1_ps(1 - cone_);
         const __m128i k32767 = _mm_set1_epi32(32767), zeroI = _mm_setzero_si128();
         const __m128i lane = _mm_set_epi32(3, 2, 1, 0);
         // The running sum continues across cells (a per-cell partial sum would round
@@ -103,6 +111,12 @@ class EllipseSum {
                 const __m128 q = _mm_add_ps(_mm_mul_ps(alpha, alpha), _mm_mul_ps(beta, beta));
                 in = _mm_and_ps(in, _mm_cmple_ps(q, one));
             }
+            // On the hit's surface: the offset lies within the tangent-plane cone that normal
+            // relatedness allows, h^2 <= (1 - t^2) |d|^2 (estimates across a corner or on a
+            // parallel surface nearby do not belong to this footprint).
+            const __m128 h = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nX, dx), _mm_mul_ps(nY, dy)),
+                                        _mm_mul_ps(nZ, dz));
+            in = _mm_and_ps(in, _mm_cmple_ps(_mm_mul_ps(h, h), _mm_mul_ps(cone, d2)));
             in = _mm_and_ps(in, valid);
             if (!_mm_movemask_ps(in)) return;
             // DecodeOct16Unnormalized, four at a time: the int16 pair sits in the fourth float.
@@ -122,6 +136,15 @@ class EllipseSum {
                                                         _mm_mul_ps(dirY, _mm_cvtepi32_ps(oy))),
                                              _mm_mul_ps(dirZ, _mm_cvtepi32_ps(oz)));
             in = _mm_and_ps(in, _mm_cmplt_ps(facing, _mm_setzero_ps()));
+            // Related normal (RelatedOct16): n.v >= 0 and (n.v)^2 >= t^2 |v|^2.
+            const __m128 fx4 = _mm_cvtepi32_ps(ox), fy4 = _mm_cvtepi32_ps(oy),
+                         fz4 = _mm_cvtepi32_ps(oz);
+            const __m128 nv = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nX, fx4), _mm_mul_ps(nY, fy4)),
+                                         _mm_mul_ps(nZ, fz4));
+            const __m128 vv = _mm_add_ps(_mm_add_ps(_mm_mul_ps(fx4, fx4), _mm_mul_ps(fy4, fy4)),
+                                         _mm_mul_ps(fz4, fz4));
+            in = _mm_and_ps(in, _mm_cmpge_ps(nv, _mm_setzero_ps()));
+            in = _mm_and_ps(in, _mm_cmpge_ps(_mm_mul_ps(nv, nv), _mm_mul_ps(thr2, vv)));
             static constexpr uint8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
             count += kBits[_mm_movemask_ps(in)];  // no popcnt in baseline x86-64
             // Every lane is added in index order, those that fail as +0, which leaves a double
@@ -151,8 +174,10 @@ class EllipseSum {
 #else
         for (uint32_t i = 0; i < n; ++i) {
             const Vec3 d = e[i].Position() - p_;
-            if (!(d.x * d.x + d.y * d.y + d.z * d.z <= r2_) || !ellipse_.Contains(d)) continue;
+            const float d2 = d.x * d.x + d.y * d.y + d.z * d.z, h = Dot(n_, d);
+            if (!(d2 <= r2_) || !ellipse_.Contains(d) || !(h * h <= cone_ * d2)) continue;
             if (Dot(dir_, DecodeOct16Unnormalized(e[i].normal)) >= 0) continue;
+            if (!RelatedOct16(e[i].normal, n_, std::sqrt(1 - cone_))) continue;
             sum += Vec3d(e[i].Irradiance());
             ++count;
         }
@@ -163,9 +188,9 @@ class EllipseSum {
     uint64_t count = 0;
 
    private:
-    Vec3 p_, dir_;
+    Vec3 p_, dir_, n_;
     const FootprintEllipse &ellipse_;
-    float r2_;
+    float r2_, cone_;
 };
 
 Rgb FromEstimate(const LayerEstimate *e) { return e ? e->Irradiance() : Rgb(0, 0, 0); }
@@ -193,18 +218,19 @@ class NearestLookup : public IrradianceLookup {
         ++c->lookups;
         const IrradianceLayer &l = layers_[layer];
         auto related = [&](const LayerEstimate &e) {
-            return RelatedOct16(e.normal, hit.n, options_.normalThreshold) &&
-                   Dot(hit.direction, DecodeOct16Unnormalized(e.normal)) < 0;
+            return OnHitSurface(e, hit, options_.normalThreshold);
         };
-        int64_t i = l.Nearest(hit.p, 2 * layers_.radii()[layer], related);
+        // An estimate stands for its own disc: search within the layer's radius.
+        int64_t i = l.Nearest(hit.p, layers_.radii()[layer], related);
         if (i >= 0) {
             ++c->estimatesAveraged;
             c->layerSum += layer;
             return l[uint64_t(i)].Irradiance();
         }
         ++c->fallbacks;
+        // The primary search was layer `layer` itself; look in the finer ones.
         const LayerEstimate *e =
-            NearestFacing(layers_, layer, hit, options_.normalThreshold, false);
+            layer > 0 ? NearestFacing(layers_, layer - 1, hit, options_.normalThreshold) : nullptr;
         if (!e)
             ++c->empty;
         else
@@ -235,16 +261,17 @@ class FootprintLookup : public IrradianceLookup {
 
     Rgb Irradiance(const GatherHit &hit, LookupCounters *c) const override {
         ++c->lookups;
+        if (layers_.size() == 0) {
+            ++c->empty;
+            return Rgb(0, 0, 0);
+        }
         Footprint fp = GatherRayFootprint(options_.formula, options_.gatherSamples, hit.direction,
                                           hit.cosTheta, hit.t, hit.n, options_.maxFootprint);
         LayerChoice choice = ChooseLayer(fp.radius, layers_.radii());
         if (choice.nearestOnly) {
             ++c->nearestOnly;
-            const LayerEstimate *e = NearestFacing(layers_, 0, hit, options_.normalThreshold, true);
-            if (!e) {
-                ++c->fallbacks;
-                e = NearestFacing(layers_, 0, hit, options_.normalThreshold, false);
-            }
+            const LayerEstimate *e = NearestFacing(layers_, 0, hit, options_.normalThreshold);
+            if (!e) ++c->fallbacks;
             if (!e)
                 ++c->empty;
             else
@@ -253,7 +280,7 @@ class FootprintLookup : public IrradianceLookup {
         }
         const IrradianceLayer &layer = layers_[choice.layer];
         const FootprintEllipse ellipse(fp);
-        EllipseSum acc(hit.p, fp.radius, ellipse, hit.direction);
+        EllipseSum acc(hit.p, fp.radius, ellipse, hit.direction, hit.n, options_.normalThreshold);
         layer.ForEachCellWithin(hit.p, fp.radius, [&](const IrradianceLayer::CellRange &cell) {
             acc.Cell(cell.estimates, cell.count);
         });
@@ -266,7 +293,7 @@ class FootprintLookup : public IrradianceLookup {
         }
         ++c->fallbacks;
         const LayerEstimate *e =
-            NearestFacing(layers_, choice.layer, hit, options_.normalThreshold, false);
+            NearestFacing(layers_, choice.layer, hit, options_.normalThreshold);
         if (!e)
             ++c->empty;
         else

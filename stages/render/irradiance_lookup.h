@@ -61,10 +61,16 @@ struct LookupOptions {
 std::unique_ptr<IrradianceLookup> MakeLookup(GatherMode mode, const LookupOptions &options,
                                              const LayerStack *layers, const PhotonKnn *photons);
 
-// The nearest estimate facing the ray (and related to n when `related`), searching layer
-// `first` and then finer layers, then coarser ones; nullptr when there is none. Exposed for
-// tests.
+// Whether an estimate can stand for the irradiance at a gather hit: it faces the ray, its
+// normal is related to the hit's (n.n >= t) and its offset lies within the same cone of the
+// hit's tangent plane (h^2 <= (1 - t^2)|d|^2), so it lies on the hit's surface, not across a
+// corner, a thin wall or a nearby parallel surface.
+bool OnHitSurface(const LayerEstimate &e, const GatherHit &hit, float normalThreshold);
+
+// The nearest estimate on the hit's surface (OnHitSurface) within 2 r_k, searching layer
+// `first` and then the finer ones (never coarser: their reach crosses walls); nullptr when
+// there is none. Exposed for tests.
 const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const GatherHit &hit,
-                                   float normalThreshold, bool related);
+                                   float normalThreshold);
 
 }  // namespace mg

@@ -152,23 +152,41 @@ TEST_F(LookupTest, FootprintAveragesTheEllipseInTheLayerOneFinerThanTheClosest) 
 }
 
 TEST_F(LookupTest, EmptyEllipseFallsBackToTheNearestFacingEstimateAndIsCounted) {
-    // One layer-0 estimate 0.18 from the hit, R = 0.15: outside the ellipse (R), inside the
-    // fallback's 2 r_0 = 0.2; layer 1 and 2 are far away.
+    // A grazing hit stretches the footprint along x (R = 0.21, so layer 0 is chosen) and leaves
+    // it 0.05 wide along y. One layer-0 estimate 0.08 off along y: outside that thin ellipse,
+    // inside the fallback's reach (layer 0's own radius, 0.1). Layers 1 and 2 are far away.
     auto paths = WriteChain("sparse",
-                            {{Estimate({0.18f, 0, 0}, kUp, 7, 0.1f)},
+                            {{Estimate({0, 0.08f, 0}, kUp, 7, 0.1f)},
                              {Estimate({5, 5, 0}, kUp, 8, 0.2f)},
                              {Estimate({5, 5, 0}, kUp, 9, 0.4f)}},
                             kRadii);
     LayerStack stack(paths, scene_);
     LookupOptions o = Options(100);
-    GatherHit hit = DownHit({0, 0, 0}, 1.5f);
-    ASSERT_NEAR(Radius(o, hit), 0.15f, 1e-5f);
+    GatherHit hit{{0, 0, 0}, kUp, Normalize(Vec3(1, 0, -0.25f)), 0.5f, 1.0f};
+    Footprint fp = GatherRayFootprint(o.formula, o.gatherSamples, hit.direction, hit.cosTheta,
+                                      hit.t, hit.n, o.maxFootprint);
+    LayerChoice choice = ChooseLayer(fp.radius, kRadii);
+    ASSERT_FALSE(choice.nearestOnly);
+    ASSERT_EQ(choice.layer, 0);
+    ASSERT_FALSE(FootprintEllipse(fp).Contains(Vec3(0, 0.08f, 0)));
     LookupCounters c;
     Rgb e = MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit, &c);
     EXPECT_FLOAT_EQ(e.x, 7);
     EXPECT_EQ(c.fallbacks, 1u);
     EXPECT_EQ(c.empty, 0u);
     EXPECT_EQ(c.estimatesAveraged, 1u);
+    // 0.12 off: beyond layer 0's reach, so nothing stands in (a coarser layer's reach would
+    // cross walls): zero, counted as a fallback and empty.
+    auto far = WriteChain("sparse_far",
+                          {{Estimate({0, 0.12f, 0}, kUp, 7, 0.1f)},
+                           {Estimate({5, 5, 0}, kUp, 8, 0.2f)},
+                           {Estimate({5, 5, 0}, kUp, 9, 0.4f)}},
+                          kRadii);
+    LayerStack farStack(far, scene_);
+    LookupCounters c1;
+    EXPECT_EQ(MakeLookup(GatherMode::kFootprint, o, &farStack, nullptr)->Irradiance(hit, &c1).x, 0);
+    EXPECT_EQ(c1.fallbacks, 1u);
+    EXPECT_EQ(c1.empty, 1u);
     // Beyond every fallback radius: nothing, zero, counted as empty.
     LookupCounters c2;
     for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest}) {
