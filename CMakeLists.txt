@@ -11,6 +11,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(MG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(MG_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(MG_WITH_VDB "Build mg-export-vdb (OpenVDB); the sanitizer build leaves it out" ON)
 
 # Dependencies: all from Debian's apt (tools/setup.sh installs them).
 # TBB and OpenEXR come from their CMake configs first, so OpenVDB's Find modules
@@ -21,15 +22,17 @@ find_package(embree 3 REQUIRED)
 find_package(TinyGLTF CONFIG REQUIRED)
 find_package(GTest REQUIRED)
 find_package(PNG REQUIRED)
-list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB /usr/lib/cmake/OpenVDB)
-find_package(OpenVDB REQUIRED)
+if(MG_WITH_VDB)
+  list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB /usr/lib/cmake/OpenVDB)
+  find_package(OpenVDB REQUIRED)
+endif()
 
 # Warnings as an INTERFACE target (STYLE.md).
 add_library(mg_warnings INTERFACE)
 target_compile_options(mg_warnings INTERFACE -Wall -Wextra -Wno-unused-parameter)
 if(MG_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 include(cmake/MgTargets.cmake)

@@ -1,4 +1,7 @@
 foreach(dir info compare bench export_vdb)
+  if(dir STREQUAL "export_vdb" AND NOT MG_WITH_VDB)
+    continue()
+  endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

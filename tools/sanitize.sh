@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# AddressSanitizer + UndefinedBehaviorSanitizer build of everything, then the unit tests:
+# AddressSanitizer + UndefinedBehaviorSanitizer build (all but mg-export-vdb), then the unit tests:
 #   tools/sanitize.sh   configures build-asan/ with -DMG_SANITIZE=ON, builds, runs ctest -L unit,
 #                       then replays the fuzz corpus under the sanitizers (ctest -L fuzz-replay)
 # Environment: MG_ASAN_BUILD (build-asan), MG_JOBS (nproc).
@@ -11,7 +11,9 @@ jobs=${MG_JOBS:-$(nproc)}
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 start=$(date +%s)
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMG_SANITIZE=ON >/dev/null
+# -O1 and no OpenVDB (mg-export-vdb alone takes over 13 minutes under ASan): CI's 20 minutes.
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1" -DMG_SANITIZE=ON \
+    -DMG_WITH_VDB=OFF >/dev/null
 # Keep going past a target that fails to build (another folder mid-edit), test what built,
 # and still fail at the end.
 rc=0
