@@ -12,6 +12,7 @@
 //   --max-levels N     at most N layers (default 16)
 //   --gather MODE      the render mode (default footprint)
 //   --fg-samples M, --spp S, --width W, --height H (default 320), --footprint F,
+//   --light-samples N (mg-render), --memory SIZE (mg-emit, mg-layer),
 //   --seed S, --threads T, --keep-photons, --quiet
 #include <sys/stat.h>
 
@@ -38,6 +39,8 @@ const char kHelp[] =
     "  --width W          image width (default: height x camera aspect)\n"
     "  --height H         image height (default 320)\n"
     "  --footprint F      paper|solid-angle (default: mg-render's)\n"
+    "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
+    "  --memory SIZE      memory budget of each stage (default: each stage's)\n"
     "  --seed S           random seed (default 1)\n"
     "  --threads T        worker threads per stage (default: all cores)\n"
     "  --keep-photons     keep OUTDIR/photons.mgph\n"
@@ -65,7 +68,7 @@ int main(int argc, char **argv) {
         std::vector<std::string> positional;
         std::string outDir, gather = "footprint", footprint, radius, width, spp = "1",
                             fgSamples = "200", height = "320", photons = "1000000", seed = "1",
-                            threads = "0";
+                            threads = "0", lightSamples, memory;
         int maxLevels = 16;
         bool keepPhotons = false, quiet = false;
         mg::ArgParser args("mg-run", kHelp);
@@ -80,6 +83,8 @@ int main(int argc, char **argv) {
         args.AddOption("--width", &width);
         args.AddOption("--height", &height);
         args.AddOption("--footprint", &footprint);
+        args.AddOption("--light-samples", &lightSamples);
+        args.AddOption("--memory", &memory);
         args.AddOption("--seed", &seed);
         args.AddOption("--threads", &threads);
         args.AddFlag("--keep-photons", &keepPhotons);
@@ -94,8 +99,10 @@ int main(int argc, char **argv) {
         const bool echo = !quiet;
         std::vector<std::string> common = {"--threads", threads};
         if (quiet) common.push_back("--quiet");
-        auto with = [&](std::vector<std::string> v) {
+        // Every stage gets the common options; emission and layer builds the memory budget.
+        auto with = [&](std::vector<std::string> v, bool budgeted = false) {
             v.insert(v.end(), common.begin(), common.end());
+            if (budgeted && !memory.empty()) v.insert(v.end(), {"--memory", memory});
             return v;
         };
         mg::JsonObject times, sizes;
@@ -105,7 +112,7 @@ int main(int argc, char **argv) {
         const std::string photonFile = outDir + "/photons.mgph";
         times.Set("emit_s", mg::RunStage(with({bin + "/mg-emit", scene, "-o", photonFile,
                                                "--photons", photons, "--seed", seed, "--stats",
-                                               outDir + "/emit.json"}), echo));
+                                               outDir + "/emit.json"}, true), echo));
         sizes.Set("photon_file_bytes", uint64_t(mg::FileBytes(photonFile)));
 
         // 2. The layer chain, one file per level, each from the previous one only.
@@ -118,7 +125,7 @@ int main(int argc, char **argv) {
                                             "-o", out, "--stats",
                                             outDir + "/layer" + std::to_string(level) + ".json"};
             if (level == 0 && !radius.empty()) cmd.insert(cmd.end(), {"--radius", radius});
-            layerSeconds += mg::RunStage(with(cmd), echo);
+            layerSeconds += mg::RunStage(with(cmd, true), echo);
             layers.push_back(out);
             layerBytes += mg::FileBytes(out);
             mg::IrradianceLayer made(out);
@@ -137,6 +144,7 @@ int main(int argc, char **argv) {
                                            outDir + "/render.json"};
         if (!width.empty()) render.insert(render.end(), {"--width", width});
         if (!footprint.empty()) render.insert(render.end(), {"--footprint", footprint});
+        if (!lightSamples.empty()) render.insert(render.end(), {"--light-samples", lightSamples});
         if (rendersPhotons) render.insert(render.end(), {"--photons", photonFile});
         else if (gather != "path" && gather != "rays-only") {
             render.push_back("--layers");
