@@ -403,6 +403,8 @@ IrradianceLayer::~IrradianceLayer() = default;
 
 const std::string &IrradianceLayer::path() const { return file_->path(); }
 
+void IrradianceLayer::ReleasePages() const { file_->Release(0, file_->size()); }
+
 void IrradianceLayer::Verify() const {
     const std::string &p = path();
     const uint64_t bytes = header_.count * sizeof(LayerEstimate);

@@ -73,6 +73,9 @@ class IrradianceLayer {
     const LayerEstimate &operator[](uint64_t i) const { return estimates_[i]; }
     const LayerEstimate *data() const { return estimates_; }
     void Verify() const;  // throws FormatError
+    // Drops this file's resident pages from the process (madvise DONTNEED): they are clean, and
+    // queries fault them back in from the page cache. Bounds RSS after Verify().
+    void ReleasePages() const;
     const std::string &path() const;
 
     // Grid parameters from the header (for tools and tests).

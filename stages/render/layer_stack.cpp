@@ -29,7 +29,10 @@ LayerStack::LayerStack(const std::vector<std::string> &paths, const Scene &scene
             throw FormatError(path, FormatError::kNoOffset, "radius does not grow along the chain");
         // Every estimate's checksum: a damaged layer must not render silently. One sequential
         // pass (about 10 ms per MB); the pages stay clean and the OS may drop them again.
-        if (verify) layer->Verify();
+        if (verify) {
+            layer->Verify();
+            layer->ReleasePages();
+        }
         struct stat st {};
         if (stat(path.c_str(), &st) == 0) totalBytes_ += uint64_t(st.st_size);
         radii_.push_back(h.radius);

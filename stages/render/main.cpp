@@ -17,7 +17,8 @@
 //   --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)
 //   --max-depth D        path mode: path length cap (default 64)
 //   --seed S, --threads T, --crop X0,Y0,X1,Y1, --png OUT.png, --exposure E (0 = auto),
-//   --no-verify-layers (skip estimate checksums at open), --stats FILE.json, --quiet
+//   --no-verify-layers (skip estimate checksums at open), --memory SIZE (default half of
+//   physical memory; photons mode refuses a map that does not fit), --stats FILE.json, --quiet
 #include <cstdio>
 
 #include "formats/common/content_hash.h"
@@ -51,6 +52,8 @@ const char kHelp[] =
     "  --png OUT.png        tone-mapped sRGB preview\n"
     "  --exposure E         preview exposure, 0 = auto (default 0)\n"
     "  --no-verify-layers   skip the layers' estimate checksums at open\n"
+    "  --memory SIZE        memory budget (default half of physical memory): photons mode\n"
+    "                       refuses a photon map that does not fit; recorded in --stats\n"
     "  --stats FILE         write a JSON summary\n"
     "  --quiet              no progress output\n";
 
@@ -65,8 +68,10 @@ int main(int argc, char **argv) {
         int height = 0, width = 0, knn = 50;
         double knnRadius = 0, exposure = 0;
         bool quiet = false, noVerify = false;
+        std::string memoryText;
         mg::ArgParser args("mg-render", kHelp);
         args.AddFlag("--no-verify-layers", &noVerify);
+        args.AddOption("--memory", &memoryText);
         args.AddPositional(&positional, 1, 1);
         args.AddOption("-o", &output);
         args.AddOption("--gather", &gather);
@@ -112,6 +117,8 @@ int main(int argc, char **argv) {
         if (opt.mode != mg::GatherMode::kPhotons && !photonPath.empty())
             throw mg::UsageError("--photons is used only by --gather photons");
 
+        const uint64_t budget =
+            memoryText.empty() ? mg::PhysicalMemoryBytes() / 2 : mg::ParseSize(memoryText);
         double t0 = mg::NowSeconds();
         mg::LoadOptions loadOptions;
         loadOptions.quiet = quiet;
@@ -146,7 +153,14 @@ int main(int argc, char **argv) {
         if (needLayers) layers = std::make_unique<mg::LayerStack>(layerPaths, scene, !noVerify);
         if (opt.mode == mg::GatherMode::kPhotons) {
             mg::PhotonHeader ph;
-            mg::PhotonTrailer pt;
+            mg::PhotonTrailer pt = mg::PeekPhotonTrailer(photonPath, &ph);
+            // The classic photon map lives in memory: refuse one that cannot fit the budget.
+            const uint64_t need = mg::CurrentRssBytes() + pt.storedCount * sizeof(mg::Photon) * 2;
+            if (need > budget)
+                throw mg::FormatError(photonPath, mg::FormatError::kNoOffset,
+                                      "photons mode needs about " + std::to_string(need >> 20) +
+                                          " MiB for the photon map, over --memory " +
+                                          std::to_string(budget >> 20) + " MiB");
             std::vector<mg::Photon> all = mg::ReadAllPhotons(photonPath, &ph, &pt);
             if (ph.sceneHash != scene.contentHash)
                 throw mg::FormatError(photonPath, mg::FormatError::kNoOffset,
@@ -247,6 +261,7 @@ int main(int argc, char **argv) {
                 .Set("counts", counts)
                 .Set("times", times)
                 .Set("peak_rss_bytes", mg::PeakRssBytes())
+                .Set("memory_budget_bytes", budget)
                 .Set("scene_hash", mg::HashToHex(scene.contentHash));
             root.WriteFile(statsPath);
         }
