@@ -3,9 +3,11 @@
 // its tables to stdout and writes CSV (and plots) under --out.
 namespace mg::bench {
 
-int EmitBench(int argc, char **argv);    // photons/s and rays/s against raw Embree
-int LayersBench(int argc, char **argv);  // the layer chain: time, memory, sizes, queries
-int RenderBench(int argc, char **argv);  // gather modes against rays-only; the paper's table
-int SweepBench(int argc, char **argv);   // speed against error
+int EmitBench(int argc, char **argv);     // photons/s and rays/s against raw Embree
+int LayersBench(int argc, char **argv);   // the layer chain: time, memory, sizes, queries
+int RenderBench(int argc, char **argv);   // gather modes against rays-only; the paper's table
+int SweepBench(int argc, char **argv);    // speed against error
+int PaperBench(int argc, char **argv);    // the paper's section 5 table, with error columns
+int CornellBench(int argc, char **argv);  // against an external (Tungsten) reference
 
 }  // namespace mg::bench

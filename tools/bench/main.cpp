@@ -18,7 +18,13 @@
 //   sweep   [--quick] [--photons 2e5,1e6] [--radii 0.03,0.06] [--samples 50,...,1800]
 //           [--modes ...] [--formulas solid-angle,paper] [--height 48] [--ref-samples 8192]
 //           [--ref-cache DIR] [--seed 1]: speed against error, plots, equal-time and
-//           equal-error ratios
+//           equal-error ratios; --radii-scene LIST gives r0 in scene units
+//   paper   [--scene room-area] [--configs 1e6:0.05,5e5:0.05,5e5:0.1] [--samples 200,800,1800]
+//           [--height 48] [--ref-samples 8192] [--from-sweep CSV]: the paper's section 5 table,
+//           emission excluded, with each image's error against the path-traced reference
+//   cornell [--scene cornell-box.gltf] [--reference EXR] [--photons 1e6] [--fg-samples 200]
+//           [--height 256] [--modes footprint,photons]: against Tungsten's reference
+//   Regenerating docs/bench: tools/bench/regenerate.sh
 //   Every subcommand: --threads T (default all cores), --out DIR, --verbose, --help.
 #include <cstdio>
 #include <cstring>
@@ -41,7 +47,12 @@ const char kHelp[] =
     "           [--paper-samples 200,800,1800] [--paper-height 32] [--rss-photons 1e5,1e6,1e7]\n"
     "  sweep    speed against error against a cached path-traced reference; CSV, plots,\n"
     "           equal-time / equal-error ratios [--quick] [--photons ...] [--radii ...]\n"
-    "           [--samples ...] [--height 48] [--ref-samples 8192]\n"
+    "           [--samples ...] [--radii-scene ...] [--height 48] [--ref-samples 8192]\n"
+    "  paper    the paper's section 5 table (photons vs footprint total time, emission\n"
+    "           excluded) with error columns [--scene room-area] [--configs 1e6:0.05,...]\n"
+    "           [--samples 200,800,1800] [--height 48] [--from-sweep sweep.csv]\n"
+    "  cornell  the Cornell box against Tungsten's reference [--photons 1e6] [--fg-samples\n"
+    "           200] [--height 256] [--modes footprint,photons]\n"
     "  every subcommand: --threads T (default all cores), --out DIR (default mg-bench-out),\n"
     "  --verbose (echo stage commands)\n"
     "Timings are from one run on whatever else the machine is doing: compare the ratios.\n";
@@ -63,6 +74,8 @@ int main(int argc, char **argv) {
         if (sub == "layers") return mg::bench::LayersBench(argc - 1, argv + 1);
         if (sub == "render") return mg::bench::RenderBench(argc - 1, argv + 1);
         if (sub == "sweep") return mg::bench::SweepBench(argc - 1, argv + 1);
+        if (sub == "paper") return mg::bench::PaperBench(argc - 1, argv + 1);
+        if (sub == "cornell") return mg::bench::CornellBench(argc - 1, argv + 1);
         throw mg::UsageError("unknown subcommand '" + sub + "' (see --help)");
     });
 }

@@ -16,6 +16,7 @@
 #include "tools/bench/benches.h"
 #include "tools/bench/curve_compare.h"
 #include "tools/bench/maps.h"
+#include "tools/bench/reference.h"
 #include "tools/compare/image_metrics.h"
 
 namespace mg::bench {
@@ -28,6 +29,8 @@ const char kHelp[] =
     "  --photons LIST      photon counts (default 2e5,1e6)\n"
     "  --radii LIST        initial radius r0 as a fraction of the scene diagonal (default\n"
     "                      0.03,0.06: about the paper's 0.05 and 0.1 in a unit room)\n"
+    "  --radii-scene LIST  r0 in scene units instead (the bundled rooms are 1 unit wide:\n"
+    "                      0.05,0.1 are the paper's radii)\n"
     "  --samples LIST      gather samples M (default 50,100,200,400,800,1800)\n"
     "  --modes LIST        of footprint, atlas, nearest, photons (default all four)\n"
     "  --formulas LIST     footprint formulas for footprint mode (default solid-angle,paper)\n"
@@ -41,8 +44,11 @@ const char kHelp[] =
     "  --out DIR           sweep.csv, sweep_ratios.csv, *.png (default mg-bench-out)\n"
     "  --verbose           echo each stage's command line\n";
 
-const char *const kSweepColumns[] = {"mode",     "photons", "radius", "M",      "footprint",
-                                     "render_s", "total_s", "rmse",   "relmse", "bias"};
+// total_s = emit_s + layers_s + render_wall_s (layers_s is 0 for photons mode, which reads the
+// photon file); render_s is the renderer's own render time, without scene load and file I/O.
+const char *const kSweepColumns[] = {"mode",     "photons",       "radius", "M",        "footprint",
+                                     "render_s", "render_wall_s", "emit_s", "layers_s", "total_s",
+                                     "rmse",     "relmse",        "bias"};
 
 struct Variant {
     std::string mode, formula;  // formula "none" where the mode has no footprint
@@ -57,6 +63,11 @@ struct Sample {
     double renderS, totalS, rmse, relMse, bias;
 };
 
+// r0 of one sweep configuration: a fraction of the diagonal or scene units.
+double RadiusOf(double value, bool sceneUnits, double diagonal) {
+    return sceneUnits ? value : value * diagonal;
+}
+
 std::vector<std::string> SplitList(const std::string &text) {
     std::vector<std::string> out;
     size_t s = 0;
@@ -67,51 +78,6 @@ std::vector<std::string> SplitList(const std::string &text) {
         s = c + 1;
     }
     return out;
-}
-
-// The reference image, rendered once per (scene hash, command) and reused while both match:
-// reference-<key>.exr beside reference-<key>.json holding the command, seed and scene hash.
-std::string Reference(const StageRunner &runner, const std::string &scene,
-                      const std::string &sceneHash, int samples, int height, uint64_t seed,
-                      const std::string &cacheDir) {
-    std::vector<std::string> args = {scene,
-                                     "--gather",
-                                     "path",
-                                     "--fg-samples",
-                                     std::to_string(samples),
-                                     "--height",
-                                     std::to_string(height),
-                                     "--seed",
-                                     std::to_string(seed)};
-    std::string command = "mg-render";
-    for (size_t i = 1; i < args.size(); ++i) command += " " + args[i];  // path-free: keyed by hash
-    const std::string keyText = sceneHash + "\n" + command;
-    const std::string key = HashToHex(HashBytes(keyText.data(), keyText.size()));
-    const std::string exr = cacheDir + "/reference-" + key + ".exr",
-                      json = cacheDir + "/reference-" + key + ".json";
-    if (FileExists(exr) && FileExists(json)) {
-        JsonValue j = ReadJsonFile(json);
-        if (j.String("command") == command && j.String("scene_hash") == sceneHash) {
-            std::printf("reference: reused %s (%s)\n", exr.c_str(), command.c_str());
-            return exr;
-        }
-    }
-    MakeDirs(cacheDir);
-    std::vector<std::string> full = args;
-    full.insert(full.begin() + 1, {"-o", exr});
-    StageRun r = runner.Run("mg-render", full, exr + ".stats.json");
-    JsonObject meta;
-    meta.Set("key", key)
-        .Set("command", command)
-        .Set("scene", scene)
-        .Set("scene_hash", sceneHash)
-        .Set("seed", seed)
-        .Set("render_s", r.stats.Number("times.render_s"))
-        .Set("wall_s", r.wallSeconds);
-    meta.WriteFile(json);
-    std::printf("reference: rendered %s in %.1f s (%s)\n", exr.c_str(), r.wallSeconds,
-                command.c_str());
-    return exr;
 }
 
 std::string DatName(const std::string &s) {
@@ -126,7 +92,7 @@ int SweepBench(int argc, char **argv) {
     std::string scene, out = "mg-bench-out", photonsList = "2e5,1e6", radiiList = "0.03,0.06",
                        samplesList = "50,100,200,400,800,1800",
                        modesList = "footprint,atlas,nearest,photons",
-                       formulasList = "solid-angle,paper", refCache;
+                       formulasList = "solid-angle,paper", refCache, radiiScene;
     int height = 48, refSamples = 8192, threads = 0;
     uint64_t seed = 1;
     bool quick = false, verbose = false;
@@ -134,6 +100,7 @@ int SweepBench(int argc, char **argv) {
     args.AddOption("--scene", &scene);
     args.AddOption("--photons", &photonsList);
     args.AddOption("--radii", &radiiList);
+    args.AddOption("--radii-scene", &radiiScene);
     args.AddOption("--samples", &samplesList);
     args.AddOption("--modes", &modesList);
     args.AddOption("--formulas", &formulasList);
@@ -147,7 +114,8 @@ int SweepBench(int argc, char **argv) {
     args.AddFlag("--verbose", &verbose);
     if (!args.Parse(argc, argv)) return 0;
     if (quick) {
-        for (const char *o : {"--photons", "--radii", "--samples", "--height", "--ref-samples"})
+        for (const char *o :
+             {"--photons", "--radii", "--radii-scene", "--samples", "--height", "--ref-samples"})
             if (args.Given(o))
                 throw UsageError(std::string(o) + " cannot be combined with --quick");
         photonsList = "2e4", radiiList = "0.03", samplesList = "50,200";
@@ -157,7 +125,11 @@ int SweepBench(int argc, char **argv) {
         throw UsageError("a count option is out of range (see --help)");
     const std::vector<uint64_t> photonCounts = ParseCounts(photonsList, "--photons"),
                                 ms = ParseCounts(samplesList, "--samples");
-    const std::vector<double> radii = ParseNumbers(radiiList, "--radii");
+    if (args.Given("--radii") && args.Given("--radii-scene"))
+        throw UsageError("give --radii or --radii-scene, not both");
+    const bool sceneUnits = !radiiScene.empty();
+    const std::vector<double> radii =
+        sceneUnits ? ParseNumbers(radiiScene, "--radii-scene") : ParseNumbers(radiiList, "--radii");
     std::vector<Variant> variants;
     for (const std::string &m : SplitList(modesList)) {
         if (m == "footprint") {
@@ -187,7 +159,7 @@ int SweepBench(int argc, char **argv) {
     std::printf("mg-bench sweep: %s (hash %s, diagonal %.4g), height %d, threads %d\n",
                 scene.c_str(), sceneHash.c_str(), diagonal, height, threads);
     const std::string refPath =
-        Reference(runner, scene, sceneHash, refSamples, height, seed, refCache);
+        CachedReference(runner, scene, sceneHash, refSamples, height, seed, refCache);
     const Image reference = ReadExr(refPath);
 
     const std::string scratch = MakeScratchDir("mg-bench-sweep");
@@ -197,7 +169,7 @@ int SweepBench(int argc, char **argv) {
     try {
         for (uint64_t n : photonCounts)
             for (double fraction : radii) {
-                const double r0 = fraction * diagonal;
+                const double r0 = RadiusOf(fraction, sceneUnits, diagonal);
                 const PreparedMaps &m = maps.Get(n, r0);
                 for (const Variant &v : variants)
                     for (uint64_t M : ms) {
@@ -211,8 +183,8 @@ int SweepBench(int argc, char **argv) {
                         StageRun r =
                             RenderWith(runner, scene, v.mode, int(M), height, &m, exr, extra);
                         CompareResult c = CompareImages(ReadExr(exr), reference);
-                        double total = m.emit.wallSeconds + r.wallSeconds +
-                                       (v.mode == "photons" ? 0 : m.chain.wallSeconds);
+                        const double layersS = v.mode == "photons" ? 0 : m.chain.wallSeconds;
+                        double total = m.emit.wallSeconds + r.wallSeconds + layersS;
                         Sample s{n,
                                  r0,
                                  v,
@@ -224,9 +196,10 @@ int SweepBench(int argc, char **argv) {
                                  c.combined.biasRatio - 1};
                         samples.push_back(s);
                         csv.AddRow({v.mode, std::to_string(n), Fmt(r0, "%.6g"), std::to_string(M),
-                                    v.formula, Fmt(s.renderS, "%.4f"), Fmt(s.totalS, "%.4f"),
-                                    Fmt(s.rmse, "%.6g"), Fmt(s.relMse, "%.6g"),
-                                    Fmt(s.bias, "%.6g")});
+                                    v.formula, Fmt(s.renderS, "%.4f"), Fmt(r.wallSeconds, "%.4f"),
+                                    Fmt(m.emit.wallSeconds, "%.4f"), Fmt(layersS, "%.4f"),
+                                    Fmt(s.totalS, "%.4f"), Fmt(s.rmse, "%.6g"),
+                                    Fmt(s.relMse, "%.6g"), Fmt(s.bias, "%.6g")});
                         std::fprintf(
                             stderr, "sweep: %-22s N=%s r0=%.4g M=%-5llu render %.3fs relMSE %.4g\n",
                             v.Name().c_str(), CountLabel(n).c_str(), r0, (unsigned long long)M,
@@ -257,7 +230,7 @@ int SweepBench(int argc, char **argv) {
             for (bool total : {true, false})
                 for (const Variant &v : variants) {
                     if (v.Name() == base) continue;
-                    const double r0 = fraction * diagonal;
+                    const double r0 = RadiusOf(fraction, sceneUnits, diagonal);
                     Curve a = curve(n, r0, base, total), b = curve(n, r0, v.Name(), total);
                     if (a.empty()) continue;
                     auto et = EqualTimeErrorRatio(a, b);
@@ -274,10 +247,32 @@ int SweepBench(int argc, char **argv) {
         "log-log interpolation at the middle of the overlap) ==\n%s",
         ratios.Format().c_str());
 
+    // The two initial-differential formulas side by side at equal M (same rays, same layers:
+    // only the footprint size differs, so the render times are nearly equal too).
+    Table formulas({"photons", "radius", "M", "relmse_solid_angle", "relmse_paper",
+                    "paper/solid-angle", "render_s_solid_angle", "render_s_paper"});
+    for (const Sample &a : samples) {
+        if (a.variant.Name() != base) continue;
+        for (const Sample &b : samples)
+            if (b.variant.Name() == "footprint/paper" && b.photons == a.photons &&
+                b.radius == a.radius && b.samples == a.samples)
+                formulas.AddRow({CountLabel(a.photons), Fmt(a.radius, "%.4g"),
+                                 std::to_string(a.samples), Fmt(a.relMse, "%.4g"),
+                                 Fmt(b.relMse, "%.4g"), Fmt(b.relMse / a.relMse, "%.3f"),
+                                 Fmt(a.renderS, "%.3f"), Fmt(b.renderS, "%.3f")});
+    }
+    if (formulas.rows()) {
+        formulas.WriteCsv(out + "/sweep_formulas.csv");
+        std::printf(
+            "\n== --footprint paper against solid-angle (ratio > 1: solid-angle has the lower "
+            "error) ==\n%s",
+            formulas.Format().c_str());
+    }
+
     // Plots for the largest photon count and the first radius: one curve per variant.
     const uint64_t plotN = *std::max_element(photonCounts.begin(), photonCounts.end());
-    const double plotR = radii[0] * diagonal;
-    std::string dat, byTime, byM;
+    const double plotR = RadiusOf(radii[0], sceneUnits, diagonal);
+    std::string dat, byTime, byRender, byM;
     int index = 0;
     for (const Variant &v : variants) {
         for (const Sample &s : samples)
@@ -288,6 +283,8 @@ int SweepBench(int argc, char **argv) {
         const std::string item = "'" + out + "/sweep_curves.dat' index " + std::to_string(index++);
         byTime += std::string(byTime.empty() ? "plot " : ", ") + item +
                   " using 2:4 with linespoints title '" + v.Name() + "'";
+        byRender += std::string(byRender.empty() ? "plot " : ", ") + item +
+                    " using 3:4 with linespoints title '" + v.Name() + "'";
         byM += std::string(byM.empty() ? "plot " : ", ") + item +
                " using 1:4 with linespoints title '" + v.Name() + "'";
     }
@@ -300,11 +297,16 @@ int SweepBench(int argc, char **argv) {
                    "set xlabel 'total time (emit + layers + render), s'\n"
                    "set ylabel 'relative MSE'\n" +
                    byTime + "\n");
+    RunGnuplot(out + "/sweep_error_vs_render_time.gp", out + "/sweep_error_vs_render_time.png",
+               title +
+                   "set xlabel 'render time (the renderer loop, without load and I/O), s'\n"
+                   "set ylabel 'relative MSE'\n" +
+                   byRender + "\n");
     RunGnuplot(out + "/sweep_error_vs_M.gp", out + "/sweep_error_vs_M.png",
                title + "set xlabel 'gather samples M'\nset ylabel 'relative MSE'\n" + byM + "\n");
     std::printf(
-        "-> %s/sweep.csv, sweep_ratios.csv, sweep_error_vs_time.png, "
-        "sweep_error_vs_M.png\n",
+        "-> %s/sweep.csv, sweep_ratios.csv, sweep_formulas.csv, sweep_error_vs_time.png, "
+        "sweep_error_vs_render_time.png, sweep_error_vs_M.png\n",
         out.c_str());
     return 0;
 }

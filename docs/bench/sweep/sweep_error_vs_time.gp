@@ -1,0 +1,9 @@
+set terminal pngcairo size 900,600
+set output '/work/main/docs/bench/sweep/sweep_error_vs_time.png'
+set title '1e6 photons, r0 = 0.05, height 48 (one noisy run)'
+set logscale xy
+set grid
+set key outside
+set xlabel 'total time (emit + layers + render), s'
+set ylabel 'relative MSE'
+plot '/work/main/docs/bench/sweep/sweep_curves.dat' index 0 using 2:4 with linespoints title 'footprint/solid-angle', '/work/main/docs/bench/sweep/sweep_curves.dat' index 1 using 2:4 with linespoints title 'footprint/paper', '/work/main/docs/bench/sweep/sweep_curves.dat' index 2 using 2:4 with linespoints title 'atlas/solid-angle', '/work/main/docs/bench/sweep/sweep_curves.dat' index 3 using 2:4 with linespoints title 'nearest', '/work/main/docs/bench/sweep/sweep_curves.dat' index 4 using 2:4 with linespoints title 'photons'
