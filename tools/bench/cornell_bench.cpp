@@ -174,7 +174,7 @@ int CornellBench(int argc, char **argv) {
     t.WriteCsv(out + "/cornell.csv");
     std::printf(
         "\n== Cornell box against Tungsten (radiance, no scale factor; surfaces: without the "
-        "emitter and its edge pixels, %.1f%% of the image) ==\n%s",
+        "emitter and its edge pixels: %.1f%% of the image kept) ==\n%s",
         100.0 * std::count(surfaces.begin(), surfaces.end(), 1) / surfaces.size(),
         t.Format().c_str());
     std::printf("-> %s/cornell.csv and previews\n", out.c_str());
