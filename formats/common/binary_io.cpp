@@ -36,4 +36,18 @@ void FileReader::ReadBytes(void *dst, size_t n) {
                               std::to_string(start) + ", file ends after " + std::to_string(got));
 }
 
+std::string PrintableBytes(const unsigned char *bytes, size_t n) {
+    std::string s;
+    for (size_t i = 0; i < n; ++i) {
+        if (bytes[i] >= 0x20 && bytes[i] < 0x7f && bytes[i] != '\\') {
+            s += char(bytes[i]);
+        } else {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\x%02x", bytes[i]);
+            s += buf;
+        }
+    }
+    return "'" + s + "'";
+}
+
 }  // namespace mg

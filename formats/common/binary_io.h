@@ -93,6 +93,10 @@ class FileReader {
     int64_t fileSize_ = -1;
 };
 
+// Bytes as a quoted string for error messages: printable ASCII as is, the rest as \xNN
+// (what a wrong magic number looked like).
+std::string PrintableBytes(const unsigned char *bytes, size_t n);
+
 // Appends fixed-width values to a byte vector (headers are assembled in memory, then written).
 class ByteWriter {
   public:

@@ -11,6 +11,7 @@
 
 #include "formats/common/mapped_file.h"
 #include "stages/core/math.h"
+#include "stages/core/morton.h"
 
 namespace mg {
 
@@ -56,8 +57,7 @@ struct LayerHeader {
 uint64_t WriteLayerFile(const std::string &path, LayerHeader header,
                         std::vector<LayerEstimate> estimates);
 
-// Morton code of cell coordinates (21 bits each; x in bit 0).
-inline uint64_t MortonCode3(uint32_t x, uint32_t y, uint32_t z);
+// Cells are ordered by MortonCode3 (stages/core/morton.h; 21 bits each, x in bit 0).
 
 // A mapped layer file. Opening checks the header, section table and cell-table checksums
 // and bounds (so queries never read outside the file) but does not touch the estimates;
@@ -144,24 +144,9 @@ namespace layer_detail {
 constexpr uint32_t kMaxGridDim = 1u << 21;
 constexpr uint64_t kHashMultiplier = 0x9E3779B97F4A7C15ull;
 
-inline uint64_t SpreadBits3(uint32_t v) {
-    uint64_t x = v & 0x1FFFFF;
-    x = (x | x << 32) & 0x1F00000000FFFFull;
-    x = (x | x << 16) & 0x1F0000FF0000FFull;
-    x = (x | x << 8) & 0x100F00F00F00F00Full;
-    x = (x | x << 4) & 0x10C30C30C30C30C3ull;
-    x = (x | x << 2) & 0x1249249249249249ull;
-    return x;
-}
-inline uint32_t CompactBits3(uint64_t x) {
-    x &= 0x1249249249249249ull;
-    x = (x | x >> 2) & 0x10C30C30C30C30C3ull;
-    x = (x | x >> 4) & 0x100F00F00F00F00Full;
-    x = (x | x >> 8) & 0x1F0000FF0000FFull;
-    x = (x | x >> 16) & 0x1F00000000FFFFull;
-    x = (x | x >> 32) & 0x1FFFFF;
-    return uint32_t(x);
-}
+using mg::CompactBits3;
+using mg::SpreadBits3;
+
 // Slot of a key in a table of 2^(64 - shift) slots (Fibonacci hashing; shift 64 = one slot).
 inline uint64_t HashSlot(uint64_t key, int shift) {
     return shift >= 64 ? 0 : (key * kHashMultiplier) >> shift;
@@ -174,10 +159,6 @@ inline int64_t CellCoord(float v, double origin, double invCellSize, int64_t dim
 
 }  // namespace layer_detail
 
-inline uint64_t MortonCode3(uint32_t x, uint32_t y, uint32_t z) {
-    using namespace layer_detail;
-    return SpreadBits3(x) | SpreadBits3(y) << 1 | SpreadBits3(z) << 2;
-}
 
 // ---- implementation of the template queries ----
 inline const IrradianceLayer::Cell *IrradianceLayer::FindCell(uint64_t morton) const {

@@ -7,6 +7,7 @@
 
 #include "formats/common/content_hash.h"
 #include "formats/common/crc32c.h"
+#include "formats/common/binary_io.h"
 #include "formats/common/format_error.h"
 #include "formats/photons/photon_file.h"
 #include "formats/photons/photon_layout.h"
@@ -34,20 +35,6 @@ void ReadExact(FileReader &in, void *dst, size_t n, const std::string &what) {
                               " bytes from offset " + std::to_string(start) + ")");
 }
 
-std::string Printable(const unsigned char *bytes, size_t n) {
-    std::string s;
-    for (size_t i = 0; i < n; ++i) {
-        if (bytes[i] >= 0x20 && bytes[i] < 0x7f && bytes[i] != '\\') {
-            s += char(bytes[i]);
-        } else {
-            char buf[8];
-            std::snprintf(buf, sizeof buf, "\\x%02x", bytes[i]);
-            s += buf;
-        }
-    }
-    return "'" + s + "'";
-}
-
 // Preamble and header section: magic, version, flags, length, body, CRC, field sanity.
 PhotonHeader ReadHeaderSection(FileReader &in, ContentHasher *hasher, PhotonFileVersion *version) {
     const std::string &path = in.path();
@@ -56,8 +43,8 @@ PhotonHeader ReadHeaderSection(FileReader &in, ContentHasher *hasher, PhotonFile
     if (got == 0) throw FormatError(path, 0, "empty file (expected a photon file)");
     if (std::memcmp(pre, kPhotonMagic, got) != 0)
         throw FormatError(path, 0,
-                          "not a photon file: magic " + Printable(pre, got) + ", expected " +
-                              Printable(reinterpret_cast<const unsigned char *>(kPhotonMagic), 8));
+                          "not a photon file: magic " + PrintableBytes(pre, got) + ", expected " +
+                              PrintableBytes(reinterpret_cast<const unsigned char *>(kPhotonMagic), 8));
     if (got < 8) throw FormatError(path, got, "truncated: the file ends inside the magic");
     ReadExact(in, pre + 8, sizeof pre - 8, "the preamble");
 
@@ -169,7 +156,7 @@ bool PhotonReader::NextChunk(std::vector<Photon> *out) {
         r.ReadTrailer(at);
         return false;
     }
-    r.Fail(at, "expected a chunk ('PCHK') or the trailer ('PEND'), found " + Printable(tag, 4));
+    r.Fail(at, "expected a chunk ('PCHK') or the trailer ('PEND'), found " + PrintableBytes(tag, 4));
 }
 
 void PhotonReader::Impl::ReadChunk(uint64_t at, std::vector<Photon> *out) {

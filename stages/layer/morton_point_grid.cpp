@@ -5,25 +5,6 @@
 
 namespace mg {
 
-uint64_t SpreadBits3(uint32_t v) {
-    uint64_t x = v & 0x1fffff;
-    x = (x | x << 32) & 0x1f00000000ffffull;
-    x = (x | x << 16) & 0x1f0000ff0000ffull;
-    x = (x | x << 8) & 0x100f00f00f00f00full;
-    x = (x | x << 4) & 0x10c30c30c30c30c3ull;
-    x = (x | x << 2) & 0x1249249249249249ull;
-    return x;
-}
-
-uint32_t CompactBits3(uint64_t x) {
-    x &= 0x1249249249249249ull;
-    x = (x | x >> 2) & 0x10c30c30c30c30c3ull;
-    x = (x | x >> 4) & 0x100f00f00f00f00full;
-    x = (x | x >> 8) & 0x1f0000ff0000ffull;
-    x = (x | x >> 16) & 0x1f00000000ffffull;
-    x = (x | x >> 32) & 0x1fffff;
-    return uint32_t(x);
-}
 
 std::vector<uint32_t> MortonPointGrid::Build(const std::vector<Vec3> &points, const Bounds3 &bounds,
                                              float fineCell) {

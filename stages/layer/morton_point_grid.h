@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "stages/core/math.h"
+#include "stages/core/morton.h"
 
 namespace mg {
 
@@ -37,8 +38,6 @@ class MortonPointGrid {
     float fineCell_ = 1;
 };
 
-uint64_t SpreadBits3(uint32_t v);
-uint32_t CompactBits3(uint64_t x);  // the inverse: every third bit from bit 0
 
 // Morton code of p's fine cell: the single definition Build() and the out-of-core partition use.
 inline uint64_t FineCellCode(const Vec3 &p, const Vec3 &origin, float fineCell) {

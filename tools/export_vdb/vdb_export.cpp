@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "formats/common/content_hash.h"
+#include "formats/common/binary_io.h"
 #include "formats/common/format_error.h"
 #include "formats/layer/layer_file.h"
 #include "formats/photons/photon_file.h"
@@ -50,20 +51,6 @@ vdb::Vec3d World(const Vec3 &p, const Vec3d &origin) {
 }
 vdb::Vec3f ToVdb(const Vec3 &v) { return {v.x, v.y, v.z}; }
 
-std::string Printable(const unsigned char *bytes, size_t n) {
-    std::string s;
-    for (size_t i = 0; i < n; ++i) {
-        if (bytes[i] >= 0x20 && bytes[i] < 0x7f && bytes[i] != '\\') {
-            s += char(bytes[i]);
-        } else {
-            char buf[8];
-            std::snprintf(buf, sizeof buf, "\\x%02x", bytes[i]);
-            s += buf;
-        }
-    }
-    return "'" + s + "'";
-}
-
 enum class InputKind { kPhotons, kLayer };
 
 InputKind SniffInput(const std::string &path) {
@@ -82,7 +69,7 @@ InputKind SniffInput(const std::string &path) {
     if (std::memcmp(magic, kPhotonMagic, got) == 0) return InputKind::kPhotons;
     if (std::memcmp(magic, kLayerMagic, got) == 0) return InputKind::kLayer;
     throw FormatError(path, 0,
-                      "unknown magic " + Printable(magic, got) + " (not a photon or layer file)");
+                      "unknown magic " + PrintableBytes(magic, got) + " (not a photon or layer file)");
 }
 
 // Grid and file metadata shared by every grid written.

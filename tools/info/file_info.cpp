@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "formats/common/content_hash.h"
+#include "formats/common/binary_io.h"
 #include "formats/common/format_error.h"
 #include "formats/photons/photon_file.h"
 #ifdef MG_INFO_HAS_LAYER
@@ -149,20 +150,6 @@ void DescribeLayer(const std::string &path, bool verify, FileInfo *info) {
 }
 #endif
 
-std::string Printable(const unsigned char *bytes, size_t n) {
-    std::string s;
-    for (size_t i = 0; i < n; ++i) {
-        if (bytes[i] >= 0x20 && bytes[i] < 0x7f && bytes[i] != '\\') {
-            s += char(bytes[i]);
-        } else {
-            char buf[8];
-            std::snprintf(buf, sizeof buf, "\\x%02x", bytes[i]);
-            s += buf;
-        }
-    }
-    return "'" + s + "'";
-}
-
 }  // namespace
 
 bool InfoSupportsLayers() {
@@ -213,7 +200,7 @@ FileInfo DescribeFile(const std::string &path, bool verify) {
     }
 #endif
     throw FormatError(path, 0,
-                      "unknown magic " + Printable(magic, got) +
+                      "unknown magic " + PrintableBytes(magic, got) +
                           (InfoSupportsLayers() ? " (not a photon or layer file)"
                                                 : " (not a photon file; this mg-info was built "
                                                   "without layer support)"));
