@@ -63,6 +63,16 @@ echo "ok: exit status $rc, output matches /$regex/"
                      --layers ${MG_RENDER_DIR}/area0.mglayer ${MG_TINY})
   set_tests_properties(render_cli_foreign_layer render_cli_own_layer PROPERTIES
                        FIXTURES_REQUIRED render_cli_inputs)
+  # The area room's photon file in photons mode against the spot room: refused, naming it.
+  mg_render_cli_test(foreign_photons fail
+                     "mg-render: error: [^ ]*area\\.mgph: photon file was emitted for another scene"
+                     ${MG_SPOT} -o ${MG_RENDER_DIR}/foreign_ph.exr --gather photons
+                     --photons ${MG_RENDER_DIR}/area.mgph ${MG_TINY})
+  mg_render_cli_test(own_photons ok "^"
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/own_ph.exr --gather photons
+                     --photons ${MG_RENDER_DIR}/area.mgph ${MG_TINY})
+  set_tests_properties(render_cli_foreign_photons render_cli_own_photons PROPERTIES
+                       FIXTURES_REQUIRED render_cli_photons)
   add_test(NAME render_cli_own_layer_wrote_image
            COMMAND ${CMAKE_COMMAND} -E sha256sum ${MG_RENDER_DIR}/own.exr)
   set_tests_properties(render_cli_own_layer_wrote_image PROPERTIES
