@@ -1,5 +1,6 @@
 #include "stages/layer/layer_builder.h"
 
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -63,6 +64,7 @@ Grid MakeGrid(const Bounds3 &bounds, float radius0, const LayerOptions &options)
     g.spacing = radius0 * (options.spacing >= 0 ? options.spacing : kDefaultSpacing0);
     g.radius0 = radius0;
     g.thr = options.normalThreshold;
+    g.edgeCorrection = options.edgeCorrection;
     g.origin = bounds.Empty() ? Vec3() : bounds.lower;
     g.fine = std::max(g.spacing, radius0 * 1e-3f);
     // Keep the grid within 2^21 cells per axis.
@@ -110,6 +112,32 @@ void VisitRange(const SortedPhotons &set, const Grid &grid, size_t begin, size_t
               });
 }
 
+double CoveredFraction(const Vec3 *positions, const uint32_t *accepted, size_t count, const Vec3 &x,
+                       const Vec3 &n, float radius0) {
+    if (count == 0) return 1;
+    // In-plane centroid of the offsets: a full disc of any smooth density has it near x; a disc
+    // cut by an edge has it pushed away from the missing part.
+    const Vec3d nd(n);
+    Vec3d c;
+    for (size_t k = 0; k < count; ++k) {
+        Vec3d d = Vec3d(positions[accepted[k]]) - Vec3d(x);
+        c += d - nd * Dot(d, nd);
+    }
+    c = c * (1.0 / double(count));
+    const double cl = Length(c);
+    if (!(cl >= 1e-3 * double(radius0))) return 1;
+    // The photons' extent toward the missing side: ~1 for a full disc whatever the gradient
+    // (a centroid alone would read a gradient as an edge), ~h / r_0 for an edge at distance h.
+    const Vec3d u = c * (-1.0 / cl);
+    double t = -1;
+    for (size_t k = 0; k < count; ++k)
+        t = std::max(t, Dot(Vec3d(positions[accepted[k]]) - Vec3d(x), u));
+    t = std::clamp(t / double(radius0), -1.0, 1.0);
+    // Disc minus the circular segment beyond distance t (unit radius), over the disc.
+    const double f = (kPiD - std::acos(t) + t * std::sqrt(1 - t * t)) / kPiD;
+    return std::max(f, 0.25);
+}
+
 uint64_t EstimateSites(const SortedPhotons &set, const Grid &grid,
                        const std::vector<uint32_t> &sites, LayerEstimate *out,
                        tbb::task_arena &arena, const ProgressFn &progress) {
@@ -119,23 +147,35 @@ uint64_t EstimateSites(const SortedPhotons &set, const Grid &grid,
     const double norm = 1.0 / (kPiD * double(radius0) * radius0);
     const auto &positions = set.positions, &normals = set.normals, &dirs = set.dirs;
     const auto &power = set.power;
+    const bool correct = grid.edgeCorrection;
+    // The accepted photons of the current site, for the edge correction's second pass (no second
+    // spatial query). Each site's result depends on its own photons only, in query order, so it
+    // is the same for any thread count.
+    tbb::enumerable_thread_specific<std::vector<uint32_t>> acceptedPerThread;
     arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<size_t>(0, sites.size(), 256), [&](auto range) {
             uint64_t localCount = 0;
+            std::vector<uint32_t> &accepted = acceptedPerThread.local();
             for (size_t s = range.begin(); s != range.end(); ++s) {
                 uint32_t i = sites[s];
                 const Vec3 x = positions[i], n = normals[i];
                 Vec3d sum;
+                accepted.clear();
                 set.index.ForEachCandidate(x, radius0, grid.gatherLevel, [&](uint32_t j) {
                     if (LengthSquared(positions[j] - x) > r2) return;
                     if (Dot(normals[j], n) < thr || Dot(dirs[j], n) >= 0) return;
                     sum += Vec3d(power[j]);
                     ++localCount;
+                    if (correct) accepted.push_back(j);
                 });
+                double scale = norm;
+                if (correct)
+                    scale = norm / CoveredFraction(positions.data(), accepted.data(),
+                                                   accepted.size(), x, n, radius0);
                 LayerEstimate &e = out[s];
                 for (int a = 0; a < 3; ++a) {
                     e.position[a] = x[a];
-                    e.irradiance[a] = float(sum[a] * norm);
+                    e.irradiance[a] = float(sum[a] * scale);
                 }
                 EncodeOct16(n, e.normal);
                 e.radius = radius0;

@@ -25,6 +25,10 @@ struct LayerOptions {
     float factor = kDefaultFactor;
     float normalThreshold = kDefaultNormalThreshold;
     int threads = 0;
+    // Layer 0 only, off by default (ALGORITHM.md §2 is the default): divide each estimate by the
+    // fraction of its disc that photons cover, found from the photons' extent toward the side
+    // their centroid leans away from (README.md here, "Edge correction").
+    bool edgeCorrection = false;
 };
 
 struct LayerBuildStats {

@@ -67,6 +67,168 @@ TEST(Layer0, UniformPlaneGivesAnalyticIrradiance) {
     EXPECT_EQ(stats.candidates, photons.size());
 }
 
+// Fraction of a disc of radius 1 on the side of a straight chord at distance t from its centre.
+double DiscFraction(double t) { return (kPiD - std::acos(t) + t * std::sqrt(1 - t * t)) / kPiD; }
+
+struct EdgePair {
+    std::vector<LayerEstimate> plain, corrected;  // same photons, same sites (pruning is shared)
+};
+EdgePair BuildBoth(const std::vector<Photon> &photons, float r0) {
+    EdgePair p;
+    LayerOptions opt;
+    p.plain = BuildLayer0(photons, r0, opt, nullptr);
+    opt.edgeCorrection = true;
+    p.corrected = BuildLayer0(photons, r0, opt, nullptr);
+    return p;
+}
+
+TEST(Layer0EdgeCorrection, StraightEdgeGivesAnalyticIrradiance) {
+    // Uniform square: a site at distance h < r_0 from one edge (and >= r_0 from the others) sees
+    // the fraction f = DiscFraction(h / r_0) of its disc, 1/2 at the edge. The plain estimate is
+    // e f, the corrected one e, within the count noise of the covered part -- less a known
+    // shortfall: the direction u comes from the noisy centroid, off by an angle theta, and the
+    // extent along a tilted u reaches the chord's end, t + |theta| sqrt(1 - t^2), so f is
+    // overestimated by f'(t) |theta| sqrt(1 - t^2) = (2/pi) (1 - t^2) |theta|.
+    const uint64_t n = 400000;
+    const float side = 1, power = 8, r0 = 0.05f;
+    const EdgePair est = BuildBoth(UniformPlane(n, side, power, 3), r0);
+    ASSERT_EQ(est.plain.size(), est.corrected.size());
+    const double e = power / (side * side), lambda = n * kPiD * r0 * r0 / (side * side);
+    int checked = 0, atEdge = 0;
+    double worstPlain = 0, worstCorrected = 0, meanPlain = 0, meanCorrected = 0, meanShortfall = 0;
+    for (size_t k = 0; k < est.plain.size(); ++k) {
+        const Vec3 p = est.plain[k].Position();
+        ASSERT_EQ(p, est.corrected[k].Position());
+        const float d[4] = {p.x, p.y, side - p.x, side - p.y};
+        int nearEdges = 0;
+        float h = r0;
+        for (float di : d)
+            if (di < r0) ++nearEdges, h = di;
+        if (nearEdges != 1) continue;  // interior, or a corner (two edges)
+        const double t = h / r0, f = DiscFraction(t), covered = lambda * f;
+        const double rel = 1 / std::sqrt(covered);  // relative sigma of the covered count
+        // Centroid of the covered part, |c| / r_0 = (2/3)(1 - t^2)^(3/2) / (pi f); its noise
+        // across u, (1/2) / sqrt(covered) (the covered part's spread along the edge is ~r_0/2).
+        const double c = 2.0 / 3 * std::pow(1 - t * t, 1.5) / (kPiD * f);
+        const double sigmaTheta = 0.5 / std::sqrt(covered) / c;
+        // Shortfall at 4 sigma of theta; never more than no correction at all.
+        const double shortfall4 = std::min(2 / kPiD * (1 - t * t) * 4 * sigmaTheta / f, 1 - f);
+        meanShortfall +=
+            std::min(2 / kPiD * (1 - t * t) * std::sqrt(2 / kPiD) * sigmaTheta / f, 1 - f);
+        const double plain = est.plain[k].irradiance[0] / e,
+                     corrected = est.corrected[k].irradiance[0] / e;
+        worstPlain = std::max(worstPlain, std::fabs(plain / f - 1) / rel);
+        const double dev = corrected - 1;
+        worstCorrected =
+            std::max(worstCorrected, dev > 0 ? dev / rel : -dev / (rel + shortfall4 / 5));
+        meanPlain += plain;
+        meanCorrected += corrected;
+        ++checked;
+        if (h < 0.05f * r0) {
+            ++atEdge;
+            EXPECT_NEAR(plain, 0.5, 0.03 + 5 * rel) << "a site at the edge: about half";
+            EXPECT_NEAR(corrected, 1, 5 * rel + shortfall4) << "at " << p.x << " " << p.y;
+        }
+    }
+    ASSERT_GT(checked, 200);
+    EXPECT_GT(atEdge, 3);
+    meanPlain /= checked, meanCorrected /= checked, meanShortfall /= checked;
+    EXPECT_LT(worstPlain, 5.0) << "plain = e x covered fraction, in standard errors";
+    EXPECT_LT(worstCorrected, 5.0) << "corrected = e (less the direction shortfall), in sigmas";
+    // On average: the plain estimate is ~0.8 e over the edge band; the corrected one is short by
+    // the predicted mean shortfall (E|theta| = sqrt(2/pi) sigma), give or take half of it
+    // (linearised, and the covered part's spread taken as r_0 / 2) and the mean's noise.
+    EXPECT_LT(meanPlain, 0.85);
+    EXPECT_NEAR(meanCorrected, 1 - meanShortfall, 0.5 * meanShortfall + 0.005);
+    std::printf(
+        "edge sites %d (%d at the edge): mean plain / e %.4f, corrected / e %.4f, "
+        "predicted shortfall %.4f\n",
+        checked, atEdge, meanPlain, meanCorrected, meanShortfall);
+}
+
+// Per interior site, (corrected / plain - 1) x its photon count. For a full disc of N uniform
+// photons the part beyond the largest extent toward any fixed direction, 1 - f, is what no
+// photon fell in, so P(N (1 - f) > g) = (1 - g / N)^N ~ exp(-g): the correction is ~1/N per
+// site on average (the extent 1 - t ~ N^(-2/3), the area beyond it ~ (1 - t)^(3/2)).
+struct InteriorExcess {
+    int sites = 0;
+    double meanScaled = 0, maxScaled = 0, maxRel = 0;
+};
+InteriorExcess MeasureInterior(const EdgePair &est, float side, float r0, double photonPower) {
+    InteriorExcess x;
+    for (size_t k = 0; k < est.plain.size(); ++k) {
+        if (!Interior(est.plain[k].Position(), side, r0)) continue;
+        const double plain = est.plain[k].irradiance[0], corr = est.corrected[k].irradiance[0];
+        const double count = plain * kPiD * r0 * r0 / photonPower;
+        const double rel = corr / plain - 1;
+        EXPECT_GE(rel, -1e-6) << "the correction only adds missing area";
+        x.meanScaled += rel * count;
+        x.maxScaled = std::max(x.maxScaled, rel * count);
+        x.maxRel = std::max(x.maxRel, rel);
+        ++x.sites;
+    }
+    x.meanScaled /= std::max(x.sites, 1);
+    return x;
+}
+
+TEST(Layer0EdgeCorrection, InteriorStaysWithinNoise) {
+    const uint64_t n = 400000;
+    const float side = 1, power = 8, r0 = 0.05f;
+    const EdgePair est = BuildBoth(UniformPlane(n, side, power, 3), r0);
+    const InteriorExcess x = MeasureInterior(est, side, r0, power / double(n));
+    ASSERT_GT(x.sites, 1000);
+    // Exp(1) per site: the mean of S sites is 1 +- 1/sqrt(S) (allow 2 for the direction being
+    // chosen from the same photons); the largest of S is ~ln S, P(one > ln S + 12) < 1e-5.
+    EXPECT_LT(x.meanScaled, 2.0);
+    EXPECT_LT(x.maxScaled, std::log(double(x.sites)) + 12);
+    std::printf("interior sites %d: mean N x excess %.3f, max %.2f, max excess %.2e\n", x.sites,
+                x.meanScaled, x.maxScaled, x.maxRel);
+    // And the corrected interior still matches the analytic irradiance.
+    const double e = power / (side * side);
+    const double rel = 1 / std::sqrt(n * kPiD * r0 * r0 / (side * side));
+    for (const auto &c : est.corrected) {
+        if (!Interior(c.Position(), side, r0)) continue;
+        EXPECT_NEAR(c.irradiance[0] / e, 1, 5 * rel);
+    }
+}
+
+TEST(Layer0EdgeCorrection, GradientIsNotAnEdge) {
+    // Photon density a + x on the square [0, L]^2, a = r_0: across the disc of the sparsest
+    // interior site (x = r_0) the density goes from 1/2 to 3/2 of its value at the centre, so
+    // the centroid leans by r_0 / 8 (100x its 1e-3 r_0 threshold): a centroid-only estimate would
+    // read an edge at ~0.6 r_0 and raise the estimate by ~15 %. The photons still reach the far
+    // side, so 1 - f is ~1 / (count on the sparse side), as in the interior test: below 1 %.
+    const uint64_t n = 400000;
+    const float side = 0.5f, r0 = 0.05f, power = 8;
+    const double a = r0, mass = a * side + 0.5 * side * side;  // integral of (a + x) over [0, L]
+    Rng rng(17, 0);
+    std::vector<Photon> photons(n);
+    for (auto &p : photons) {
+        // Inverse CDF of (a + x) on [0, L].
+        const double x = -a + std::sqrt(a * a + 2 * mass * rng.Uniform());
+        p.position = {float(x), rng.Uniform() * side, 0};
+        p.normal = {0, 0, 1};
+        p.direction = Normalize(Vec3(rng.Uniform() - 0.5f, rng.Uniform() - 0.5f, -1));
+        p.power = Rgb(power / n, power / n, power / n);
+    }
+    const EdgePair est = BuildBoth(photons, r0);
+    const InteriorExcess x = MeasureInterior(est, side, r0, power / double(n));
+    ASSERT_GT(x.sites, 300);
+    EXPECT_LT(x.maxRel, 0.01);
+    std::printf("gradient: interior sites %d, max excess %.2e, mean N x excess %.3f\n", x.sites,
+                x.maxRel, x.meanScaled);
+    // The disc estimate of a linear density is unbiased; the corrected one must stay so.
+    double worst = 0;
+    for (const auto &c : est.corrected) {
+        const Vec3 p = c.Position();
+        if (!Interior(p, side, r0)) continue;
+        const double expected = power * (a + p.x) / (mass * side);
+        const double rel = 1 / std::sqrt(n * kPiD * r0 * r0 * (a + p.x) / (mass * side));
+        worst = std::max(worst, std::fabs(c.irradiance[0] / expected - 1) / rel);
+    }
+    EXPECT_LT(worst, 5.0) << "worst deviation in standard errors";
+}
+
 TEST(LayerK, UniformFieldKeepsItsValueExactly) {
     // A layer 0 whose every estimate is E: every later layer must be E too.
     Rng rng(9, 0);
@@ -210,19 +372,23 @@ std::string Slurp(const std::string &path) {
 
 TEST(Layer, SameBytesForOneAndTwoThreads) {
     auto photons = UniformPlane(100000, 1, 1, 8);
-    std::string bytes[2];
-    for (int t = 1; t <= 2; ++t) {
-        LayerOptions opt;
-        opt.threads = t;
-        std::string p0 = testing::TempPath("det0_" + std::to_string(t));
-        WriteLayerFile(p0, HeaderFor(0.03f, 0), BuildLayer0(photons, 0.03f, opt, nullptr));
-        IrradianceLayer l0(p0);
-        std::string p1 = testing::TempPath("det1_" + std::to_string(t));
-        WriteLayerFile(p1, HeaderFor(0.06f, 1), BuildNextLayer(l0, 0.06f, opt, nullptr));
-        bytes[t - 1] = Slurp(p0) + Slurp(p1);
+    for (bool edgeCorrection : {false, true}) {
+        SCOPED_TRACE(edgeCorrection ? "edge correction" : "plain");
+        std::string bytes[2];
+        for (int t = 1; t <= 2; ++t) {
+            LayerOptions opt;
+            opt.threads = t;
+            opt.edgeCorrection = edgeCorrection;
+            std::string p0 = testing::TempPath("det0_" + std::to_string(t));
+            WriteLayerFile(p0, HeaderFor(0.03f, 0), BuildLayer0(photons, 0.03f, opt, nullptr));
+            IrradianceLayer l0(p0);
+            std::string p1 = testing::TempPath("det1_" + std::to_string(t));
+            WriteLayerFile(p1, HeaderFor(0.06f, 1), BuildNextLayer(l0, 0.06f, opt, nullptr));
+            bytes[t - 1] = Slurp(p0) + Slurp(p1);
+        }
+        ASSERT_GT(bytes[0].size(), 1000u);
+        EXPECT_TRUE(bytes[0] == bytes[1]);
     }
-    ASSERT_GT(bytes[0].size(), 1000u);
-    EXPECT_TRUE(bytes[0] == bytes[1]);
 }
 
 // A photon file with varied density and orientation: a floor, a wall meeting it, a tilted
@@ -284,15 +450,21 @@ TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
     struct Case {
         float spacing, threshold;
         uint64_t rangePhotons;
+        bool edgeCorrection;
     };
     // Default spacing (reach r_0) with ranges of about 15k photons and of one bucket each;
-    // spacing 1.5 r_0 (reach = the spacing) with a looser normal threshold.
-    for (const Case &c : {Case{-1, 0.9f, 15000}, Case{-1, 0.9f, 1}, Case{1.5f, 0.5f, 15000}}) {
+    // spacing 1.5 r_0 (reach = the spacing) with a looser normal threshold; the first two again
+    // with the edge correction (its second pass reads the halo's photons too).
+    for (const Case &c :
+         {Case{-1, 0.9f, 15000, false}, Case{-1, 0.9f, 1, false}, Case{1.5f, 0.5f, 15000, false},
+          Case{-1, 0.9f, 15000, true}, Case{-1, 0.9f, 1, true}}) {
         SCOPED_TRACE("spacing " + std::to_string(c.spacing) + " range " +
-                     std::to_string(c.rangePhotons));
+                     std::to_string(c.rangePhotons) + " edge correction " +
+                     std::to_string(c.edgeCorrection));
         LayerOptions opt;
         opt.spacing = c.spacing;
         opt.normalThreshold = c.threshold;
+        opt.edgeCorrection = c.edgeCorrection;
         const float r0 = 0.04f;
         LayerBuildStats memStats, partStats;
         std::vector<LayerEstimate> mem = BuildLayer0(photons, r0, opt, &memStats);
@@ -308,6 +480,17 @@ TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
         EXPECT_GT(ps.loadedPhotons, n + n / 2) << "halos must be loaded";
         EXPECT_EQ(partStats.candidates, n);
         ASSERT_GT(mem.size(), 300u);
+        if (c.edgeCorrection) {
+            // The option must reach both builds: the floor/wall edge makes it change estimates.
+            LayerOptions plainOpt = opt;
+            plainOpt.edgeCorrection = false;
+            std::vector<LayerEstimate> plain = BuildLayer0(photons, r0, plainOpt, nullptr);
+            ASSERT_EQ(plain.size(), mem.size());
+            int changed = 0;
+            for (size_t k = 0; k < mem.size(); ++k)
+                changed += mem[k].irradiance[0] > plain[k].irradiance[0] * 1.05f;
+            EXPECT_GT(changed, 50);
+        }
         EXPECT_EQ(partStats.sites, memStats.sites);
         EXPECT_EQ(partStats.meanContributors, memStats.meanContributors);
         // Bit-identical files, and the estimates already in the same order before the writer

@@ -10,6 +10,11 @@
 //                       (default 0.25 for layer 0, 0.75 for layer k)
 //   --factor F          r_k = F * r_(k-1) (default 2)
 //   --normal-threshold  n.n for related normals (default 0.9)
+//   --edge-correction   layer 0 only, off by default: divide each estimate by the fraction of
+//                       its disc its photons cover (the disc minus the segment beyond their extent
+//                       toward the side their centroid leans away from). A deviation from
+//                       ALGORITHM.md §2, whose fixed-area estimate loses up to half its value at
+//                       edges and corners (README.md here, "Edge correction")
 //   --max-levels N      refuse to build level >= N (default 16)
 //   --threads T         worker threads (default all); output bytes do not depend on it
 //   --memory SIZE       peak-memory budget, e.g. 256M or 2G (default: half the physical
@@ -51,6 +56,8 @@ const char kHelp[] =
     "  --spacing S          site spacing / layer radius (default 0.25 layer 0, 0.75 layer k)\n"
     "  --factor F           radius factor between layers (default 2)\n"
     "  --normal-threshold T related normals: n.n >= T (default 0.9)\n"
+    "  --edge-correction    layer 0: correct estimates for the part of the disc off the\n"
+    "                       surface (edges, corners); not ALGORITHM.md 2, off by default\n"
     "  --max-levels N       refuse to build level >= N (default 16)\n"
     "  --threads T          worker threads (default: all cores)\n"
     "  --memory SIZE        peak-memory budget, e.g. 256M, 2G (default: half the physical\n"
@@ -118,7 +125,7 @@ int main(int argc, char **argv) {
         double radius = 0, spacing = -1, factor = mg::kDefaultFactor,
                threshold = mg::kDefaultNormalThreshold;
         int threads = 0, maxLevels = 16;
-        bool quiet = false;
+        bool quiet = false, edgeCorrection = false;
         mg::ArgParser args("mg-layer", kHelp);
         args.AddPositional(&positional, 1, 1);
         args.AddOption("-o", &output);
@@ -132,6 +139,7 @@ int main(int argc, char **argv) {
         args.AddOption("--temp-dir", &tempDir);
         args.AddOption("--stats", &statsPath);
         args.AddFlag("--quiet", &quiet);
+        args.AddFlag("--edge-correction", &edgeCorrection);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o LAYER is required");
         if (args.Given("--radius") && !(radius > 0)) throw mg::UsageError("--radius must be > 0");
@@ -151,6 +159,7 @@ int main(int argc, char **argv) {
         opt.factor = float(factor);
         opt.normalThreshold = float(threshold);
         opt.threads = threads;
+        opt.edgeCorrection = edgeCorrection;
         const std::string &input = positional[0];
         mg::LayerHeader h;
         mg::LayerBuildStats stats;
@@ -160,6 +169,7 @@ int main(int argc, char **argv) {
         mg::PartitionStats partitionStats;
         if (IsLayerFile(input)) {
             if (args.Given("--radius")) throw mg::UsageError("--radius applies to layer 0 only");
+            if (edgeCorrection) throw mg::UsageError("--edge-correction applies to layer 0 only");
             mg::IrradianceLayer parent(input);
             parent.Verify();  // every estimate is read anyway: a damaged parent must not pass
             const mg::LayerHeader &ph = parent.header();
@@ -243,6 +253,7 @@ int main(int argc, char **argv) {
                 .Set("spacing", double(h.spacing))
                 .Set("factor", double(h.factor))
                 .Set("normal_threshold", double(h.normalThreshold))
+                .Set("edge_correction", edgeCorrection)
                 .Set("threads", threads)
                 .Set("temp_dir", tempDir);
             counts.Set("candidates", stats.candidates)
