@@ -12,7 +12,8 @@
 //   --max-levels N     at most N layers (default 16)
 //   --gather MODE      the render mode (default footprint)
 //   --fg-samples M, --spp S, --width W, --height H (default 320), --footprint F,
-//   --light-samples N (mg-render), --memory SIZE (mg-emit, mg-layer),
+//   --light-samples N (mg-render), --memory SIZE (mg-emit, mg-layer), --edge-correction
+//   (mg-layer level 0),
 //   --seed S, --threads T, --keep-photons, --quiet
 #include <sys/stat.h>
 
@@ -41,6 +42,7 @@ const char kHelp[] =
     "  --footprint F      paper|solid-angle (default: mg-render's)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
     "  --memory SIZE      memory budget of each stage (default: each stage's)\n"
+    "  --edge-correction  mg-layer's layer-0 edge correction (off: the paper's estimate)\n"
     "  --seed S           random seed (default 1)\n"
     "  --threads T        worker threads per stage (default: all cores)\n"
     "  --keep-photons     keep OUTDIR/photons.mgph\n"
@@ -70,7 +72,7 @@ int main(int argc, char **argv) {
                             fgSamples = "200", height = "320", photons = "1000000", seed = "1",
                             threads = "0", lightSamples, memory;
         int maxLevels = 16;
-        bool keepPhotons = false, quiet = false;
+        bool keepPhotons = false, quiet = false, edgeCorrection = false;
         mg::ArgParser args("mg-run", kHelp);
         args.AddPositional(&positional, 0, 1);
         args.AddOption("-o", &outDir);
@@ -88,6 +90,7 @@ int main(int argc, char **argv) {
         args.AddOption("--seed", &seed);
         args.AddOption("--threads", &threads);
         args.AddFlag("--keep-photons", &keepPhotons);
+        args.AddFlag("--edge-correction", &edgeCorrection);
         args.AddFlag("--quiet", &quiet);
         if (!args.Parse(argc, argv)) return 0;
         if (outDir.empty()) throw mg::UsageError("-o OUTDIR is required");
@@ -125,6 +128,7 @@ int main(int argc, char **argv) {
                                             "-o", out, "--stats",
                                             outDir + "/layer" + std::to_string(level) + ".json"};
             if (level == 0 && !radius.empty()) cmd.insert(cmd.end(), {"--radius", radius});
+            if (level == 0 && edgeCorrection) cmd.push_back("--edge-correction");
             layerSeconds += mg::RunStage(with(cmd, true), echo);
             layers.push_back(out);
             layerBytes += mg::FileBytes(out);
