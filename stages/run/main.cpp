@@ -57,12 +57,6 @@ std::string DefaultScene(const std::string &binDir) {
     throw mg::UsageError("the bundled scene was not found; give SCENE");
 }
 
-std::string Mb(unsigned long long bytes) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.2f MB", bytes / 1e6);
-    return buf;
-}
-
 }  // namespace
 
 int main(int argc, char **argv) {
@@ -165,7 +159,6 @@ int main(int argc, char **argv) {
         root.WriteFile(outDir + "/summary.json");
         std::printf("mg-run: %s -> %s/image.exr, %s/image.png\n%s\n", scene.c_str(), outDir.c_str(),
                     outDir.c_str(), root.ToString().c_str());
-        (void)Mb;
         return 0;
     });
 }
