@@ -189,6 +189,35 @@ uint64_t EstimateSites(const SortedPhotons &set, const Grid &grid,
 
 }  // namespace layer0
 
+LayerHeader Layer0Header(const PhotonHeader &photons, const PhotonTrailer &trailer,
+                         float radius0, const LayerOptions &options) {
+    LayerHeader h;
+    const float diagonal = Length(photons.sceneBounds.Diagonal());
+    h.level = 0;
+    h.radius = radius0 > 0 ? radius0 : kDefaultRadiusFraction * diagonal;
+    h.sceneHash = photons.sceneHash;
+    h.parentHash = trailer.contentHash;
+    h.origin = photons.origin;
+    h.sceneDiagonal = diagonal;
+    h.radius0 = h.radius;
+    h.factor = options.factor;
+    h.spacing = options.spacing >= 0 ? options.spacing : kDefaultSpacing0;
+    h.normalThreshold = options.normalThreshold;
+    h.emittedPhotons = photons.emittedCount;
+    return h;
+}
+
+LayerHeader NextLayerHeader(const LayerHeader &parent, const LayerOptions &options) {
+    LayerHeader h = parent;
+    h.level = parent.level + 1;
+    h.radius = parent.radius * options.factor;
+    h.parentHash = parent.contentHash;
+    h.factor = options.factor;
+    h.normalThreshold = options.normalThreshold;
+    h.spacing = options.spacing >= 0 ? options.spacing : kDefaultSpacingK;
+    return h;
+}
+
 std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, float radius0,
                                        const LayerOptions &options, LayerBuildStats *stats,
                                        const ProgressFn &progress) {

@@ -48,6 +48,12 @@ std::vector<uint32_t> PruneSites(
     float normalThreshold,
     const std::function<void(uint32_t, const std::function<void(uint32_t)> &)> &neighbours);
 
+// The header of layer 0 built from a photon file (radius0 <= 0: the default fraction of the
+// scene diagonal), and of the layer after `parent`: every parameter the build will use.
+LayerHeader Layer0Header(const PhotonHeader &photons, const PhotonTrailer &trailer,
+                         float radius0, const LayerOptions &options);
+LayerHeader NextLayerHeader(const LayerHeader &parent, const LayerOptions &options);
+
 // Layer 0 from photons (all in memory). Returns the estimates; fills header fields
 // level/radius/params and stats.
 std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &photons, float radius0,

@@ -180,13 +180,7 @@ int main(int argc, char **argv) {
                 throw mg::FormatError(input, mg::FormatError::kNoOffset,
                                       "the chain is complete: radius " + std::to_string(ph.radius) +
                                           " already exceeds the scene diagonal");
-            h = ph;
-            h.level = ph.level + 1;
-            h.radius = ph.radius * opt.factor;
-            h.parentHash = ph.contentHash;
-            h.factor = opt.factor;
-            h.normalThreshold = opt.normalThreshold;
-            h.spacing = opt.spacing >= 0 ? opt.spacing : mg::kDefaultSpacingK;
+            h = mg::NextLayerHeader(ph, opt);
             mg::Progress progress("layer " + std::to_string(h.level), parent.size(), quiet);
             estimates = mg::BuildNextLayer(parent, h.radius, opt, &stats,
                                            [&](uint64_t k) { progress.Add(k); });
@@ -200,21 +194,11 @@ int main(int argc, char **argv) {
             // In memory when its measured peak fits the budget, else out of core.
             const uint64_t baseline = mg::CurrentRssBytes();
             partitioned = baseline + trailer.storedCount * mg::kInMemoryBytesPerPhoton > budget;
-            float diagonal = mg::Length(photonHeader.sceneBounds.Diagonal());
-            h.level = 0;
-            h.radius =
-                args.Given("--radius") ? float(radius) : mg::kDefaultRadiusFraction * diagonal;
+            h = mg::Layer0Header(photonHeader, trailer, args.Given("--radius") ? float(radius) : 0,
+                                 opt);
             if (!(h.radius > 0))
                 throw mg::FormatError(input, mg::FormatError::kNoOffset,
                                       "the scene bounds are empty: give --radius");
-            h.sceneHash = photonHeader.sceneHash;
-            h.origin = photonHeader.origin;
-            h.sceneDiagonal = diagonal;
-            h.radius0 = h.radius;
-            h.factor = opt.factor;
-            h.spacing = opt.spacing >= 0 ? opt.spacing : mg::kDefaultSpacing0;
-            h.normalThreshold = opt.normalThreshold;
-            h.emittedPhotons = photonHeader.emittedCount;
             mg::Progress progress("layer 0", trailer.storedCount, quiet);
             if (partitioned) {
                 // The reader checks every chunk and the content hash on both passes.
