@@ -1,0 +1,20 @@
+# Time and peak RSS of each stage against the photon count (docs/RESULTS.md, "Memory").
+# Run from this folder: gnuplot plot.gp
+set terminal pngcairo size 900,420
+set output 'memory_vs_photons.png'
+set datafile separator ','
+set logscale xy
+set key top left
+set grid
+set multiplot layout 1,2
+set title 'peak RSS'
+set xlabel 'photons emitted'
+set ylabel 'MB'
+plot 'memory.csv' using 1:3 with linespoints title 'mg-emit', \
+     '' using 1:5 with linespoints title 'mg-layer level 0 (--memory budget)', \
+     '' using 1:7 with linespoints title 'mg-render footprint'
+set title 'time'
+set ylabel 's'
+plot 'memory.csv' using 1:2 with linespoints title 'mg-emit', \
+     '' using 1:4 with linespoints title 'mg-layer level 0'
+unset multiplot
