@@ -193,7 +193,16 @@ class EllipseSum {
     float r2_, cone_;
 };
 
-Rgb FromEstimate(const LayerEstimate *e) { return e ? e->Irradiance() : Rgb(0, 0, 0); }
+// A single estimate's answer (nearest lookups, fallbacks), tallied: one estimate used, or
+// none at all (empty, zero contribution).
+Rgb Counted(const LayerEstimate *e, LookupCounters *c) {
+    if (!e) {
+        ++c->empty;
+        return Rgb(0, 0, 0);
+    }
+    ++c->estimatesAveraged;
+    return e->Irradiance();
+}
 
 // Nearest related estimate of one layer (layer 0 for `nearest`, the closest layer for
 // `atlas`), falling back along the chain.
@@ -231,11 +240,7 @@ class NearestLookup : public IrradianceLookup {
         // The primary search was layer `layer` itself; look in the finer ones.
         const LayerEstimate *e =
             layer > 0 ? NearestFacing(layers_, layer - 1, hit, options_.normalThreshold) : nullptr;
-        if (!e)
-            ++c->empty;
-        else
-            ++c->estimatesAveraged;
-        return FromEstimate(e);
+        return Counted(e, c);
     }
 
    private:
@@ -272,11 +277,7 @@ class FootprintLookup : public IrradianceLookup {
             ++c->nearestOnly;
             const LayerEstimate *e = NearestFacing(layers_, 0, hit, options_.normalThreshold);
             if (!e) ++c->fallbacks;
-            if (!e)
-                ++c->empty;
-            else
-                ++c->estimatesAveraged;
-            return FromEstimate(e);
+            return Counted(e, c);
         }
         const IrradianceLayer &layer = layers_[choice.layer];
         const FootprintEllipse ellipse(fp);
@@ -294,11 +295,7 @@ class FootprintLookup : public IrradianceLookup {
         ++c->fallbacks;
         const LayerEstimate *e =
             NearestFacing(layers_, choice.layer, hit, options_.normalThreshold);
-        if (!e)
-            ++c->empty;
-        else
-            ++c->estimatesAveraged;
-        return FromEstimate(e);
+        return Counted(e, c);
     }
 
    private:
