@@ -20,48 +20,14 @@
 #include "stages/layer/layer_builder.h"
 #include "stages/lights/light_distribution.h"
 #include "stages/render/integrator.h"
+#include "tests/support/test_chain.h"
 #include "tests/support/test_scenes.h"
 
 namespace mg {
 namespace {
 
-// Test Helpers
-// The whole pipeline in process: photons through a real photon file, layer 0 and every
-// coarser layer until the radius exceeds the scene diagonal (as mg-run does).
-struct Chain {
-    std::vector<std::string> layerPaths;
-    std::vector<Photon> photons;
-};
-
-Chain BuildChain(const Scene &scene, uint64_t photons, uint64_t seed, const std::string &tag) {
-    Chain c;
-    EmitOptions eo;
-    eo.photons = photons;
-    eo.seed = seed;
-    const std::string photonPath = testing::TempPath(tag + ".mgph");
-    {
-        PhotonWriter writer(photonPath, MakePhotonHeader(scene, eo));
-        EmitPhotons(scene, eo, &writer);
-        writer.Close();
-    }
-    PhotonHeader ph;
-    PhotonTrailer pt;
-    c.photons = ReadAllPhotons(photonPath, &ph, &pt);
-    const LayerOptions lo;
-    LayerHeader h = Layer0Header(ph, pt, 0, lo);
-    const float diagonal = h.sceneDiagonal;
-    std::string path = testing::TempPath(tag + "_0.mglayer");
-    WriteLayerFile(path, h, BuildLayer0(c.photons, h.radius, lo, nullptr));
-    c.layerPaths.push_back(path);
-    while (h.radius < diagonal) {
-        IrradianceLayer parent(c.layerPaths.back());
-        h = NextLayerHeader(parent.header(), lo);
-        path = testing::TempPath(tag + "_" + std::to_string(h.level) + ".mglayer");
-        WriteLayerFile(path, h, BuildNextLayer(parent, h.radius, lo, nullptr));
-        c.layerPaths.push_back(path);
-    }
-    return c;
-}
+using testing::BuildChain;
+using testing::Chain;
 
 // Everything a render needs besides the options, for one scene and one chain.
 struct Rig {

@@ -1,1 +1,1 @@
-mg_gtest(stability_test SOURCES stability_test.cpp LINKS mg_render mg_layer mg_emit mg_test_support mg_scene)
+mg_gtest(stability_test SOURCES stability_test.cpp LINKS mg_test_chain mg_render mg_layer mg_emit mg_test_support mg_scene)

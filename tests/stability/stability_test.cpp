@@ -25,6 +25,7 @@
 #include "stages/lights/light_distribution.h"
 #include "stages/render/integrator.h"
 #include "stages/scene/test_gltf.h"
+#include "tests/support/test_chain.h"
 #include "tests/support/test_scenes.h"
 
 namespace mg {
@@ -34,48 +35,8 @@ namespace {
 constexpr uint64_t kPhotons = 100000;
 constexpr int kSize = 24, kM = 32;
 
-// The pipeline as mg-run runs it with default parameters: photons through a real photon file,
-// layer 0 at r_0 = kDefaultRadiusFraction x diagonal, coarser layers until r_k >= diagonal.
-struct Chain {
-    std::vector<std::string> layerPaths;
-    std::vector<Photon> photons;
-    uint64_t stored = 0;
-};
-
-Chain BuildChain(const Scene &scene, uint64_t photons, uint64_t seed, const std::string &tag,
-                 uint32_t maxBounces = EmitOptions().maxBounces) {
-    Chain c;
-    EmitOptions eo;
-    eo.photons = photons;
-    eo.seed = seed;
-    eo.threads = 1;
-    eo.maxBounces = maxBounces;
-    const std::string photonPath = testing::TempPath(tag + ".mgph");
-    {
-        PhotonWriter writer(photonPath, MakePhotonHeader(scene, eo));
-        EmitPhotons(scene, eo, &writer);
-        writer.Close();
-    }
-    PhotonHeader ph;
-    PhotonTrailer pt;
-    c.photons = ReadAllPhotons(photonPath, &ph, &pt);
-    c.stored = c.photons.size();
-    LayerOptions lo;
-    lo.threads = 1;
-    LayerHeader h = Layer0Header(ph, pt, 0, lo);
-    const float diagonal = h.sceneDiagonal;
-    std::string path = testing::TempPath(tag + "_0.mglayer");
-    WriteLayerFile(path, h, BuildLayer0(c.photons, h.radius, lo, nullptr));
-    c.layerPaths.push_back(path);
-    while (h.radius < diagonal) {
-        IrradianceLayer parent(c.layerPaths.back());
-        h = NextLayerHeader(parent.header(), lo);
-        path = testing::TempPath(tag + "_" + std::to_string(h.level) + ".mglayer");
-        WriteLayerFile(path, h, BuildNextLayer(parent, h.radius, lo, nullptr));
-        c.layerPaths.push_back(path);
-    }
-    return c;
-}
+using testing::BuildChain;
+using testing::Chain;
 
 // Everything a render needs; lookup options as mg-render sets them by default.
 struct Rig {
@@ -430,7 +391,7 @@ TEST(UnreachedSurfaces, PixelsGetDirectLightOnlyAndEveryLookupIsCountedEmpty) {
     s.lights.push_back(l);
     s.camera = LookAlong({-0.3f, 2.5f, 1.5f}, {0.3f, -2.0f, -1.4f}, {0, 1, 0}, 1.1f);
     Rig rig(s);
-    Chain chain = BuildChain(rig.scene, kPhotons, 1, "shelf", 1);
+    Chain chain = BuildChain(rig.scene, kPhotons, 1, "shelf", /*threads=*/1, /*maxBounces=*/1);
     rig.Attach(chain);
     uint64_t under = 0;
     for (const Photon &p : chain.photons) {
