@@ -3,6 +3,7 @@
 // both run this very code, so the partitioned result is bit-identical to the in-memory one.
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -14,16 +15,37 @@
 namespace mg {
 namespace layer0 {
 
-// The fine grid every photon is ordered on: fixed by the bounds of all photons, r_0 and the
+// What layer 0 needs to know of all photons before it orders any: their bounds (the grid), the
+// largest power channel and the count (the fixed-point units of the sums).
+struct PhotonExtent {
+    Bounds3 bounds;
+    float maxPower = 0;
+    uint64_t count = 0;
+    void Add(const Photon &p) {
+        bounds.Extend(p.position);
+        maxPower = std::max(maxPower, MaxComponent(p.power));
+        ++count;
+    }
+};
+
+// The fine grid every photon is ordered on: fixed by the extent of all photons, r_0 and the
 // options, whichever subset of the photons is in memory.
 struct Grid {
     Vec3 origin;
     float fine = 1;  // fine cell edge
     float spacing = 0, radius0 = 0, thr = 0;
+    // Candidate searches for the estimate use r_0 plus one fine cell, more than the float
+    // rounding of any cell coordinate (< 1/4 cell): both builds then see every photon that passes
+    // the exact distance test, whatever index they search.
+    float gatherQuery = 0;
     int pruneLevel = 0, gatherLevel = 0;  // MortonPointGrid levels whose cell >= spacing, r_0
     bool edgeCorrection = false;          // LayerOptions::edgeCorrection
+    // Fixed-point units (powers of two) of the sums: power and in-plane offsets are rounded to
+    // integers once per photon, so a sum of any number of them (up to the photon count) is exact
+    // in int64 and does not depend on the order of its terms.
+    double powerUnit = 1, offsetUnit = 1;
 };
-Grid MakeGrid(const Bounds3 &photonBounds, float radius0, const LayerOptions &options);
+Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &options);
 
 // Photons in the visiting order (fine-cell Morton code, input order within a cell), as arrays.
 struct SortedPhotons {
@@ -35,6 +57,13 @@ struct SortedPhotons {
 // Sorts `in` (given in input order); returns the permutation: sorted i came from in[order[i]].
 std::vector<uint32_t> SortPhotons(const std::vector<Photon> &in, const Grid &grid,
                                   SortedPhotons *out);
+// What the out-of-core pruning spills and loads of a photon: all that pruning reads.
+struct PrunePoint {
+    Vec3 position, normal;
+};
+// The same order for pruning only: dirs and power stay empty.
+std::vector<uint32_t> SortPrunePoints(const std::vector<PrunePoint> &in, const Grid &grid,
+                                      SortedPhotons *out);
 
 // Site `site` marks the related photons within the spacing (what a site does in PruneSites).
 void MarkAround(const SortedPhotons &set, const Grid &grid, uint32_t site,
@@ -42,14 +71,48 @@ void MarkAround(const SortedPhotons &set, const Grid &grid, uint32_t site,
 // Visits [begin, end) in order: an unmarked photon becomes a site (appended) and marks around.
 void VisitRange(const SortedPhotons &set, const Grid &grid, size_t begin, size_t end,
                 std::vector<uint8_t> *marked, std::vector<uint32_t> *sites);
-// Fraction of a site's disc covered by its accepted photons, from their offsets to the site x
-// with normal n (README.md, "Edge correction"): 1 when their in-plane centroid is within
-// 1e-3 r_0 of x, else the disc minus the segment beyond their largest extent toward the side
-// the centroid leans away from, floored at 0.25.
-double CoveredFraction(const Vec3 *positions, const uint32_t *accepted, size_t count, const Vec3 &x,
-                       const Vec3 &n, float radius0);
-// Christensen's estimate at each site into out[0..sites.size()); returns the contributor count.
-// With grid.edgeCorrection each estimate is divided by CoveredFraction.
+// ---- The estimate: the same terms for the in-memory gather and the out-of-core scatter ----
+// Whether a photon adds to the estimate of site x with normal n: within r_0, related normal,
+// arriving on the front side (Christensen's estimate, ALGORITHM.md §2).
+inline bool Contributes(const Grid &g, const Vec3 &photon, const Vec3 &photonNormal,
+                        const Vec3 &photonDir, const Vec3 &x, const Vec3 &n) {
+    return LengthSquared(photon - x) <= g.radius0 * g.radius0 && Dot(photonNormal, n) >= g.thr &&
+           Dot(photonDir, n) < 0;
+}
+
+// A site's sums in the units of Grid: integers, so any order of the photons gives the same bits.
+struct SiteSums {
+    int64_t power[3] = {0, 0, 0};
+    int64_t offset[3] = {0, 0, 0};  // in-plane offsets from the site (edge correction only)
+    uint64_t count = 0;
+    void Add(const SiteSums &o) {
+        for (int a = 0; a < 3; ++a) {
+            power[a] += o.power[a];
+            offset[a] += o.offset[a];
+        }
+        count += o.count;
+    }
+};
+void AddPhoton(const Grid &g, const Vec3 &photon, const Rgb &power, const Vec3 &x, const Vec3 &n,
+               SiteSums *sums);
+
+// Edge correction (README.md here): the direction toward the part of the disc its photons miss,
+// from their in-plane centroid; zero when the centroid is within 1e-3 r_0 of x (no correction).
+Vec3d MissingSide(const Grid &g, const SiteSums &sums);
+// A photon's extent toward u, the quantity whose maximum over the site's photons is needed.
+inline double ExtentToward(const Vec3 &photon, const Vec3 &x, const Vec3d &u) {
+    return Dot(Vec3d(photon) - Vec3d(x), u);
+}
+// The covered fraction from the largest extent toward u (the disc minus the segment beyond it),
+// floored at 0.25; 1 when u is zero.
+double CoveredFraction(const Vec3d &u, double maxExtent, float radius0);
+// The layer estimate at site x: E = sum / (pi r_0^2), divided by the covered fraction when
+// the edge correction is on (maxExtent is then the largest ExtentToward(MissingSide)).
+LayerEstimate FinishEstimate(const Grid &g, const Vec3 &x, const Vec3 &n, const SiteSums &sums,
+                             double maxExtent);
+
+// The estimate at each site into out[0..sites.size()), gathering from `set`; returns the
+// contributor count.
 uint64_t EstimateSites(const SortedPhotons &set, const Grid &grid,
                        const std::vector<uint32_t> &sites, LayerEstimate *out,
                        tbb::task_arena &arena, const ProgressFn &progress);

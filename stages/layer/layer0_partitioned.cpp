@@ -1,22 +1,26 @@
 // Layer 0 out of core (ALGORITHM.md §2; README.md here, "Out of core").
 //
-// The in-memory build visits photons in fine-cell Morton order (input order within a cell) and
-// each site marks related photons within the spacing s; each estimate sums photons within r_0.
-// A bucket is a coarse Morton cell (edge 2^L fine cells), so a fine-order prefix is a union of
-// whole buckets; the halo of a bucket is the buckets within ceil(H / 2^L) rings, H being the reach
-// h = max(r_0, s) in fine cells plus rounding slack, so everything a photon needs is loaded.
-//   pass 1  read the photon file: bounds of all photons -> the very grid of the in-memory build
-//   pass 2  read it again: runs of photons, stably sorted by bucket, spilled to scratch files
-//   pass 3  walk the buckets in Morton order in ranges (contiguous buckets, own + halo photons
-//           under the budget). A range loads its buckets and their neighbours, sorts them on the
-//           global grid (the same stable order, restricted), pre-marks every photon of an
-//           earlier range and replays the marks of the earlier ranges' sites found in the halo
-//           (one site bit per photon, kept for every bucket), visits its own photons, and estimates
-//           its sites with the halo present. Sites come out in the global visiting order.
-// Identity with the in-memory build: a candidate query returns the loaded subsequence of the
-// in-memory candidate list, and every photon that can pass a distance test (within h of a
-// photon of the range) is loaded; so marks, sites and every floating-point sum (same terms,
-// same order) are the same.
+// The in-memory build visits photons in fine-cell Morton order (input order within a cell); each
+// unmarked photon becomes a site and marks related photons within the spacing s; then each site
+// sums photons within r_0. Pruning is sequential and needs only neighbours within s; the sums
+// need r_0 but are exact integers (layer0_common.h), so they can be made in any order:
+//   pass 1  read the photon file: the extent of all photons -> the very grid of the in-memory build
+//   pass 2  read it again: runs of (position, normal) records stably sorted by bucket (a coarse
+//           Morton cell, edge 2^L fine cells), spilled to scratch files
+//   pass 3  prune in ranges of buckets in Morton order (own + halo photons under the budget; the
+//           halo = the buckets within ceil(H / 2^L) rings, H = s in fine cells plus rounding
+//           slack). A range loads its buckets and their neighbours, sorts them on the global grid,
+//           pre-marks every photon of an earlier bucket, replays the marks of the earlier sites
+//           found in the halo (one site bit per photon, kept for every bucket) and visits its own
+//           photons. Sites come out in the global visiting order.
+//   pass 4  read the photon file a third time and scatter each photon into the sums of the
+//           sites within r_0 (the sites and their sums are in memory: a few per cent of the
+//           photons). With the edge correction a fourth read finds each site's extent.
+// Identity with the in-memory build: the pruning query on a loaded set returns the loaded
+// subsequence of the in-memory candidate list and every photon within s of an own photon is
+// loaded, so the marks and sites are the same; each sum has the same integer terms.
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -34,13 +38,14 @@
 
 namespace mg {
 
-static_assert(sizeof(Photon) == 48, "spilled photons are raw 48-byte records");
+using layer0::PrunePoint;
+static_assert(sizeof(PrunePoint) == 24, "spilled photons are raw 24-byte records");
 
 PartitionOptions PartitionOptionsForBudget(uint64_t budgetBytes, uint64_t baselineBytes,
                                            uint64_t photons) {
     // Fixed costs: what the process holds already and one site bit per photon. A quarter of the
-    // rest stays free for the estimates (32 bytes a site; WriteLayerFile needs 80 at its peak),
-    // the bucket tables and allocator slack.
+    // rest stays free for the sites found so far (24 bytes each), the bucket tables and
+    // allocator slack; the sums of pass 4 and the writer may use all of it.
     const uint64_t fixed = baselineBytes + photons / 8 + (16u << 20);
     if (budgetBytes <= fixed)
         throw std::invalid_argument("memory budget " + std::to_string(budgetBytes >> 20) +
@@ -50,13 +55,19 @@ PartitionOptions PartitionOptionsForBudget(uint64_t budgetBytes, uint64_t baseli
     PartitionOptions o;
     o.runPhotons = std::max<uint64_t>(usable / kRunBytesPerPhoton, 1u << 12);
     o.rangePhotons = std::max<uint64_t>(usable / kRangeBytesPerPhoton, 1u << 12);
+    o.siteBytes = budgetBytes - fixed;
     return o;
+}
+
+uint64_t Layer0PartitionedWork(uint64_t photons, const LayerOptions &options) {
+    return photons * (options.edgeCorrection ? 3 : 2);
 }
 
 namespace {
 
 struct Span {
     uint64_t bucket, begin, count;  // bucket code; records [begin, begin + count) of a run
+    uint64_t before = 0;            // this bucket's photons in the earlier runs
 };
 
 struct Run {
@@ -65,40 +76,40 @@ struct Run {
 };
 
 // Stable-sorts buffered photons by bucket and appends them to a new scratch file.
-void SpillRun(const std::vector<Photon> &photons, const std::vector<uint64_t> &buckets,
+void SpillRun(const std::vector<PrunePoint> &points, const std::vector<uint64_t> &buckets,
               const std::string &dir, std::vector<Run> *runs) {
-    if (photons.empty()) return;
-    std::vector<uint32_t> order(photons.size());
+    if (points.empty()) return;
+    std::vector<uint32_t> order(points.size());
     std::iota(order.begin(), order.end(), 0u);
     std::stable_sort(order.begin(), order.end(),
                      [&](uint32_t a, uint32_t b) { return buckets[a] < buckets[b]; });
     Run run;
     run.file = std::make_unique<SpillFile>(dir);
-    constexpr size_t kBlock = 1u << 16;  // records per write (3 MiB)
-    std::vector<Photon> block;
+    constexpr size_t kBlock = 1u << 16;  // records per write (1.5 MiB)
+    std::vector<PrunePoint> block;
     block.reserve(kBlock);
     for (size_t i = 0; i < order.size(); ++i) {
         const uint64_t b = buckets[order[i]];
         if (run.spans.empty() || run.spans.back().bucket != b) run.spans.push_back({b, i, 0});
         ++run.spans.back().count;
-        block.push_back(photons[order[i]]);
+        block.push_back(points[order[i]]);
         if (block.size() == kBlock) {
-            run.file->Append(block.data(), block.size() * sizeof(Photon));
+            run.file->Append(block.data(), block.size() * sizeof(PrunePoint));
             block.clear();
         }
     }
-    run.file->Append(block.data(), block.size() * sizeof(Photon));
+    run.file->Append(block.data(), block.size() * sizeof(PrunePoint));
     runs->push_back(std::move(run));
 }
 
 class BucketTable {
    public:
     // Merges the runs' spans: every non-empty bucket, its photon count and the index of its
-    // first photon in bucket order (which addresses its site bits).
-    BucketTable(const std::vector<Run> &runs, int level, int rings)
-        : level_(level), rings_(rings) {
+    // first photon in bucket order (which addresses its site bits); numbers each span's photons
+    // within its bucket (Span::before).
+    BucketTable(std::vector<Run> *runs, int level, int rings) : level_(level), rings_(rings) {
         std::vector<std::pair<uint64_t, uint64_t>> all;
-        for (const Run &r : runs)
+        for (const Run &r : *runs)
             for (const Span &s : r.spans) all.push_back({s.bucket, s.count});
         std::sort(all.begin(), all.end());
         for (const auto &[code, count] : all) {
@@ -110,11 +121,21 @@ class BucketTable {
         }
         first_.resize(codes_.size() + 1, 0);
         for (size_t k = 0; k < codes_.size(); ++k) first_[k + 1] = first_[k] + counts_[k];
+        std::vector<uint64_t> seen(codes_.size(), 0);
+        for (Run &r : *runs)
+            for (Span &s : r.spans) {
+                const size_t k = Index(s.bucket);
+                s.before = seen[k];
+                seen[k] += s.count;
+            }
     }
     size_t size() const { return codes_.size(); }
     uint64_t code(size_t k) const { return codes_[k]; }
     uint64_t count(size_t k) const { return counts_[k]; }
     uint64_t first(size_t k) const { return first_[k]; }
+    size_t Index(uint64_t code) const {
+        return size_t(std::lower_bound(codes_.begin(), codes_.end(), code) - codes_.begin());
+    }
     // Indices of the non-empty buckets within `rings` buckets of bucket k (Chebyshev), k excluded.
     void Neighbours(size_t k, std::vector<size_t> *out) const {
         out->clear();
@@ -131,9 +152,8 @@ class BucketTable {
                         continue;
                     const uint64_t nc = SpreadBits3(uint32_t(nx)) | SpreadBits3(uint32_t(ny)) << 1 |
                                         SpreadBits3(uint32_t(nz)) << 2;
-                    auto it = std::lower_bound(codes_.begin(), codes_.end(), nc);
-                    if (it != codes_.end() && *it == nc)
-                        out->push_back(size_t(it - codes_.begin()));
+                    const size_t n = Index(nc);
+                    if (n < codes_.size() && codes_[n] == nc) out->push_back(n);
                 }
     }
 
@@ -142,16 +162,102 @@ class BucketTable {
     std::vector<uint64_t> codes_, counts_, first_;
 };
 
-// Appends bucket k's photons (runs in order: input order) to *out.
-void LoadBucket(const std::vector<Run> &runs, uint64_t code, std::vector<Photon> *out) {
+// Loads the buckets of `loadList` (table indices, ascending) run by run, one read per stretch of
+// consecutive spans, and each photon's index in bucket order (its site bit). Within a bucket the
+// photons arrive in run order, which is input order: what the stable sort by fine code needs.
+void LoadBuckets(const std::vector<Run> &runs, const BucketTable &table,
+                 const std::vector<size_t> &loadList, std::vector<PrunePoint> *points,
+                 std::vector<uint32_t> *ids) {
     for (const Run &r : runs) {
-        auto it = std::lower_bound(r.spans.begin(), r.spans.end(), code,
-                                   [](const Span &s, uint64_t c) { return s.bucket < c; });
-        if (it == r.spans.end() || it->bucket != code) continue;
-        const size_t old = out->size();
-        out->resize(old + it->count);
-        r.file->ReadAt(it->begin * sizeof(Photon), out->data() + old, it->count * sizeof(Photon));
+        size_t s = 0;  // span cursor: load list and spans are both in code order
+        for (size_t j = 0; j < loadList.size();) {
+            const uint64_t code = table.code(loadList[j]);
+            while (s < r.spans.size() && r.spans[s].bucket < code) ++s;
+            if (s == r.spans.size()) break;
+            if (r.spans[s].bucket != code) {
+                ++j;
+                continue;
+            }
+            // Extend over following spans whose buckets are the next ones of the load list.
+            size_t e = s + 1, je = j + 1;
+            while (e < r.spans.size() && je < loadList.size() &&
+                   r.spans[e].bucket == table.code(loadList[je])) {
+                ++e;
+                ++je;
+            }
+            const uint64_t begin = r.spans[s].begin, count = r.spans[e - 1].begin +
+                                                             r.spans[e - 1].count - begin;
+            const size_t old = points->size();
+            points->resize(old + count);
+            r.file->ReadAt(begin * sizeof(PrunePoint), points->data() + old,
+                           count * sizeof(PrunePoint));
+            for (size_t t = s; t < e; ++t) {
+                const uint64_t base = table.first(table.Index(r.spans[t].bucket)) + r.spans[t].before;
+                for (uint64_t q = 0; q < r.spans[t].count; ++q) ids->push_back(uint32_t(base + q));
+            }
+            s = e;
+            j = je;
+        }
     }
+}
+
+// Pass 4: each photon of the file adds to the sums of the sites within r_0, `pass` 0 the sums,
+// pass 1 (edge correction) the largest extent toward each site's missing side.
+class SiteScatter {
+   public:
+    SiteScatter(const layer0::Grid &grid, const std::vector<Vec3> &positions,
+                const std::vector<Vec3> &normals)
+        : grid_(grid) {
+        // Cells >= r_0: a photon's candidates are the sites of at most 3^3 cells.
+        order_ = index_.Build(positions, grid.origin, grid.fine * float(1u << grid.gatherLevel));
+        x_.resize(order_.size());
+        n_.resize(order_.size());
+        for (size_t j = 0; j < order_.size(); ++j) {
+            x_[j] = positions[order_[j]];
+            n_[j] = normals[order_[j]];
+        }
+    }
+    size_t size() const { return x_.size(); }
+    // Calls f(j, x, n) for every site j (in index order) the photon contributes to.
+    template <typename F>
+    void ForEachSite(const Photon &p, F &&f) const {
+        index_.ForEachCandidate(p.position, grid_.gatherQuery, 0, [&](uint32_t j) {
+            if (layer0::Contributes(grid_, p.position, p.normal, p.direction, x_[j], n_[j]))
+                f(j, x_[j], n_[j]);
+        });
+    }
+    uint32_t VisitIndex(size_t j) const { return order_[j]; }
+    const Vec3 &position(size_t j) const { return x_[j]; }
+    const Vec3 &normal(size_t j) const { return n_[j]; }
+
+   private:
+    const layer0::Grid &grid_;
+    MortonPointGrid index_;
+    std::vector<uint32_t> order_;
+    std::vector<Vec3> x_, n_;
+};
+
+// Streams the photon file through f(photon, localState) in parallel, chunk by chunk; `seen` checks
+// the file is the one read before.
+template <typename State, typename F>
+void StreamPhotons(const std::string &path, uint64_t expected, tbb::task_arena &arena,
+                   tbb::enumerable_thread_specific<State> &states, F &&f,
+                   const ProgressFn &progress) {
+    PhotonReader reader(path);
+    std::vector<Photon> chunk;
+    uint64_t seen = 0;
+    while (reader.NextChunk(&chunk)) {
+        arena.execute([&] {
+            tbb::parallel_for(tbb::blocked_range<size_t>(0, chunk.size(), 2048), [&](auto r) {
+                State &state = states.local();
+                for (size_t i = r.begin(); i != r.end(); ++i) f(chunk[i], state);
+            });
+        });
+        seen += chunk.size();
+        if (progress) progress(chunk.size());
+    }
+    if (seen != expected)
+        throw FormatError(path, FormatError::kNoOffset, "the photon file changed between two reads");
 }
 
 }  // namespace
@@ -164,28 +270,26 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
                                                   const ProgressFn &progress) {
     PartitionStats ps;
     double t0 = NowSeconds();
-    // Pass 1: the photon bounds fix the grid.
-    Bounds3 bounds;
-    uint64_t total = 0;
+    // Pass 1: the photons' extent fixes the grid and the units of the sums.
+    layer0::PhotonExtent extent;
     std::vector<Photon> chunk;
     {
         PhotonReader reader(photonPath);
-        while (reader.NextChunk(&chunk)) {
-            for (const Photon &p : chunk) bounds.Extend(p.position);
-            total += chunk.size();
-        }
+        while (reader.NextChunk(&chunk))
+            for (const Photon &p : chunk) extent.Add(p);
     }
+    const uint64_t total = extent.count;
     if (total >= (uint64_t(1) << 32))
         throw FormatError(photonPath, FormatError::kNoOffset, "more than 2^32-1 photons");
-    const layer0::Grid grid = layer0::MakeGrid(bounds, radius0, options);
-    // Reach: a photon of the range needs every photon within h = max(r_0, s) of it. In fine
+    const layer0::Grid grid = layer0::MakeGrid(extent, radius0, options);
+    // Reach of the pruning: a photon of the range needs every photon within s of it. In fine
     // cells, computed coordinates carry at most 1/4 cell of float rounding each (they stay
-    // below 2^21), so such photons lie within H = floor(h / fine + 1/2) + 1 cells (Chebyshev)
+    // below 2^21), so such photons lie within H = floor(s / fine + 1/2) + 1 cells (Chebyshev)
     // of it; one more for safety. Buckets of edge E = 2^L >= H / 3 fine cells and a halo of
     // ceil(H / E) rings keep the halo within a third of H of the minimum while the rings stay
-    // few (at most 7^3 neighbours).
-    const float reach = std::max(grid.radius0, grid.spacing);
-    const int64_t haloCells = int64_t(std::floor(double(reach) / double(grid.fine) + 0.5)) + 2;
+    // few (at most 7^3 neighbours). The fine cell is at least s, so in practice L = 0.
+    const int64_t haloCells =
+        int64_t(std::floor(double(grid.spacing) / double(grid.fine) + 0.5)) + 2;
     int level = 0;
     while (3 * (int64_t(1) << level) < haloCells && level < 20) ++level;
     const int rings = int((haloCells + (int64_t(1) << level) - 1) >> level);
@@ -198,7 +302,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     std::vector<Run> runs;
     {
         const size_t runPhotons = size_t(std::max<uint64_t>(partition.runPhotons, 1));
-        std::vector<Photon> buf;
+        std::vector<PrunePoint> buf;
         std::vector<uint64_t> buckets;
         buf.reserve(std::min<uint64_t>(runPhotons, total));
         buckets.reserve(std::min<uint64_t>(runPhotons, total));
@@ -206,7 +310,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         uint64_t seen = 0;
         while (reader.NextChunk(&chunk)) {
             for (const Photon &p : chunk) {
-                buf.push_back(p);
+                buf.push_back({p.position, p.normal});
                 buckets.push_back(FineCellCode(p.position, grid.origin, grid.fine) >> shift);
                 if (buf.size() == runPhotons) {
                     SpillRun(buf, buckets, partition.spillDirectory, &runs);
@@ -222,20 +326,17 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
                               "the photon file changed between two reads");
     }
     std::vector<Photon>().swap(chunk);
-    const BucketTable table(runs, level, rings);
+    const BucketTable table(&runs, level, rings);
     ps.runs = runs.size();
     ps.buckets = table.size();
     for (const Run &r : runs) ps.spillBytes += r.file->size();
     double t2 = NowSeconds();
     ps.partitionSeconds = t2 - t1;
 
-    // Pass 3: ranges of buckets in Morton order.
+    // Pass 3: prune in ranges of buckets in Morton order.
     std::vector<uint8_t> siteBits((total + 7) / 8, 0);  // by photon index in bucket order
     auto isSite = [&](uint64_t g) { return (siteBits[g >> 3] >> (g & 7)) & 1; };
-    std::vector<LayerEstimate> out;
-    tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
-    uint64_t contributors = 0;
-    double pruneSeconds = 0, estimateSeconds = 0;
+    std::vector<Vec3> sitePositions, siteNormals;  // in visiting order
     std::vector<size_t> nbrs, loadList;
     for (size_t k = 0; k < table.size();) {
         // Grow the range [i0, k) while own + halo photons fit; the halo is the set of
@@ -247,10 +348,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
             table.Neighbours(k, &nbrs);
             int64_t delta = around.count(k) ? 0 : int64_t(table.count(k));
             for (size_t n : nbrs)
-                if (n > k && !around.count(n))
-                    delta += int64_t(table.count(n));
-                else if (n < i0 && !around.count(n))
-                    delta += int64_t(table.count(n));
+                if ((n > k || n < i0) && !around.count(n)) delta += int64_t(table.count(n));
             if (k > i0 && inMemory + uint64_t(delta) > partition.rangePhotons) break;
             inMemory += uint64_t(delta);
             around.insert(k);
@@ -261,36 +359,35 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         const size_t i1 = k;
         loadList.assign(around.begin(), around.end());
         std::sort(loadList.begin(), loadList.end());
+        if (inMemory > partition.rangePhotons) ++ps.oversizedRanges;
 
         double tl = NowSeconds();
-        std::vector<Photon> loaded;
+        std::vector<PrunePoint> loaded;
+        std::vector<uint32_t> loadedIds;
         loaded.reserve(inMemory);
-        size_t ownBegin = 0, ownEnd = 0;
-        for (size_t b : loadList) {
-            if (b == i0) ownBegin = loaded.size();
-            LoadBucket(runs, table.code(b), &loaded);
-            if (b + 1 == i1) ownEnd = loaded.size();
-        }
+        loadedIds.reserve(inMemory);
+        LoadBuckets(runs, table, loadList, &loaded, &loadedIds);
         if (loaded.size() != inMemory)
             throw FormatError(runs.front().file->name(), FormatError::kNoOffset,
                               "scratch files disagree with their index");
+        // Buckets are prefixes of the fine code: after sorting, the halo's earlier buckets come
+        // first, then the range's own photons, then the halo ahead.
+        size_t ownBegin = 0, ownEnd = 0;
+        for (size_t b : loadList) {
+            if (b < i0) ownBegin += size_t(table.count(b));
+            if (b < i1) ownEnd += size_t(table.count(b));
+        }
         ps.loadedPhotons += loaded.size();
         ps.maxRangePhotons = std::max<uint64_t>(ps.maxRangePhotons, loaded.size());
         ++ps.ranges;
         double tp = NowSeconds();
         ps.loadSeconds += tp - tl;
 
-        // Buckets are prefixes of the fine code, so sorting keeps each bucket's block in place:
-        // the range's own photons stay [ownBegin, ownEnd).
         layer0::SortedPhotons set;
-        std::vector<uint32_t> ids = layer0::SortPhotons(loaded, grid, &set);
-        std::vector<Photon>().swap(loaded);
-        // ids[i]: from the load index to the photon's index in bucket order (its site bit).
-        for (size_t j = 0, start = 0; j < loadList.size(); ++j) {
-            const size_t b = loadList[j], end = start + size_t(table.count(b));
-            for (size_t i = start; i < end; ++i) ids[i] = uint32_t(table.first(b) + ids[i] - start);
-            start = end;
-        }
+        std::vector<uint32_t> ids = layer0::SortPrunePoints(loaded, grid, &set);
+        std::vector<PrunePoint>().swap(loaded);
+        for (uint32_t &id : ids) id = loadedIds[id];  // sorted index -> bucket-order index
+        std::vector<uint32_t>().swap(loadedIds);
         std::vector<uint8_t> marked(set.size(), 0);
         // Everything before the range was visited already; its sites mark into the range.
         std::fill(marked.begin(), marked.begin() + ownBegin, 1);
@@ -298,21 +395,79 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
             if (isSite(ids[i])) layer0::MarkAround(set, grid, uint32_t(i), &marked);
         std::vector<uint32_t> sites;
         layer0::VisitRange(set, grid, ownBegin, ownEnd, &marked, &sites);
-        for (uint32_t s : sites) siteBits[ids[s] >> 3] |= uint8_t(1u << (ids[s] & 7));
-        double te = NowSeconds();
-        pruneSeconds += te - tp;
-
-        const size_t first = out.size();
-        out.resize(first + sites.size());
-        contributors += layer0::EstimateSites(set, grid, sites, out.data() + first, arena, {});
-        estimateSeconds += NowSeconds() - te;
+        for (uint32_t s : sites) {
+            siteBits[ids[s] >> 3] |= uint8_t(1u << (ids[s] & 7));
+            sitePositions.push_back(set.positions[s]);
+            siteNormals.push_back(set.normals[s]);
+        }
+        ps.pruneSeconds += NowSeconds() - tp;
         if (progress) progress(ownEnd - ownBegin);
     }
+    runs.clear();  // closes (and so frees) the scratch files
+    std::vector<uint8_t>().swap(siteBits);
+    double t3 = NowSeconds();
+
+    // Pass 4: scatter the photons into the sites' sums. Each thread adds into its own copy of
+    // the sums (integers: the combined sums do not depend on how photons were shared out); the
+    // copies that fit the budget decide how many threads run.
+    const size_t nSites = sitePositions.size();
+    const SiteScatter scatter(grid, sitePositions, siteNormals);
+    std::vector<Vec3>().swap(sitePositions);
+    std::vector<Vec3>().swap(siteNormals);
+    const uint64_t perCopy = nSites * (sizeof(layer0::SiteSums) + sizeof(double));
+    const uint64_t held = nSites * kSiteBytes;
+    if (held + perCopy > partition.siteBytes)
+        throw std::runtime_error(std::to_string(nSites) + " sites need " +
+                                 std::to_string((held + perCopy) >> 20) +
+                                 " MiB for their sums: over the memory budget (--memory)");
+    int threads = options.threads > 0 ? options.threads : tbb::this_task_arena::max_concurrency();
+    threads = int(std::clamp<uint64_t>((partition.siteBytes - held) / std::max<uint64_t>(perCopy, 1),
+                                       1, uint64_t(threads)));
+    ps.scatterThreads = threads;
+    tbb::task_arena arena(threads);
+    using Sums = std::vector<layer0::SiteSums>;
+    tbb::enumerable_thread_specific<Sums> partial([&] { return Sums(nSites); });
+    StreamPhotons(photonPath, total, arena, partial,
+                  [&](const Photon &p, Sums &local) {
+                      scatter.ForEachSite(p, [&](uint32_t j, const Vec3 &x, const Vec3 &n) {
+                          layer0::AddPhoton(grid, p.position, p.power, x, n, &local[j]);
+                      });
+                  },
+                  progress);
+    Sums sums(nSites);
+    for (const Sums &local : partial)
+        for (size_t j = 0; j < nSites; ++j) sums[j].Add(local[j]);
+    partial.clear();
+
+    std::vector<double> maxExtent(nSites, -1);
+    if (grid.edgeCorrection) {
+        std::vector<Vec3d> side(nSites);
+        for (size_t j = 0; j < nSites; ++j) side[j] = layer0::MissingSide(grid, sums[j]);
+        using Extents = std::vector<double>;
+        tbb::enumerable_thread_specific<Extents> partialMax([&] { return Extents(nSites, -1); });
+        StreamPhotons(photonPath, total, arena, partialMax,
+                      [&](const Photon &p, Extents &local) {
+                          scatter.ForEachSite(p, [&](uint32_t j, const Vec3 &x, const Vec3 &) {
+                              local[j] = std::max(local[j], layer0::ExtentToward(p.position, x, side[j]));
+                          });
+                      },
+                      progress);
+        for (const Extents &local : partialMax)
+            for (size_t j = 0; j < nSites; ++j) maxExtent[j] = std::max(maxExtent[j], local[j]);
+    }
+    std::vector<LayerEstimate> out(nSites);
+    uint64_t contributors = 0;
+    for (size_t j = 0; j < nSites; ++j) {
+        out[scatter.VisitIndex(j)] =
+            layer0::FinishEstimate(grid, scatter.position(j), scatter.normal(j), sums[j], maxExtent[j]);
+        contributors += sums[j].count;
+    }
+    ps.scatterSeconds = NowSeconds() - t3;
     if (stats) {
         stats->candidates = total;
         stats->sites = out.size();
-        stats->pruneSeconds = pruneSeconds;
-        stats->estimateSeconds = estimateSeconds;
+        stats->pruneSeconds = ps.pruneSeconds;
+        stats->estimateSeconds = ps.scatterSeconds;
         stats->meanContributors = out.empty() ? 0 : double(contributors) / out.size();
     }
     if (partitionStats) *partitionStats = ps;

@@ -59,7 +59,8 @@ std::vector<uint32_t> PruneSites(
 
 namespace layer0 {
 
-Grid MakeGrid(const Bounds3 &bounds, float radius0, const LayerOptions &options) {
+Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &options) {
+    const Bounds3 &bounds = extent.bounds;
     Grid g;
     g.spacing = radius0 * (options.spacing >= 0 ? options.spacing : kDefaultSpacing0);
     g.radius0 = radius0;
@@ -71,10 +72,21 @@ Grid MakeGrid(const Bounds3 &bounds, float radius0, const LayerOptions &options)
     g.fine = std::max(g.fine, MaxComponent(bounds.Diagonal()) / float(1u << 20));
     g.pruneLevel = LevelFor(g.fine, g.spacing);
     g.gatherLevel = LevelFor(g.fine, radius0);
+    g.gatherQuery = radius0 + g.fine;
+    // Units: a term is at most 2^(62 - countBits) units, so count terms sum below 2^62.
+    int countBits = 1;
+    while (countBits < 63 && (uint64_t(1) << countBits) <= extent.count) ++countBits;
+    int powerExp = 0, radiusExp = 0;
+    std::frexp(double(extent.maxPower), &powerExp);  // maxPower <= 2^powerExp
+    std::frexp(double(radius0), &radiusExp);         // |in-plane offset| <= r_0 (1 + eps) < 2^(radiusExp + 1)
+    g.powerUnit = std::ldexp(1.0, powerExp + countBits - 62);
+    g.offsetUnit = std::ldexp(1.0, radiusExp + 1 + countBits - 62);
     return g;
 }
 
-std::vector<uint32_t> SortPhotons(const std::vector<Photon> &in, const Grid &grid,
+namespace {
+template <typename Record, bool kFull>
+std::vector<uint32_t> SortRecords(const std::vector<Record> &in, const Grid &grid,
                                   SortedPhotons *out) {
     // Spatially coherent, deterministic visiting order: Morton order of a fine grid, input
     // order within a cell.
@@ -82,16 +94,31 @@ std::vector<uint32_t> SortPhotons(const std::vector<Photon> &in, const Grid &gri
     for (size_t i = 0; i < in.size(); ++i) out->positions[i] = in[i].position;
     std::vector<uint32_t> order = out->index.Build(out->positions, grid.origin, grid.fine);
     out->normals.resize(in.size());
-    out->dirs.resize(in.size());
-    out->power.resize(in.size());
+    if constexpr (kFull) {
+        out->dirs.resize(in.size());
+        out->power.resize(in.size());
+    }
     for (size_t i = 0; i < order.size(); ++i) {
-        const Photon &p = in[order[i]];
+        const Record &p = in[order[i]];
         out->positions[i] = p.position;
         out->normals[i] = p.normal;
-        out->dirs[i] = p.direction;
-        out->power[i] = p.power;
+        if constexpr (kFull) {
+            out->dirs[i] = p.direction;
+            out->power[i] = p.power;
+        }
     }
     return order;
+}
+}  // namespace
+
+std::vector<uint32_t> SortPhotons(const std::vector<Photon> &in, const Grid &grid,
+                                  SortedPhotons *out) {
+    return SortRecords<Photon, true>(in, grid, out);
+}
+
+std::vector<uint32_t> SortPrunePoints(const std::vector<PrunePoint> &in, const Grid &grid,
+                                      SortedPhotons *out) {
+    return SortRecords<PrunePoint, false>(in, grid, out);
 }
 
 void MarkAround(const SortedPhotons &set, const Grid &grid, uint32_t site,
@@ -112,73 +139,84 @@ void VisitRange(const SortedPhotons &set, const Grid &grid, size_t begin, size_t
               });
 }
 
-double CoveredFraction(const Vec3 *positions, const uint32_t *accepted, size_t count, const Vec3 &x,
-                       const Vec3 &n, float radius0) {
-    if (count == 0) return 1;
-    // In-plane centroid of the offsets: a full disc of any smooth density has it near x; a disc
-    // cut by an edge has it pushed away from the missing part.
-    const Vec3d nd(n);
+void AddPhoton(const Grid &g, const Vec3 &photon, const Rgb &power, const Vec3 &x, const Vec3 &n,
+               SiteSums *sums) {
+    const double toPower = 1.0 / g.powerUnit;  // a power of two: exact
+    for (int a = 0; a < 3; ++a) sums->power[a] += std::llrint(double(power[a]) * toPower);
+    ++sums->count;
+    if (!g.edgeCorrection) return;
+    // In-plane offset: a full disc of any smooth density has its centroid near x; a disc cut by
+    // an edge has it pushed away from the missing part.
+    const Vec3d nd(n), d = Vec3d(photon) - Vec3d(x), inPlane = d - nd * Dot(d, nd);
+    const double toOffset = 1.0 / g.offsetUnit;
+    for (int a = 0; a < 3; ++a) sums->offset[a] += std::llrint(inPlane[a] * toOffset);
+}
+
+Vec3d MissingSide(const Grid &g, const SiteSums &sums) {
+    if (sums.count == 0) return Vec3d();
     Vec3d c;
-    for (size_t k = 0; k < count; ++k) {
-        Vec3d d = Vec3d(positions[accepted[k]]) - Vec3d(x);
-        c += d - nd * Dot(d, nd);
-    }
-    c = c * (1.0 / double(count));
+    for (int a = 0; a < 3; ++a) c[a] = double(sums.offset[a]) * g.offsetUnit / double(sums.count);
     const double cl = Length(c);
-    if (!(cl >= 1e-3 * double(radius0))) return 1;
+    if (!(cl >= 1e-3 * double(g.radius0))) return Vec3d();
+    return c * (-1.0 / cl);
+}
+
+double CoveredFraction(const Vec3d &u, double maxExtent, float radius0) {
+    if (u.x == 0 && u.y == 0 && u.z == 0) return 1;
     // The photons' extent toward the missing side: ~1 for a full disc whatever the gradient
     // (a centroid alone would read a gradient as an edge), ~h / r_0 for an edge at distance h.
-    const Vec3d u = c * (-1.0 / cl);
-    double t = -1;
-    for (size_t k = 0; k < count; ++k)
-        t = std::max(t, Dot(Vec3d(positions[accepted[k]]) - Vec3d(x), u));
-    t = std::clamp(t / double(radius0), -1.0, 1.0);
+    const double t = std::clamp(maxExtent / double(radius0), -1.0, 1.0);
     // Disc minus the circular segment beyond distance t (unit radius), over the disc.
     const double f = (kPiD - std::acos(t) + t * std::sqrt(1 - t * t)) / kPiD;
     return std::max(f, 0.25);
 }
 
+LayerEstimate FinishEstimate(const Grid &g, const Vec3 &x, const Vec3 &n, const SiteSums &sums,
+                             double maxExtent) {
+    double scale = g.powerUnit / (kPiD * double(g.radius0) * g.radius0);
+    if (g.edgeCorrection) scale /= CoveredFraction(MissingSide(g, sums), maxExtent, g.radius0);
+    LayerEstimate e;
+    for (int a = 0; a < 3; ++a) {
+        e.position[a] = x[a];
+        e.irradiance[a] = float(double(sums.power[a]) * scale);
+    }
+    EncodeOct16(n, e.normal);
+    e.radius = g.radius0;
+    return e;
+}
+
 uint64_t EstimateSites(const SortedPhotons &set, const Grid &grid,
                        const std::vector<uint32_t> &sites, LayerEstimate *out,
                        tbb::task_arena &arena, const ProgressFn &progress) {
-    // Christensen's estimate at each site: photons within r_0, related normal, front side.
     std::atomic<uint64_t> contributors{0};
-    const float radius0 = grid.radius0, thr = grid.thr, r2 = radius0 * radius0;
-    const double norm = 1.0 / (kPiD * double(radius0) * radius0);
     const auto &positions = set.positions, &normals = set.normals, &dirs = set.dirs;
     const auto &power = set.power;
     const bool correct = grid.edgeCorrection;
     // The accepted photons of the current site, for the edge correction's second pass (no second
-    // spatial query). Each site's result depends on its own photons only, in query order, so it
-    // is the same for any thread count.
+    // spatial query).
     tbb::enumerable_thread_specific<std::vector<uint32_t>> acceptedPerThread;
     arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<size_t>(0, sites.size(), 256), [&](auto range) {
             uint64_t localCount = 0;
             std::vector<uint32_t> &accepted = acceptedPerThread.local();
             for (size_t s = range.begin(); s != range.end(); ++s) {
-                uint32_t i = sites[s];
+                const uint32_t i = sites[s];
                 const Vec3 x = positions[i], n = normals[i];
-                Vec3d sum;
+                SiteSums sums;
                 accepted.clear();
-                set.index.ForEachCandidate(x, radius0, grid.gatherLevel, [&](uint32_t j) {
-                    if (LengthSquared(positions[j] - x) > r2) return;
-                    if (Dot(normals[j], n) < thr || Dot(dirs[j], n) >= 0) return;
-                    sum += Vec3d(power[j]);
-                    ++localCount;
+                set.index.ForEachCandidate(x, grid.gatherQuery, grid.gatherLevel, [&](uint32_t j) {
+                    if (!Contributes(grid, positions[j], normals[j], dirs[j], x, n)) return;
+                    AddPhoton(grid, positions[j], power[j], x, n, &sums);
                     if (correct) accepted.push_back(j);
                 });
-                double scale = norm;
-                if (correct)
-                    scale = norm / CoveredFraction(positions.data(), accepted.data(),
-                                                   accepted.size(), x, n, radius0);
-                LayerEstimate &e = out[s];
-                for (int a = 0; a < 3; ++a) {
-                    e.position[a] = x[a];
-                    e.irradiance[a] = float(sum[a] * scale);
+                double maxExtent = -1;
+                if (correct) {
+                    const Vec3d u = MissingSide(grid, sums);
+                    for (uint32_t j : accepted)
+                        maxExtent = std::max(maxExtent, ExtentToward(positions[j], x, u));
                 }
-                EncodeOct16(n, e.normal);
-                e.radius = radius0;
+                out[s] = FinishEstimate(grid, x, n, sums, maxExtent);
+                localCount += sums.count;
             }
             contributors += localCount;
             if (progress) progress(range.size());
@@ -222,9 +260,9 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, float r
                                        const LayerOptions &options, LayerBuildStats *stats,
                                        const ProgressFn &progress) {
     double t0 = NowSeconds();
-    Bounds3 bounds;
-    for (const Photon &p : input) bounds.Extend(p.position);
-    const layer0::Grid grid = layer0::MakeGrid(bounds, radius0, options);
+    layer0::PhotonExtent extent;
+    for (const Photon &p : input) extent.Add(p);
+    const layer0::Grid grid = layer0::MakeGrid(extent, radius0, options);
     layer0::SortedPhotons set;
     layer0::SortPhotons(input, grid, &set);
     std::vector<uint8_t> marked(set.size(), 0);

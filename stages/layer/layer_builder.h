@@ -64,15 +64,20 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &photons, float
 // Peak bytes per stored photon of the in-memory layer-0 build (ReadAllPhotons, then the sorted
 // arrays and the index): measured 111 on room-spot (README.md here); rounded up.
 constexpr uint64_t kInMemoryBytesPerPhoton = 120;
-// Bytes per photon the partitioned build holds while sorting a run and while building a range
-// (records, codes, permutation; the sorted arrays, index and marks) -- counted in
-// layer0_partitioned.cpp, rounded up.
-constexpr uint64_t kRunBytesPerPhoton = 64;
-constexpr uint64_t kRangeBytesPerPhoton = 128;
+// Bytes per photon the partitioned build holds while sorting a run (24-byte record, bucket code,
+// permutation) and while pruning a range (records and their bucket-order indices while sorting;
+// then the sorted positions, normals, codes, marks) -- counted in layer0_partitioned.cpp,
+// rounded up; the measured peaks are in README.md here.
+constexpr uint64_t kRunBytesPerPhoton = 48;
+constexpr uint64_t kRangeBytesPerPhoton = 96;
+// Bytes per site pass 4 holds besides the per-thread sums: position, normal, index, the
+// combined sums, the largest extents and directions (edge correction), the estimate.
+constexpr uint64_t kSiteBytes = 160;
 
 struct PartitionOptions {
     uint64_t runPhotons = 1u << 20;    // photons per sorted run spilled to disk in pass 2
     uint64_t rangePhotons = 1u << 20;  // target photons (own + halo) in memory per range
+    uint64_t siteBytes = uint64_t(1) << 40;  // for the sites' sums in pass 4 (threads share it)
     std::string spillDirectory = ".";  // scratch files, unlinked as soon as created
 };
 // Sizes runs and ranges so that the build stays under `budgetBytes`, given what the process
@@ -85,21 +90,28 @@ struct PartitionStats {
     uint64_t runs = 0, buckets = 0, ranges = 0;
     uint64_t loadedPhotons = 0;    // photons read back, halos included (>= the photon count)
     uint64_t maxRangePhotons = 0;  // the largest range in memory (own + halo)
+    uint64_t oversizedRanges = 0;  // ranges of one bucket whose halo alone exceeds rangePhotons
     uint64_t spillBytes = 0;
-    double boundsSeconds = 0, partitionSeconds = 0, loadSeconds = 0;
+    int scatterThreads = 0;        // threads of pass 4 (each holds a copy of the sums)
+    double boundsSeconds = 0, partitionSeconds = 0, loadSeconds = 0, pruneSeconds = 0,
+           scatterSeconds = 0;
 };
 
-// Layer 0 from a photon file (a regular file: it is read twice) without holding the photons in
-// memory. Pass 1 finds the photon bounds (so the grid is the in-memory build's); pass 2 spills
-// sorted runs of photons bucketed by a coarse Morton cell; pass 3 builds ranges of buckets in
-// Morton order, each with a halo of the buckets within reach. The estimates are bit-identical to BuildLayer0 on
-// the same photons (ALGORITHM.md §2; README.md here explains why).
+// Layer 0 from a photon file (a regular file: it is read three or four times) without holding
+// the photons in memory. Pass 1 finds the photons' extent (so the grid is the in-memory build's);
+// pass 2 spills sorted runs of (position, normal) bucketed by a coarse Morton cell; pass 3 prunes
+// in ranges of buckets in Morton order, each with a halo of the buckets within the spacing;
+// pass 4 streams the photon file again and scatters each photon into the sums of the sites
+// within r_0 (a fifth pass finds the extents of the edge correction). The estimates are
+// bit-identical to BuildLayer0 on the same photons (ALGORITHM.md §2; README.md here explains why).
 std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath, float radius0,
                                                   const LayerOptions &options,
                                                   const PartitionOptions &partition,
                                                   LayerBuildStats *stats,
                                                   PartitionStats *partitionStats = nullptr,
                                                   const ProgressFn &progress = {});
+// The progress units BuildLayer0Partitioned reports: one per photon and pass over the photons.
+uint64_t Layer0PartitionedWork(uint64_t photons, const LayerOptions &options);
 
 // Layer k from layer k-1 only.
 std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float radius,

@@ -199,7 +199,11 @@ int main(int argc, char **argv) {
             if (!(h.radius > 0))
                 throw mg::FormatError(input, mg::FormatError::kNoOffset,
                                       "the scene bounds are empty: give --radius");
-            mg::Progress progress("layer 0", trailer.storedCount, quiet);
+            mg::Progress progress(
+                "layer 0",
+                partitioned ? mg::Layer0PartitionedWork(trailer.storedCount, opt)
+                            : trailer.storedCount,
+                quiet);
             if (partitioned) {
                 // The reader checks every chunk and the content hash on both passes.
                 mg::PartitionOptions po;
@@ -257,10 +261,13 @@ int main(int argc, char **argv) {
                     .Set("ranges", ps.ranges)
                     .Set("loaded_photons", ps.loadedPhotons)
                     .Set("max_range_photons", ps.maxRangePhotons)
-                    .Set("spill_bytes", ps.spillBytes);
+                    .Set("oversized_ranges", ps.oversizedRanges)
+                    .Set("spill_bytes", ps.spillBytes)
+                    .Set("scatter_threads", ps.scatterThreads);
                 times.Set("bounds_s", ps.boundsSeconds)
                     .Set("partition_s", ps.partitionSeconds)
-                    .Set("load_s", ps.loadSeconds);
+                    .Set("load_s", ps.loadSeconds)
+                    .Set("scatter_s", ps.scatterSeconds);
             }
             mg::JsonObject root;
             root.Set("stage", "mg-layer")
