@@ -1,4 +1,5 @@
 #include "stages/core/cli.h"
+#include "stages/core/stats.h"
 
 #include <cerrno>
 #include <climits>
@@ -158,6 +159,7 @@ std::vector<int> ParseIntList(const std::string &text, size_t expected) {
 }
 
 int RunMain(const char *program, const std::function<int()> &body) {
+    ReturnFreedMemoryPromptly();  // every stage keeps to a memory budget
     try {
         return body();
     } catch (const UsageError &e) {

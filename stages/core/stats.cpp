@@ -1,5 +1,6 @@
 #include "stages/core/stats.h"
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -104,6 +105,11 @@ uint64_t StatusField(const char *name) {
 uint64_t PeakRssBytes() { return StatusField("VmHWM:"); }
 uint64_t CurrentRssBytes() { return StatusField("VmRSS:"); }
 uint64_t PhysicalMemoryBytes() { return uint64_t(sysconf(_SC_PHYS_PAGES)) * uint64_t(sysconf(_SC_PAGESIZE)); }
+
+void ReturnFreedMemoryPromptly() {
+    mallopt(M_MMAP_THRESHOLD, 1 << 20);  // fixed: also stops the dynamic adjustment
+    mallopt(M_TRIM_THRESHOLD, 4 << 20);
+}
 
 double NowSeconds() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();

@@ -35,6 +35,11 @@ uint64_t PeakRssBytes();
 // Current resident set size (VmRSS), in bytes.
 uint64_t CurrentRssBytes();
 uint64_t PhysicalMemoryBytes();
+// Makes freed large blocks go back to the system at once: glibc otherwise raises its mmap
+// threshold after the first large free and keeps later large blocks in the heap, so a stage
+// that frees one phase's arrays before the next still holds their pages (measured: 17 MB of a
+// 40 MB budget after layer 0's pruning pass). Blocks of 1 MiB and more are mapped and unmapped.
+void ReturnFreedMemoryPromptly();
 
 // Seconds since an arbitrary start, monotonic.
 double NowSeconds();

@@ -34,8 +34,8 @@ struct Grid {
     Vec3 origin;
     float fine = 1;  // fine cell edge
     float spacing = 0, radius0 = 0, thr = 0;
-    // Candidate searches for the estimate use r_0 plus one fine cell, more than the float
-    // rounding of any cell coordinate (< 1/4 cell): both builds then see every photon that passes
+    // Candidate searches for the estimate use r_0 plus a margin above the float rounding of
+    // any cell coordinate or distance (MakeGrid): both builds then see every photon that passes
     // the exact distance test, whatever index they search.
     float gatherQuery = 0;
     int pruneLevel = 0, gatherLevel = 0;  // MortonPointGrid levels whose cell >= spacing, r_0

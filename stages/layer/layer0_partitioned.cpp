@@ -5,16 +5,15 @@
 // sums photons within r_0. Pruning is sequential and needs only neighbours within s; the sums
 // need r_0 but are exact integers (layer0_common.h), so they can be made in any order:
 //   pass 1  read the photon file: the extent of all photons -> the very grid of the in-memory build
-//   pass 2  read it again: runs of (position, normal) records stably sorted by bucket (a coarse
-//           Morton cell, edge 2^L fine cells), spilled to scratch files
+//   pass 2  read it again: runs of (position, normal) records stably sorted by bucket (a fine
+//           cell, edge >= s, by Morton code), spilled to scratch files
 //   pass 3  prune in ranges of buckets in Morton order (own + halo photons under the budget; the
-//           halo = the buckets within ceil(H / 2^L) rings, H = s in fine cells plus rounding
-//           slack). A range loads its buckets and their neighbours, sorts them on the global grid,
+//           halo = the buckets within s plus rounding slack: at most 3 rings). A range loads its buckets and their neighbours, sorts them on the global grid,
 //           pre-marks every photon of an earlier bucket, replays the marks of the earlier sites
 //           found in the halo (one site bit per photon, kept for every bucket) and visits its own
 //           photons. Sites come out in the global visiting order.
 //   pass 4  read the photon file a third time and scatter each photon into the sums of the
-//           sites within r_0 (the sites and their sums are in memory: a few per cent of the
+//           sites within r_0, found in a candidate list per bucket (the sites and their sums are in memory: a few per cent of the
 //           photons). With the edge correction a fourth read finds each site's extent.
 // Identity with the in-memory build: the pruning query on a loaded set returns the loaded
 // subsequence of the in-memory candidate list and every photon within s of an own photon is
@@ -107,7 +106,7 @@ class BucketTable {
     // Merges the runs' spans: every non-empty bucket, its photon count and the index of its
     // first photon in bucket order (which addresses its site bits); numbers each span's photons
     // within its bucket (Span::before).
-    BucketTable(std::vector<Run> *runs, int level, int rings) : level_(level), rings_(rings) {
+    BucketTable(std::vector<Run> *runs, int rings) : rings_(rings) {
         std::vector<std::pair<uint64_t, uint64_t>> all;
         for (const Run &r : *runs)
             for (const Span &s : r.spans) all.push_back({s.bucket, s.count});
@@ -141,7 +140,7 @@ class BucketTable {
         out->clear();
         const uint64_t c = codes_[k];
         const int64_t x = CompactBits3(c), y = CompactBits3(c >> 1), z = CompactBits3(c >> 2);
-        const int64_t maxCoord = int64_t(MortonPointGrid::kMaxCoord >> level_);
+        const int64_t maxCoord = int64_t(MortonPointGrid::kMaxCoord);
         const int64_t h = rings_;
         for (int64_t dz = -h; dz <= h; ++dz)
             for (int64_t dy = -h; dy <= h; ++dy)
@@ -158,7 +157,7 @@ class BucketTable {
     }
 
    private:
-    int level_, rings_;
+    int rings_;
     std::vector<uint64_t> codes_, counts_, first_;
 };
 
@@ -201,40 +200,84 @@ void LoadBuckets(const std::vector<Run> &runs, const BucketTable &table,
     }
 }
 
-// Pass 4: each photon of the file adds to the sums of the sites within r_0, `pass` 0 the sums,
-// pass 1 (edge correction) the largest extent toward each site's missing side.
+// Pass 4: the sites a photon may add to, as one candidate list per list cell (the buckets'
+// fine cells, or cells 2^l times larger when the lists of finer ones would not fit `maxListBytes`):
+// the sites within r_0 (the gather query) plus the cell's half diagonal of its centre. A photon
+// then costs one lookup of its cell and a short list of distance tests (~100 at l = 0).
 class SiteScatter {
    public:
     SiteScatter(const layer0::Grid &grid, const std::vector<Vec3> &positions,
-                const std::vector<Vec3> &normals)
+                const std::vector<Vec3> &normals, const BucketTable &buckets,
+                uint64_t maxListBytes)
         : grid_(grid) {
-        // Cells >= r_0: a photon's candidates are the sites of at most 3^3 cells.
-        order_ = index_.Build(positions, grid.origin, grid.fine * float(1u << grid.gatherLevel));
+        MortonPointGrid index;  // cells >= r_0
+        order_ = index.Build(positions, grid.origin, grid.fine * float(1u << grid.gatherLevel));
         x_.resize(order_.size());
         n_.resize(order_.size());
         for (size_t j = 0; j < order_.size(); ++j) {
             x_[j] = positions[order_[j]];
             n_[j] = normals[order_[j]];
         }
+        // Count the entries level by level; build the first level that fits.
+        for (level_ = 0;; ++level_) {
+            cells_.clear();
+            for (size_t k = 0; k < buckets.size(); ++k) {
+                const uint64_t c = buckets.code(k) >> (3 * level_);
+                if (cells_.empty() || cells_.back() != c) cells_.push_back(c);
+            }
+            uint64_t entries = 0;
+            for (uint64_t c : cells_) ForEachListed(index, c, [&](uint32_t) { ++entries; });
+            if (entries * 4 + cells_.size() * 16 <= maxListBytes || cells_.size() <= 1 ||
+                level_ >= 20)
+                break;
+        }
+        first_.assign(cells_.size() + 1, 0);
+        for (size_t k = 0; k < cells_.size(); ++k) {
+            ForEachListed(index, cells_[k], [&](uint32_t j) { list_.push_back(j); });
+            first_[k + 1] = list_.size();
+        }
     }
     size_t size() const { return x_.size(); }
-    // Calls f(j, x, n) for every site j (in index order) the photon contributes to.
+    int level() const { return level_; }
+    uint64_t listBytes() const { return list_.size() * 4 + cells_.size() * 16; }
+    // Calls f(j, x, n) for every site j the photon contributes to.
     template <typename F>
     void ForEachSite(const Photon &p, F &&f) const {
-        index_.ForEachCandidate(p.position, grid_.gatherQuery, 0, [&](uint32_t j) {
+        const uint64_t code = FineCellCode(p.position, grid_.origin, grid_.fine) >> (3 * level_);
+        const size_t k = size_t(std::lower_bound(cells_.begin(), cells_.end(), code) - cells_.begin());
+        if (k == cells_.size() || cells_[k] != code)
+            throw std::runtime_error("a photon outside every bucket: the photon file changed");
+        for (uint64_t e = first_[k]; e < first_[k + 1]; ++e) {
+            const uint32_t j = list_[e];
             if (layer0::Contributes(grid_, p.position, p.normal, p.direction, x_[j], n_[j]))
                 f(j, x_[j], n_[j]);
-        });
+        }
     }
     uint32_t VisitIndex(size_t j) const { return order_[j]; }
     const Vec3 &position(size_t j) const { return x_[j]; }
     const Vec3 &normal(size_t j) const { return n_[j]; }
 
    private:
+    // Sites within reach of cell c's centre (level_): a photon lies in its computed cell up to
+    // rounding (< 1/4 fine cell), so within 0.87 cell + 1/4 fine cell of the centre.
+    template <typename F>
+    void ForEachListed(const MortonPointGrid &index, uint64_t c, F &&f) const {
+        const float cell = grid_.fine * float(1u << level_);
+        const float reach = grid_.gatherQuery + 0.87f * cell + 0.25f * grid_.fine;
+        const Vec3 centre = grid_.origin + Vec3(float(CompactBits3(c)) + 0.5f,
+                                                float(CompactBits3(c >> 1)) + 0.5f,
+                                                float(CompactBits3(c >> 2)) + 0.5f) * cell;
+        index.ForEachCandidate(centre, reach, 0, [&](uint32_t j) {
+            if (LengthSquared(x_[j] - centre) <= reach * reach) f(j);
+        });
+    }
+
     const layer0::Grid &grid_;
-    MortonPointGrid index_;
+    int level_ = 0;
     std::vector<uint32_t> order_;
     std::vector<Vec3> x_, n_;
+    std::vector<uint64_t> cells_, first_;
+    std::vector<uint32_t> list_;
 };
 
 // Streams the photon file through f(photon, localState) in parallel, chunk by chunk; `seen` checks
@@ -282,19 +325,11 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     if (total >= (uint64_t(1) << 32))
         throw FormatError(photonPath, FormatError::kNoOffset, "more than 2^32-1 photons");
     const layer0::Grid grid = layer0::MakeGrid(extent, radius0, options);
-    // Reach of the pruning: a photon of the range needs every photon within s of it. In fine
+    // Halo of the pruning: a photon of the range needs every photon within s of it. In fine
     // cells, computed coordinates carry at most 1/4 cell of float rounding each (they stay
-    // below 2^21), so such photons lie within H = floor(s / fine + 1/2) + 1 cells (Chebyshev)
-    // of it; one more for safety. Buckets of edge E = 2^L >= H / 3 fine cells and a halo of
-    // ceil(H / E) rings keep the halo within a third of H of the minimum while the rings stay
-    // few (at most 7^3 neighbours). The fine cell is at least s, so in practice L = 0.
-    const int64_t haloCells =
-        int64_t(std::floor(double(grid.spacing) / double(grid.fine) + 0.5)) + 2;
-    int level = 0;
-    while (3 * (int64_t(1) << level) < haloCells && level < 20) ++level;
-    const int rings = int((haloCells + (int64_t(1) << level) - 1) >> level);
-    ps.bucketLevel = level;
-    const int shift = 3 * level;
+    // below 2^21), so such photons lie within floor(s / fine + 1/2) + 1 cells (Chebyshev) of
+    // it; one more for safety. The fine cell is at least s: at most 3 rings (7^3 neighbours).
+    const int rings = int(std::floor(double(grid.spacing) / double(grid.fine) + 0.5)) + 2;
     double t1 = NowSeconds();
     ps.boundsSeconds = t1 - t0;
 
@@ -311,7 +346,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         while (reader.NextChunk(&chunk)) {
             for (const Photon &p : chunk) {
                 buf.push_back({p.position, p.normal});
-                buckets.push_back(FineCellCode(p.position, grid.origin, grid.fine) >> shift);
+                buckets.push_back(FineCellCode(p.position, grid.origin, grid.fine));
                 if (buf.size() == runPhotons) {
                     SpillRun(buf, buckets, partition.spillDirectory, &runs);
                     buf.clear();
@@ -326,7 +361,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
                               "the photon file changed between two reads");
     }
     std::vector<Photon>().swap(chunk);
-    const BucketTable table(&runs, level, rings);
+    const BucketTable table(&runs, rings);
     ps.runs = runs.size();
     ps.buckets = table.size();
     for (const Run &r : runs) ps.spillBytes += r.file->size();
@@ -370,8 +405,8 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         if (loaded.size() != inMemory)
             throw FormatError(runs.front().file->name(), FormatError::kNoOffset,
                               "scratch files disagree with their index");
-        // Buckets are prefixes of the fine code: after sorting, the halo's earlier buckets come
-        // first, then the range's own photons, then the halo ahead.
+        // After sorting by fine code (= bucket code) the halo's earlier buckets come first, then
+        // the range's own photons, then the halo ahead.
         size_t ownBegin = 0, ownEnd = 0;
         for (size_t b : loadList) {
             if (b < i0) ownBegin += size_t(table.count(b));
@@ -400,29 +435,35 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
             sitePositions.push_back(set.positions[s]);
             siteNormals.push_back(set.normals[s]);
         }
-        ps.pruneSeconds += NowSeconds() - tp;
         if (progress) progress(ownEnd - ownBegin);
     }
     runs.clear();  // closes (and so frees) the scratch files
     std::vector<uint8_t>().swap(siteBits);
     double t3 = NowSeconds();
+    ps.pruneSeconds = t3 - t2;
 
     // Pass 4: scatter the photons into the sites' sums. Each thread adds into its own copy of
     // the sums (integers: the combined sums do not depend on how photons were shared out); the
     // copies that fit the budget decide how many threads run.
     const size_t nSites = sitePositions.size();
-    const SiteScatter scatter(grid, sitePositions, siteNormals);
+    const uint64_t perCopy = nSites * (sizeof(layer0::SiteSums) + sizeof(double));
+    const uint64_t siteHeld = nSites * kSiteBytes + table.size() * 24;
+    if (siteHeld + perCopy > partition.siteBytes)
+        throw std::runtime_error(std::to_string(nSites) + " sites need " +
+                                 std::to_string((siteHeld + perCopy) >> 20) +
+                                 " MiB for their sums: over the memory budget (--memory)");
+    // The candidate lists may take half of what is left after one copy of the sums.
+    const SiteScatter scatter(grid, sitePositions, siteNormals, table,
+                              (partition.siteBytes - siteHeld - perCopy) / 2);
     std::vector<Vec3>().swap(sitePositions);
     std::vector<Vec3>().swap(siteNormals);
-    const uint64_t perCopy = nSites * (sizeof(layer0::SiteSums) + sizeof(double));
-    const uint64_t held = nSites * kSiteBytes;
-    if (held + perCopy > partition.siteBytes)
-        throw std::runtime_error(std::to_string(nSites) + " sites need " +
-                                 std::to_string((held + perCopy) >> 20) +
-                                 " MiB for their sums: over the memory budget (--memory)");
+    const uint64_t held = siteHeld + scatter.listBytes();
+    ps.scatterListLevel = scatter.level();
+    ps.scatterListBytes = scatter.listBytes();
     int threads = options.threads > 0 ? options.threads : tbb::this_task_arena::max_concurrency();
-    threads = int(std::clamp<uint64_t>((partition.siteBytes - held) / std::max<uint64_t>(perCopy, 1),
-                                       1, uint64_t(threads)));
+    threads = int(std::clamp<uint64_t>(
+        partition.siteBytes > held ? (partition.siteBytes - held) / std::max<uint64_t>(perCopy, 1) : 1,
+        1, uint64_t(threads)));
     ps.scatterThreads = threads;
     tbb::task_arena arena(threads);
     using Sums = std::vector<layer0::SiteSums>;

@@ -72,7 +72,14 @@ Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &opt
     g.fine = std::max(g.fine, MaxComponent(bounds.Diagonal()) / float(1u << 20));
     g.pruneLevel = LevelFor(g.fine, g.spacing);
     g.gatherLevel = LevelFor(g.fine, radius0);
-    g.gatherQuery = radius0 + g.fine;
+    // Cell coordinates (p - origin) / cell and query bounds (p +- r - origin) / cell are each off
+    // by a few float ulps of the largest coordinate, the distance test by a few ulps of r_0;
+    // 2^-18 of their sum is far above either.
+    float maxAbs = 0;
+    for (int a = 0; a < 3; ++a)
+        maxAbs = std::max({maxAbs, std::abs(bounds.lower[a]), std::abs(bounds.upper[a])});
+    if (bounds.Empty()) maxAbs = 0;
+    g.gatherQuery = radius0 + (maxAbs + MaxComponent(bounds.Diagonal()) + radius0) * 0x1p-18f;
     // Units: a term is at most 2^(62 - countBits) units, so count terms sum below 2^62.
     int countBits = 1;
     while (countBits < 63 && (uint64_t(1) << countBits) <= extent.count) ++countBits;

@@ -86,13 +86,14 @@ PartitionOptions PartitionOptionsForBudget(uint64_t budgetBytes, uint64_t baseli
                                            uint64_t photons);
 
 struct PartitionStats {
-    int bucketLevel = 0;  // bucket edge = fine cell x 2^bucketLevel
     uint64_t runs = 0, buckets = 0, ranges = 0;
     uint64_t loadedPhotons = 0;    // photons read back, halos included (>= the photon count)
     uint64_t maxRangePhotons = 0;  // the largest range in memory (own + halo)
     uint64_t oversizedRanges = 0;  // ranges of one bucket whose halo alone exceeds rangePhotons
     uint64_t spillBytes = 0;
     int scatterThreads = 0;        // threads of pass 4 (each holds a copy of the sums)
+    int scatterListLevel = 0;      // pass 4's candidate lists are per cell of 2^level buckets
+    uint64_t scatterListBytes = 0;
     double boundsSeconds = 0, partitionSeconds = 0, loadSeconds = 0, pruneSeconds = 0,
            scatterSeconds = 0;
 };
@@ -112,6 +113,10 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
                                                   const ProgressFn &progress = {});
 // The progress units BuildLayer0Partitioned reports: one per photon and pass over the photons.
 uint64_t Layer0PartitionedWork(uint64_t photons, const LayerOptions &options);
+
+// Peak bytes per parent estimate of a layer-k build: the parent's mapped 32, positions and
+// normals 24, the new estimates and the writer's sort (at most 32 + 80 per parent).
+constexpr uint64_t kNextLayerBytesPerParent = 168;
 
 // Layer k from layer k-1 only.
 std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float radius,

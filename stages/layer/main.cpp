@@ -181,6 +181,13 @@ int main(int argc, char **argv) {
                                       "the chain is complete: radius " + std::to_string(ph.radius) +
                                           " already exceeds the scene diagonal");
             h = mg::NextLayerHeader(ph, opt);
+            // Layer k holds its parent's positions and normals, its estimates and the writer's
+            // copy; the parent is mapped (its pages count while touched).
+            const uint64_t need = mg::CurrentRssBytes() + parent.size() * mg::kNextLayerBytesPerParent;
+            if (need > budget)
+                throw mg::UsageError("--memory: level " + std::to_string(h.level) + " from " +
+                                     std::to_string(parent.size()) + " estimates needs about " +
+                                     std::to_string(need >> 20) + " MiB");
             mg::Progress progress("layer " + std::to_string(h.level), parent.size(), quiet);
             estimates = mg::BuildNextLayer(parent, h.radius, opt, &stats,
                                            [&](uint64_t k) { progress.Add(k); });
@@ -255,15 +262,16 @@ int main(int argc, char **argv) {
             partition.Set("mode", partitioned ? "partitioned" : "in-memory");
             if (partitioned) {
                 const mg::PartitionStats &ps = partitionStats;
-                partition.Set("bucket_level", ps.bucketLevel)
-                    .Set("runs", ps.runs)
+                partition.Set("runs", ps.runs)
                     .Set("buckets", ps.buckets)
                     .Set("ranges", ps.ranges)
                     .Set("loaded_photons", ps.loadedPhotons)
                     .Set("max_range_photons", ps.maxRangePhotons)
                     .Set("oversized_ranges", ps.oversizedRanges)
                     .Set("spill_bytes", ps.spillBytes)
-                    .Set("scatter_threads", ps.scatterThreads);
+                    .Set("scatter_threads", ps.scatterThreads)
+                    .Set("scatter_list_level", ps.scatterListLevel)
+                    .Set("scatter_list_bytes", ps.scatterListBytes);
                 times.Set("bounds_s", ps.boundsSeconds)
                     .Set("partition_s", ps.partitionSeconds)
                     .Set("load_s", ps.loadSeconds)
