@@ -59,7 +59,10 @@ MappedFile::~MappedFile() {
 }
 
 void MappedFile::AdviseRandom() const {
-    if (mapped_) madvise(const_cast<unsigned char *>(data_), size_, MADV_RANDOM);
+    if (!mapped_) return;
+    madvise(const_cast<unsigned char *>(data_), size_, MADV_RANDOM);
+    // No huge-page mappings: a random touch would make a whole 2 MiB folio resident.
+    madvise(const_cast<unsigned char *>(data_), size_, MADV_NOHUGEPAGE);
 }
 
 void MappedFile::Release(size_t offset, size_t size) const {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <functional>
 #include <numeric>
 
 #include "formats/common/atomic_file.h"
@@ -13,6 +14,9 @@
 
 namespace mg {
 namespace {
+
+// Bytes a sequential pass over a mapped layer reads before dropping their pages (open, Verify).
+constexpr uint64_t kReleaseWindow = 4u << 20;
 
 using namespace layer_detail;
 
@@ -94,12 +98,22 @@ void PutHeaderFields(ByteWriter &w, const LayerHeader &h, const Grid &g, uint64_
 }
 
 uint64_t ContentHash(const std::vector<unsigned char> &headerSection, const void *estimates,
-                     size_t estimateBytes, const void *cells, size_t cellBytes) {
+                     size_t estimateBytes, const void *cells, size_t cellBytes,
+                     uint64_t window = ~uint64_t(0),
+                     const std::function<void(const void *, uint64_t)> &afterWindow = {}) {
     // Over the estimates, the cells and every header field except the hash itself (and the
-    // trailing CRC, which depends on the hash).
+    // trailing CRC, which depends on the hash). Estimates and cells go in windows (the hasher
+    // does not care where its input is split) so that Verify can drop the pages behind it.
     ContentHasher h;
-    h.Update(estimates, estimateBytes);
-    h.Update(cells, cellBytes);
+    for (const auto &[data, size] : {std::pair<const void *, uint64_t>{estimates, estimateBytes},
+                                     std::pair<const void *, uint64_t>{cells, cellBytes}}) {
+        const auto *raw = static_cast<const unsigned char *>(data);
+        for (uint64_t at = 0; at < size; at += window) {
+            const uint64_t n = std::min<uint64_t>(size - at, window);
+            h.Update(raw + at, n);
+            if (afterWindow) afterWindow(raw + at, n);
+        }
+    }
     h.Update(headerSection.data(), kHashFieldOffset);
     h.Update(headerSection.data() + kHashFieldOffset + 8,
              kHeaderBytesV1 - 4 - kHashFieldOffset - 8);
@@ -375,13 +389,24 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
         failAt(headerEnd, "estimates and cell sections overlap");
 
     // Cell table: checksum, then every entry, so a query can never leave the estimates.
+    // Both passes drop the table's pages behind them (kReleaseWindow): opening a layer larger
+    // than a memory budget must not make it resident.
     const uint64_t cellBytes = slots * sizeof(CellEntry);
-    if (Crc32c(base + cellsOffset_, cellBytes) != cellsCrc)
-        failAt(cellsOffset_, "cell table checksum mismatch");
+    uint32_t tableCrc2 = 0;
+    for (uint64_t at = 0; at < cellBytes; at += kReleaseWindow) {
+        const uint64_t n = std::min<uint64_t>(kReleaseWindow, cellBytes - at);
+        tableCrc2 = Crc32c(base + cellsOffset_ + at, n, tableCrc2);
+        file_->Release(size_t(cellsOffset_ + at), size_t(n));
+    }
+    if (tableCrc2 != cellsCrc) failAt(cellsOffset_, "cell table checksum mismatch");
     cells_ = reinterpret_cast<const Cell *>(base + cellsOffset_);
     estimates_ = reinterpret_cast<const LayerEstimate *>(base + estimatesOffset_);
     uint64_t seen = 0, total = 0;
+    const uint64_t slotsPerWindow = kReleaseWindow / sizeof(CellEntry);
     for (uint64_t s = 0; s < slots; ++s) {
+        if (s > 0 && s % slotsPerWindow == 0)
+            file_->Release(size_t(cellsOffset_ + (s - slotsPerWindow) * sizeof(CellEntry)),
+                           size_t(kReleaseWindow));
         const Cell &c = cells_[s];
         if (c.key == 0) continue;
         const uint64_t at = cellsOffset_ + s * sizeof(CellEntry);
@@ -394,6 +419,7 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
         ++seen;
         total += c.count;
     }
+    file_->Release(size_t(cellsOffset_), size_t(cellBytes));
     if (seen != occupiedCells_ || total != h.count)
         failAt(cellsOffset_, "cell table does not cover the estimates exactly once");
     file_->AdviseRandom();
@@ -406,15 +432,40 @@ const std::string &IrradianceLayer::path() const { return file_->path(); }
 void IrradianceLayer::ReleasePages() const { file_->Release(0, file_->size()); }
 
 void IrradianceLayer::Verify() const {
+    // Each pass drops the pages it has read every kWindow bytes, so verifying a layer larger
+    // than a memory budget keeps about two windows resident (the pages are clean and stay in
+    // the page cache for the next pass).
+    constexpr uint64_t kWindow = kReleaseWindow;
     const std::string &p = path();
+    const unsigned char *base = file_->data();
+    auto release = [&](const void *from, uint64_t n) {
+        file_->Release(size_t(static_cast<const unsigned char *>(from) - base), size_t(n));
+    };
     const uint64_t bytes = header_.count * sizeof(LayerEstimate);
-    if (Crc32c(estimates_, bytes) != estimatesCrc_)
-        throw FormatError(p, estimatesOffset_, "estimates checksum mismatch");
+    const auto *raw = reinterpret_cast<const unsigned char *>(estimates_);
+    uint32_t crc = 0;
+    for (uint64_t at = 0; at < bytes; at += kWindow) {
+        const uint64_t n = std::min(kWindow, bytes - at);
+        crc = Crc32c(raw + at, n, crc);
+        release(raw + at, n);
+    }
+    if (crc != estimatesCrc_) throw FormatError(p, estimatesOffset_, "estimates checksum mismatch");
     // Beyond the checksum: every estimate lies in the cell whose range holds it, and the
     // content hash matches (a file rewritten with consistent CRCs but edited fields fails).
+    // Random access would fault in whole large folios of the file, so both are read in file
+    // order: the non-empty cells are copied out of the table (dropped window by window), sorted
+    // by the start of their range, and the estimates walked with them.
+    std::vector<Cell> cells;
+    const uint64_t slotsPerWindow = kWindow / sizeof(Cell);
     for (uint64_t s = 0; s <= slotMask_; ++s) {
-        const Cell &c = cells_[s];
-        if (c.key == 0) continue;
+        if (cells_[s].key != 0) cells.push_back(cells_[s]);
+        if ((s + 1) % slotsPerWindow == 0)
+            release(&cells_[s + 1 - slotsPerWindow], slotsPerWindow * sizeof(Cell));
+    }
+    std::sort(cells.begin(), cells.end(),
+              [](const Cell &a, const Cell &b) { return a.begin < b.begin; });
+    uint64_t released = 0;
+    for (const Cell &c : cells) {
         for (uint64_t i = c.begin; i < uint64_t(c.begin) + c.count; ++i) {
             const LayerEstimate &e = estimates_[i];
             const uint64_t at = estimatesOffset_ + i * sizeof(LayerEstimate);
@@ -431,14 +482,21 @@ void IrradianceLayer::Verify() const {
             if (MortonCode3(xyz[0], xyz[1], xyz[2]) + 1 != c.key)
                 throw FormatError(p, at, "estimate outside its cell");
         }
+        const uint64_t end = (uint64_t(c.begin) + c.count) * sizeof(LayerEstimate);
+        if (end >= released + kWindow) {
+            release(raw + released, end - released);
+            released = end;
+        }
     }
-    const unsigned char *base = file_->data();
+    std::vector<Cell>().swap(cells);
+    release(raw, bytes);
+    release(cells_, (slotMask_ + 1) * sizeof(Cell));
     for (uint64_t i = estimatesOffset_ + bytes; i < cellsOffset_; ++i)
         if (base[i] != 0) throw FormatError(p, i, "non-zero padding after the estimates");
     std::vector<unsigned char> headerSection(base + kPreambleBytes,
                                              base + kPreambleBytes + kHeaderBytesV1);
-    if (ContentHash(headerSection, estimates_, bytes, cells_, (slotMask_ + 1) * sizeof(Cell)) !=
-        header_.contentHash)
+    if (ContentHash(headerSection, estimates_, bytes, cells_, (slotMask_ + 1) * sizeof(Cell),
+                    kWindow, release) != header_.contentHash)
         throw FormatError(p, kPreambleBytes + kHashFieldOffset, "content hash mismatch");
 }
 

@@ -1,5 +1,6 @@
 #include "stages/core/stats.h"
 
+#include <fcntl.h>
 #include <malloc.h>
 #include <unistd.h>
 
@@ -103,7 +104,18 @@ uint64_t StatusField(const char *name) {
 }  // namespace
 
 uint64_t PeakRssBytes() { return StatusField("VmHWM:"); }
-uint64_t CurrentRssBytes() { return StatusField("VmRSS:"); }
+uint64_t CurrentRssBytes() {
+    // /proc/self/statm's second field (resident pages), read with pread on a descriptor kept
+    // open: a few microseconds, cheap enough for mg-render's layer-page guard to call per pixel.
+    static const int fd = open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
+    char buf[128];
+    const ssize_t n = fd >= 0 ? pread(fd, buf, sizeof buf - 1, 0) : -1;
+    if (n <= 0) return StatusField("VmRSS:");
+    buf[n] = '\0';
+    char *end = nullptr;
+    std::strtoull(buf, &end, 10);  // total program size
+    return std::strtoull(end, nullptr, 10) * uint64_t(sysconf(_SC_PAGESIZE));
+}
 uint64_t PhysicalMemoryBytes() { return uint64_t(sysconf(_SC_PHYS_PAGES)) * uint64_t(sysconf(_SC_PAGESIZE)); }
 
 void ReturnFreedMemoryPromptly() {

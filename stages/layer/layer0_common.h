@@ -93,8 +93,14 @@ struct SiteSums {
         count += o.count;
     }
 };
-void AddPhoton(const Grid &g, const Vec3 &photon, const Rgb &power, const Vec3 &x, const Vec3 &n,
-               SiteSums *sums);
+// A photon's power in the grid's fixed-point unit (rounded once: the same integers whichever
+// build, and however many sites it adds to).
+struct FixedPower {
+    int64_t c[3];
+};
+FixedPower ToFixed(const Grid &g, const Rgb &power);
+void AddPhoton(const Grid &g, const Vec3 &photon, const FixedPower &power, const Vec3 &x,
+               const Vec3 &n, SiteSums *sums);
 
 // Edge correction (README.md here): the direction toward the part of the disc its photons miss,
 // from their in-plane centroid; zero when the centroid is within 1e-3 r_0 of x (no correction).

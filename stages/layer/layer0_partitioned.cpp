@@ -470,8 +470,9 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     tbb::enumerable_thread_specific<Sums> partial([&] { return Sums(nSites); });
     StreamPhotons(photonPath, total, arena, partial,
                   [&](const Photon &p, Sums &local) {
+                      const layer0::FixedPower power = layer0::ToFixed(grid, p.power);
                       scatter.ForEachSite(p, [&](uint32_t j, const Vec3 &x, const Vec3 &n) {
-                          layer0::AddPhoton(grid, p.position, p.power, x, n, &local[j]);
+                          layer0::AddPhoton(grid, p.position, power, x, n, &local[j]);
                       });
                   },
                   progress);

@@ -146,10 +146,16 @@ void VisitRange(const SortedPhotons &set, const Grid &grid, size_t begin, size_t
               });
 }
 
-void AddPhoton(const Grid &g, const Vec3 &photon, const Rgb &power, const Vec3 &x, const Vec3 &n,
-               SiteSums *sums) {
+FixedPower ToFixed(const Grid &g, const Rgb &power) {
     const double toPower = 1.0 / g.powerUnit;  // a power of two: exact
-    for (int a = 0; a < 3; ++a) sums->power[a] += std::llrint(double(power[a]) * toPower);
+    FixedPower f;
+    for (int a = 0; a < 3; ++a) f.c[a] = std::llrint(double(power[a]) * toPower);
+    return f;
+}
+
+void AddPhoton(const Grid &g, const Vec3 &photon, const FixedPower &power, const Vec3 &x,
+               const Vec3 &n, SiteSums *sums) {
+    for (int a = 0; a < 3; ++a) sums->power[a] += power.c[a];
     ++sums->count;
     if (!g.edgeCorrection) return;
     // In-plane offset: a full disc of any smooth density has its centroid near x; a disc cut by
@@ -213,7 +219,7 @@ uint64_t EstimateSites(const SortedPhotons &set, const Grid &grid,
                 accepted.clear();
                 set.index.ForEachCandidate(x, grid.gatherQuery, grid.gatherLevel, [&](uint32_t j) {
                     if (!Contributes(grid, positions[j], normals[j], dirs[j], x, n)) return;
-                    AddPhoton(grid, positions[j], power[j], x, n, &sums);
+                    AddPhoton(grid, positions[j], ToFixed(grid, power[j]), x, n, &sums);
                     if (correct) accepted.push_back(j);
                 });
                 double maxExtent = -1;

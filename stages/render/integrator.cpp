@@ -181,6 +181,7 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                     double layerBefore = counters.layerSum;
                                     GatherHit gh{ys.p, ys.ng, dirs[j], g.t, cosines[j]};
                                     l = ys.albedo * lookup->Irradiance(gh, &counters) / kPi;
+                                    if (o.afterLookup) o.afterLookup();
                                     acc.estimates += counters.estimatesAveraged - before;
                                     acc.fallbacks += counters.fallbacks - fb;
                                     acc.layerSum += counters.layerSum - layerBefore;

@@ -21,6 +21,9 @@ struct RenderOptions {
     uint64_t seed = 1;
     int threads = 0;
     int crop[4] = {0, 0, 0, 0};  // x0, y0, x1, y1 (exclusive); all zero = whole image
+    // Called by the rendering thread after each irradiance lookup when set (mg-render's
+    // layer-page guard).
+    std::function<void()> afterLookup;
 };
 
 // Per-pixel outputs, each width*height (x3 for colours), row 0 = top.

@@ -1,6 +1,8 @@
 #include "stages/render/layer_stack.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "formats/common/content_hash.h"
 #include "formats/common/format_error.h"
@@ -37,6 +39,16 @@ LayerStack::LayerStack(const std::vector<std::string> &paths, const Scene &scene
         if (stat(path.c_str(), &st) == 0) totalBytes_ += uint64_t(st.st_size);
         radii_.push_back(h.radius);
         layers_.push_back(std::move(layer));
+    }
+}
+
+void LayerStack::DropCachedPages() const {
+    ReleasePages();
+    for (const auto &l : layers_) {
+        const int fd = open(l->path().c_str(), O_RDONLY | O_CLOEXEC);
+        if (fd < 0) continue;  // only a hint
+        posix_fadvise(fd, 0, 0, POSIX_FADV_DONTNEED);
+        close(fd);
     }
 }
 

@@ -22,6 +22,16 @@ class LayerStack {
     const std::vector<float> &radii() const { return radii_; }
     uint64_t TotalEstimates() const;
     uint64_t TotalBytes() const { return totalBytes_; }
+    // Drops every layer's resident pages (IrradianceLayer::ReleasePages); safe while other
+    // threads read them: their next touch maps the pages again.
+    void ReleasePages() const {
+        for (const auto &l : layers_) l->ReleasePages();
+    }
+    // Drops the layer files from the page cache (posix_fadvise DONTNEED) after releasing them:
+    // the sequential checksum pass leaves large folios there, and a fault maps a whole folio,
+    // so one random lookup could make megabytes resident. Read again at random (MADV_RANDOM:
+    // no readahead), they come back a page at a time.
+    void DropCachedPages() const;
 
    private:
     std::vector<std::unique_ptr<IrradianceLayer>> layers_;

@@ -18,8 +18,11 @@
 //   --max-depth D        path mode: path length cap (default 64)
 //   --seed S, --threads T, --crop X0,Y0,X1,Y1, --png OUT.png, --exposure E (0 = auto),
 //   --no-verify-layers (skip estimate checksums at open), --memory SIZE (default half of
-//   physical memory; photons mode refuses a map that does not fit), --stats FILE.json, --quiet
+//   physical memory; photons mode refuses a map that does not fit; layer pages are dropped
+//   when the mapped layers could push the RSS over it), --stats FILE.json, --quiet
+#include <atomic>
 #include <cstdio>
+#include <mutex>
 
 #include "formats/common/content_hash.h"
 #include "formats/image/image.h"
@@ -53,7 +56,8 @@ const char kHelp[] =
     "  --exposure E         preview exposure, 0 = auto (default 0)\n"
     "  --no-verify-layers   skip the layers' estimate checksums at open\n"
     "  --memory SIZE        memory budget (default half of physical memory): photons mode\n"
-    "                       refuses a photon map that does not fit; recorded in --stats\n"
+    "                       refuses a photon map that does not fit; layer pages are\n"
+    "                       dropped as the RSS nears it; recorded in --stats\n"
     "  --stats FILE         write a JSON summary\n"
     "  --quiet              no progress output\n";
 
@@ -174,6 +178,35 @@ int main(int argc, char **argv) {
         double setupSeconds = mg::NowSeconds() - t0;
         auto lookup = mg::MakeLookup(opt.mode, lookupOptions, layers.get(), photons.get());
 
+        // Layer pages: the layers stay mapped, and their pages count in the RSS while touched
+        // (each fault maps up to 64 KiB around the page it needs: the kernel's fault-around).
+        // When all of them could push it over the budget, the layer files are first dropped
+        // from the page cache (LayerStack::DropCachedPages: a fault maps a whole page-cache
+        // folio, and the checksum pass left large ones), then a guard reads the RSS every 16
+        // lookups per thread (a few microseconds: /proc/self/statm) and, past the midpoint
+        // between the RSS now and the budget, drops the layers' pages (clean: the next touch
+        // maps them again from the page cache).
+        const uint64_t rssBeforeRender = mg::CurrentRssBytes();
+        if (rssBeforeRender > budget)
+            throw mg::UsageError("--memory: the scene and the renderer hold " +
+                                 std::to_string(rssBeforeRender >> 20) +
+                                 " MiB before rendering, over the budget of " +
+                                 std::to_string(budget >> 20) + " MiB");
+        const uint64_t pageLimit = rssBeforeRender + (budget - rssBeforeRender) / 2;
+        std::atomic<uint64_t> pageReleases{0};
+        std::mutex releaseMutex;
+        const bool guardPages = layers && rssBeforeRender + layers->TotalBytes() > pageLimit;
+        if (guardPages) {
+            layers->DropCachedPages();
+            opt.afterLookup = [&] {
+                thread_local unsigned lookups = 0;
+                if (++lookups % 16 != 0 || mg::CurrentRssBytes() <= pageLimit) return;
+                std::lock_guard<std::mutex> lock(releaseMutex);
+                if (mg::CurrentRssBytes() <= pageLimit) return;  // another thread just did
+                layers->ReleasePages();
+                ++pageReleases;
+            };
+        }
         mg::Progress progress(
             "render", uint64_t(opt.crop[3] > 0 ? opt.crop[3] - opt.crop[1] : height), quiet);
         mg::RenderResult result = mg::Render(scene, tracer, lights, lookup.get(), opt,
@@ -250,7 +283,10 @@ int main(int argc, char **argv) {
                 .Set("mean_layer", c.lookups ? c.layerSum / c.lookups : 0.0)
                 .Set("non_finite", result.nonFinite)
                 .Set("layer_estimates", layers ? layers->TotalEstimates() : uint64_t(0))
-                .Set("layer_bytes", layers ? layers->TotalBytes() : uint64_t(0));
+                .Set("layer_bytes", layers ? layers->TotalBytes() : uint64_t(0))
+                .Set("rss_before_render_bytes", rssBeforeRender)
+                .Set("layer_page_guard", guardPages)
+                .Set("layer_page_releases", pageReleases.load());
             times.Set("setup_s", setupSeconds)
                 .Set("render_s", result.seconds)
                 .Set("total_s", total)

@@ -12,7 +12,7 @@
 //   --max-levels N     at most N layers (default 16)
 //   --gather MODE      the render mode (default footprint)
 //   --fg-samples M, --spp S, --width W, --height H (default 320), --footprint F,
-//   --light-samples N (mg-render), --memory SIZE (mg-emit, mg-layer), --edge-correction
+//   --light-samples N (mg-render), --memory SIZE (every stage), --edge-correction
 //   (mg-layer level 0),
 //   --seed S, --threads T, --keep-photons, --quiet
 #include <sys/stat.h>
@@ -96,7 +96,7 @@ int main(int argc, char **argv) {
         const bool echo = !quiet;
         std::vector<std::string> common = {"--threads", threads};
         if (quiet) common.push_back("--quiet");
-        // Every stage gets the common options; emission and layer builds the memory budget.
+        // Every stage gets the common options and the memory budget.
         auto with = [&](std::vector<std::string> v, bool budgeted = false) {
             v.insert(v.end(), common.begin(), common.end());
             if (budgeted && !memory.empty()) v.insert(v.end(), {"--memory", memory});
@@ -148,7 +148,7 @@ int main(int argc, char **argv) {
             render.push_back("--layers");
             render.insert(render.end(), layers.begin(), layers.end());
         }
-        times.Set("render_s", mg::RunStage(with(render), echo));
+        times.Set("render_s", mg::RunStage(with(render, true), echo));
         if (rendersPhotons && !keepPhotons) std::remove(photonFile.c_str());
         times.Set("total_s", mg::NowSeconds() - t0);
         sizes.Set("image_exr_bytes", uint64_t(mg::FileBytes(outDir + "/image.exr")));

@@ -90,6 +90,16 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
                    ${MG_STAGES_INPUTS} ${MG_STAGES_WORK}/progress.${stage} ${stage})
   endforeach()
 
+  # The --memory contract: peaks under the budget, bytes independent of it.
+  foreach(part layer render)
+    if(part STREQUAL "render" AND NOT TARGET mg-compare)
+      continue()
+    endif()
+    mg_stages_test(memory.${part} memory.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                   ${MG_STAGES_WORK}/memory.${part} ${part})
+    set_tests_properties(stages_cli.memory.${part} PROPERTIES TIMEOUT 240)
+  endforeach()
+
   # The whole pipeline.
   foreach(mode default keep bad-scene)
     mg_stages_test(run.${mode} run.sh ${MG_STAGES_BIN} ${MG_STAGES_WORK}/run.${mode} ${mode})
