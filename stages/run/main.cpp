@@ -18,6 +18,8 @@
 #include <sys/stat.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 
 #include "formats/layer/layer_file.h"
 #include "stages/core/cli.h"
@@ -58,6 +60,18 @@ std::string DefaultScene(const std::string &binDir) {
 }
 
 }  // namespace
+
+// A top-level unsigned number of a stage's --stats JSON (0 when absent): the stages write
+// "key": value on one line each (stages/core/stats.h).
+uint64_t StatsNumber(const std::string &path, const std::string &key) {
+    std::ifstream in(path);
+    std::string line, quoted = "\"" + key + "\":";
+    while (std::getline(in, line)) {
+        const size_t at = line.find(quoted);
+        if (at != std::string::npos) return std::strtoull(line.c_str() + at + quoted.size(), nullptr, 10);
+    }
+    return 0;
+}
 
 int main(int argc, char **argv) {
     return mg::RunMain("mg-run", [&] {
@@ -153,9 +167,22 @@ int main(int argc, char **argv) {
         times.Set("total_s", mg::NowSeconds() - t0);
         sizes.Set("image_exr_bytes", uint64_t(mg::FileBytes(outDir + "/image.exr")));
 
+        // Each stage's peak RSS (and its budget), from its own --stats.
+        mg::JsonObject peaks;
+        uint64_t budgetBytes = 0;
+        auto peakOf = [&](const std::string &name, const std::string &statsFile) {
+            peaks.Set(name, StatsNumber(statsFile, "peak_rss_bytes"));
+            budgetBytes = StatsNumber(statsFile, "memory_budget_bytes");
+        };
+        peakOf("mg-emit", outDir + "/emit.json");
+        for (size_t level = 0; level < layers.size(); ++level)
+            peakOf("mg-layer " + std::to_string(level),
+                   outDir + "/layer" + std::to_string(level) + ".json");
+        peakOf("mg-render", outDir + "/render.json");
         mg::JsonObject root;
         root.Set("scene", scene).Set("photons", photons).Set("gather", gather).Set("times", times)
-            .Set("sizes", sizes).Set("layer_files", layers);
+            .Set("sizes", sizes).Set("layer_files", layers).Set("peak_rss_bytes", peaks)
+            .Set("memory_budget_bytes", budgetBytes);
         root.WriteFile(outDir + "/summary.json");
         std::printf("mg-run: %s -> %s/image.exr, %s/image.png\n%s\n", scene.c_str(), outDir.c_str(),
                     outDir.c_str(), root.ToString().c_str());

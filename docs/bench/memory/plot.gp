@@ -4,15 +4,17 @@ set terminal pngcairo size 900,420
 set output 'memory_vs_photons.png'
 set datafile separator ','
 set logscale xy
+set xrange [5e5:2e8]
 set key top left
 set grid
 set multiplot layout 1,2
 set title 'peak RSS'
 set xlabel 'photons emitted'
-set ylabel 'MB'
+set ylabel 'MiB'
 plot 'memory.csv' using 1:3 with linespoints title 'mg-emit', \
-     '' using 1:5 with linespoints title 'mg-layer level 0 (--memory budget)', \
-     '' using 1:7 with linespoints title 'mg-render footprint'
+     '' using 1:5 with linespoints title 'mg-layer level 0 (out of core)', \
+     '' using 1:6 with lines dashtype 2 title 'layer-0 budget', \
+     '' using 1:8 with linespoints title 'mg-render footprint'
 set title 'time'
 set ylabel 's'
 plot 'memory.csv' using 1:2 with linespoints title 'mg-emit', \

@@ -23,7 +23,8 @@ if [ "$mode" = bad-scene ]; then
 fi
 extra=()
 [ "$mode" = keep ] && extra=(--keep-photons)
-run "$bin/mg-run" -o "$out" --photons 20000 --height 16 --fg-samples 8 --quiet "${extra[@]}"
+run "$bin/mg-run" -o "$out" --photons 20000 --height 16 --fg-samples 8 --memory 256M --quiet \
+    "${extra[@]}"
 expect_rc 0
 expect_empty "$LAST_ERR"
 for f in image.exr image.png summary.json; do
@@ -32,6 +33,15 @@ done
 [ "$(od -An -tx1 -N4 "$out/image.exr" | tr -d ' ')" = 762f3101 ] || fail "image.exr is not an EXR"
 [ "$(od -An -tx1 -N8 "$out/image.png" | tr -d ' ')" = 89504e470d0a1a0a ] || fail "image.png is not a PNG"
 expect_in "$out/summary.json" '"layers": [1-9][0-9]*'
+# Every stage's peak RSS is recorded and under the budget mg-run passed on.
+python3 - "$out/summary.json" <<'PY' || fail "summary.json: stage peaks missing or over the budget"
+import json, sys
+d = json.load(open(sys.argv[1]))
+peaks, budget = d["peak_rss_bytes"], d["memory_budget_bytes"]
+assert budget == 256 << 20, budget
+assert {"mg-emit", "mg-layer 0", "mg-render"} <= set(peaks), peaks
+assert all(0 < p <= budget for p in peaks.values()), peaks
+PY
 # Every layer the summary lists exists, verifies, and the levels are 0, 1, 2, ... in order.
 layers=$(tr -d '\n' <"$out/summary.json" | sed -n 's/.*"layer_files": \[\([^]]*\)\].*/\1/p' |
     tr -d '" ' | tr ',' ' ')
