@@ -161,42 +161,22 @@ class BucketTable {
     std::vector<uint64_t> codes_, counts_, first_;
 };
 
-// Loads the buckets of `loadList` (table indices, ascending) run by run, one read per stretch of
-// consecutive spans, and each photon's index in bucket order (its site bit). Within a bucket the
-// photons arrive in run order, which is input order: what the stable sort by fine code needs.
-void LoadBuckets(const std::vector<Run> &runs, const BucketTable &table,
-                 const std::vector<size_t> &loadList, std::vector<PrunePoint> *points,
-                 std::vector<uint32_t> *ids) {
+// Appends the photons of buckets [b0, b1) run by run, one read per run (a run's spans are in
+// bucket order, so the range is one stretch of it). Within a bucket the photons arrive in run
+// order, which is input order: what the stable sort by fine code needs.
+void LoadBuckets(const std::vector<Run> &runs, const BucketTable &table, size_t b0, size_t b1,
+                 std::vector<PrunePoint> *points) {
+    const uint64_t lo = table.code(b0), hi = table.code(b1 - 1);
     for (const Run &r : runs) {
-        size_t s = 0;  // span cursor: load list and spans are both in code order
-        for (size_t j = 0; j < loadList.size();) {
-            const uint64_t code = table.code(loadList[j]);
-            while (s < r.spans.size() && r.spans[s].bucket < code) ++s;
-            if (s == r.spans.size()) break;
-            if (r.spans[s].bucket != code) {
-                ++j;
-                continue;
-            }
-            // Extend over following spans whose buckets are the next ones of the load list.
-            size_t e = s + 1, je = j + 1;
-            while (e < r.spans.size() && je < loadList.size() &&
-                   r.spans[e].bucket == table.code(loadList[je])) {
-                ++e;
-                ++je;
-            }
-            const uint64_t begin = r.spans[s].begin, count = r.spans[e - 1].begin +
-                                                             r.spans[e - 1].count - begin;
-            const size_t old = points->size();
-            points->resize(old + count);
-            r.file->ReadAt(begin * sizeof(PrunePoint), points->data() + old,
-                           count * sizeof(PrunePoint));
-            for (size_t t = s; t < e; ++t) {
-                const uint64_t base = table.first(table.Index(r.spans[t].bucket)) + r.spans[t].before;
-                for (uint64_t q = 0; q < r.spans[t].count; ++q) ids->push_back(uint32_t(base + q));
-            }
-            s = e;
-            j = je;
-        }
+        auto first = std::lower_bound(r.spans.begin(), r.spans.end(), lo,
+                                      [](const Span &sp, uint64_t c) { return sp.bucket < c; });
+        auto last = std::upper_bound(first, r.spans.end(), hi,
+                                     [](uint64_t c, const Span &sp) { return c < sp.bucket; });
+        if (first == last) continue;
+        const uint64_t begin = first->begin, count = (last - 1)->begin + (last - 1)->count - begin;
+        const size_t old = points->size();
+        points->resize(old + count);
+        r.file->ReadAt(begin * sizeof(PrunePoint), points->data() + old, count * sizeof(PrunePoint));
     }
 }
 
@@ -368,77 +348,75 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     double t2 = NowSeconds();
     ps.partitionSeconds = t2 - t1;
 
-    // Pass 3: prune in ranges of buckets in Morton order.
-    std::vector<uint8_t> siteBits((total + 7) / 8, 0);  // by photon index in bucket order
-    auto isSite = [&](uint64_t g) { return (siteBits[g >> 3] >> (g & 7)) & 1; };
+    // Pass 3: prune in ranges of buckets in Morton order. A range needs, besides its own
+    // photons, only the earlier sites within reach (their marks); later photons do not matter
+    // to it. Sites come out in bucket order, so bucket b's sites are [siteFirst[b],
+    // siteFirst[b + 1]) of the sites found so far: the halo costs no I/O.
     std::vector<Vec3> sitePositions, siteNormals;  // in visiting order
-    std::vector<size_t> nbrs, loadList;
+    std::vector<uint64_t> siteFirst(table.size() + 1, 0);
+    std::vector<size_t> nbrs, halo;
     for (size_t k = 0; k < table.size();) {
-        // Grow the range [i0, k) while own + halo photons fit; the halo is the set of
-        // neighbours outside the range (neighbours ahead join the range as it grows).
+        // Grow the range [i0, k) while its photons and the halo's sites fit.
         const size_t i0 = k;
-        std::unordered_set<size_t> around;
-        uint64_t inMemory = 0;
+        std::unordered_set<size_t> around;  // earlier buckets within reach
+        uint64_t own = 0, haloSites = 0;
         while (k < table.size()) {
             table.Neighbours(k, &nbrs);
-            int64_t delta = around.count(k) ? 0 : int64_t(table.count(k));
+            uint64_t delta = 0;
             for (size_t n : nbrs)
-                if ((n > k || n < i0) && !around.count(n)) delta += int64_t(table.count(n));
-            if (k > i0 && inMemory + uint64_t(delta) > partition.rangePhotons) break;
-            inMemory += uint64_t(delta);
-            around.insert(k);
+                if (n < i0 && !around.count(n)) delta += siteFirst[n + 1] - siteFirst[n];
+            if (k > i0 && own + table.count(k) + haloSites + delta > partition.rangePhotons) break;
+            own += table.count(k);
+            haloSites += delta;
             for (size_t n : nbrs)
-                if (n > k || n < i0) around.insert(n);
+                if (n < i0) around.insert(n);
             ++k;
         }
         const size_t i1 = k;
-        loadList.assign(around.begin(), around.end());
-        std::sort(loadList.begin(), loadList.end());
-        if (inMemory > partition.rangePhotons) ++ps.oversizedRanges;
+        if (own + haloSites > partition.rangePhotons) ++ps.oversizedRanges;
+        halo.assign(around.begin(), around.end());
+        std::sort(halo.begin(), halo.end());
 
         double tl = NowSeconds();
+        // The halo's sites first (their buckets precede the range, so they sort first too),
+        // then the range's own photons.
         std::vector<PrunePoint> loaded;
-        std::vector<uint32_t> loadedIds;
-        loaded.reserve(inMemory);
-        loadedIds.reserve(inMemory);
-        LoadBuckets(runs, table, loadList, &loaded, &loadedIds);
-        if (loaded.size() != inMemory)
+        loaded.reserve(own + haloSites);
+        for (size_t b : halo)
+            for (uint64_t i = siteFirst[b]; i < siteFirst[b + 1]; ++i)
+                loaded.push_back({sitePositions[i], siteNormals[i]});
+        const size_t ownBegin = loaded.size();
+        LoadBuckets(runs, table, i0, i1, &loaded);
+        if (loaded.size() != ownBegin + own)
             throw FormatError(runs.front().file->name(), FormatError::kNoOffset,
                               "scratch files disagree with their index");
-        // After sorting by fine code (= bucket code) the halo's earlier buckets come first, then
-        // the range's own photons, then the halo ahead.
-        size_t ownBegin = 0, ownEnd = 0;
-        for (size_t b : loadList) {
-            if (b < i0) ownBegin += size_t(table.count(b));
-            if (b < i1) ownEnd += size_t(table.count(b));
-        }
-        ps.loadedPhotons += loaded.size();
+        ps.loadedPhotons += own;
+        ps.haloSites += haloSites;
         ps.maxRangePhotons = std::max<uint64_t>(ps.maxRangePhotons, loaded.size());
         ++ps.ranges;
-        double tp = NowSeconds();
-        ps.loadSeconds += tp - tl;
+        ps.loadSeconds += NowSeconds() - tl;
 
         layer0::SortedPhotons set;
-        std::vector<uint32_t> ids = layer0::SortPrunePoints(loaded, grid, &set);
+        layer0::SortPrunePoints(loaded, grid, &set);
         std::vector<PrunePoint>().swap(loaded);
-        for (uint32_t &id : ids) id = loadedIds[id];  // sorted index -> bucket-order index
-        std::vector<uint32_t>().swap(loadedIds);
         std::vector<uint8_t> marked(set.size(), 0);
-        // Everything before the range was visited already; its sites mark into the range.
+        // The halo's sites were visited already; their marks reach into the range.
         std::fill(marked.begin(), marked.begin() + ownBegin, 1);
-        for (size_t i = 0; i < ownBegin; ++i)
-            if (isSite(ids[i])) layer0::MarkAround(set, grid, uint32_t(i), &marked);
+        for (size_t i = 0; i < ownBegin; ++i) layer0::MarkAround(set, grid, uint32_t(i), &marked);
         std::vector<uint32_t> sites;
-        layer0::VisitRange(set, grid, ownBegin, ownEnd, &marked, &sites);
+        layer0::VisitRange(set, grid, ownBegin, set.size(), &marked, &sites);
+        // Sites in visiting order, numbered per bucket (their fine codes ascend with them).
+        size_t b = i0;
         for (uint32_t s : sites) {
-            siteBits[ids[s] >> 3] |= uint8_t(1u << (ids[s] & 7));
+            const uint64_t code = FineCellCode(set.positions[s], grid.origin, grid.fine);
+            while (table.code(b) < code) siteFirst[++b] = sitePositions.size();
             sitePositions.push_back(set.positions[s]);
             siteNormals.push_back(set.normals[s]);
         }
-        if (progress) progress(ownEnd - ownBegin);
+        while (b < i1) siteFirst[++b] = sitePositions.size();
+        if (progress) progress(own);
     }
     runs.clear();  // closes (and so frees) the scratch files
-    std::vector<uint8_t>().swap(siteBits);
     double t3 = NowSeconds();
     ps.pruneSeconds = t3 - t2;
 

@@ -87,9 +87,10 @@ PartitionOptions PartitionOptionsForBudget(uint64_t budgetBytes, uint64_t baseli
 
 struct PartitionStats {
     uint64_t runs = 0, buckets = 0, ranges = 0;
-    uint64_t loadedPhotons = 0;    // photons read back, halos included (>= the photon count)
-    uint64_t maxRangePhotons = 0;  // the largest range in memory (own + halo)
-    uint64_t oversizedRanges = 0;  // ranges of one bucket whose halo alone exceeds rangePhotons
+    uint64_t loadedPhotons = 0;    // photons read back from the scratch files (= the photon count)
+    uint64_t haloSites = 0;        // earlier sites added to ranges for their marks (from memory)
+    uint64_t maxRangePhotons = 0;  // the largest range in memory (own photons + halo sites)
+    uint64_t oversizedRanges = 0;  // ranges of one bucket over rangePhotons
     uint64_t spillBytes = 0;
     int scatterThreads = 0;        // threads of pass 4 (each holds a copy of the sums)
     int scatterListLevel = 0;      // pass 4's candidate lists are per cell of 2^level buckets

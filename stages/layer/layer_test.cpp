@@ -442,8 +442,9 @@ std::string WriteVariedPhotonFile(const std::string &name, uint64_t n) {
 }
 
 TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
-    // Small runs split every bucket across runs; small ranges make most sites' discs and marks
-    // cross a range boundary, so the halo and the mark carry-over decide the result.
+    // Small runs split every bucket across runs; small ranges make most sites' marks cross a
+    // range boundary, so the halo's sites decide the result; the estimates are scattered from
+    // the photon file, so the sums' order differs from the in-memory gather's.
     const uint64_t n = 120000;
     const std::string photonPath = WriteVariedPhotonFile("ooc_photons.mgph", n);
     const std::vector<Photon> photons = ReadAllPhotons(photonPath);
@@ -452,12 +453,12 @@ TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
         uint64_t rangePhotons;
         bool edgeCorrection;
     };
-    // Default spacing (reach r_0) with ranges of about 15k photons and of one bucket each;
-    // spacing 1.5 r_0 (reach = the spacing) with a looser normal threshold; the first two again
-    // with the edge correction (its second pass reads the halo's photons too).
+    // Default spacing with ranges of about 3000 photons and of one bucket each; spacing 1.5 r_0
+    // with a looser normal threshold; the first two again with the edge correction (a second
+    // scatter pass finds the extents).
     for (const Case &c :
-         {Case{-1, 0.9f, 15000, false}, Case{-1, 0.9f, 1, false}, Case{1.5f, 0.5f, 15000, false},
-          Case{-1, 0.9f, 15000, true}, Case{-1, 0.9f, 1, true}}) {
+         {Case{-1, 0.9f, 3000, false}, Case{-1, 0.9f, 1, false}, Case{1.5f, 0.5f, 3000, false},
+          Case{-1, 0.9f, 3000, true}, Case{-1, 0.9f, 1, true}}) {
         SCOPED_TRACE("spacing " + std::to_string(c.spacing) + " range " +
                      std::to_string(c.rangePhotons) + " edge correction " +
                      std::to_string(c.edgeCorrection));
@@ -477,7 +478,8 @@ TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
             BuildLayer0Partitioned(photonPath, r0, opt, po, &partStats, &ps);
         EXPECT_EQ(ps.runs, (n + po.runPhotons - 1) / po.runPhotons);
         EXPECT_GT(ps.ranges, 20u);
-        EXPECT_GT(ps.loadedPhotons, n + n / 2) << "halos must be loaded";
+        EXPECT_EQ(ps.loadedPhotons, n) << "each photon is read back once";
+        EXPECT_GT(ps.haloSites, ps.ranges) << "ranges must carry earlier sites";
         EXPECT_EQ(partStats.candidates, n);
         ASSERT_GT(mem.size(), 300u);
         if (c.edgeCorrection) {

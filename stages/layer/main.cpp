@@ -266,6 +266,7 @@ int main(int argc, char **argv) {
                     .Set("buckets", ps.buckets)
                     .Set("ranges", ps.ranges)
                     .Set("loaded_photons", ps.loadedPhotons)
+                    .Set("halo_sites", ps.haloSites)
                     .Set("max_range_photons", ps.maxRangePhotons)
                     .Set("oversized_ranges", ps.oversizedRanges)
                     .Set("spill_bytes", ps.spillBytes)
