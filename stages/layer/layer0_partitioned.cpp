@@ -7,17 +7,18 @@
 //   pass 1  read the photon file: the extent of all photons -> the very grid of the in-memory build
 //   pass 2  read it again: runs of (position, normal) records stably sorted by bucket (a fine
 //           cell, edge >= s, by Morton code), spilled to scratch files
-//   pass 3  prune in ranges of buckets in Morton order (own + halo photons under the budget; the
-//           halo = the buckets within s plus rounding slack: at most 3 rings). A range loads its buckets and their neighbours, sorts them on the global grid,
-//           pre-marks every photon of an earlier bucket, replays the marks of the earlier sites
-//           found in the halo (one site bit per photon, kept for every bucket) and visits its own
-//           photons. Sites come out in the global visiting order.
+//   pass 3  prune in ranges of buckets in Morton order (own photons under the budget). A range
+//           loads its own photons only, adds the earlier sites within reach (s plus rounding
+//           slack: at most 3 rings of buckets; kept in memory, numbered per bucket), sorts them
+//           on the global grid, replays those sites' marks and visits its own photons. Later
+//           photons cannot change a mark of the range, so they are not needed. Sites come out
+//           in the global visiting order.
 //   pass 4  read the photon file a third time and scatter each photon into the sums of the
 //           sites within r_0, found in a candidate list per bucket (the sites and their sums are in memory: a few per cent of the
 //           photons). With the edge correction a fourth read finds each site's extent.
-// Identity with the in-memory build: the pruning query on a loaded set returns the loaded
-// subsequence of the in-memory candidate list and every photon within s of an own photon is
-// loaded, so the marks and sites are the same; each sum has the same integer terms.
+// Identity with the in-memory build: an own photon is marked iff an earlier site within s has a
+// related normal; every such site is either visited in the range or one of the earlier sites
+// loaded with it, so the marks and sites are the same; each sum has the same integer terms.
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>

@@ -14,9 +14,9 @@ mkdir -p "$work" "$(dirname "$csv")"
 j() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
 echo "# photons,emit_s,emit_peak_MB,layer0_s,layer0_peak_MB,layer0_budget_MB,layer0_loaded_x,render_peak_MB,photon_file_MB,mipmap_MB" >"$csv.tmp"
 for n in $counts; do
-    # The layer-0 budget stays below the photon file: 256 MiB up to 1e7, 1 GiB at 1e8.
+    # One layer-0 budget for every count, below the photon file from 1e7 on (and below the
+    # in-memory build's 330 MB at 1e6).
     budget=256M
-    [ "$n" = 1e8 ] && budget=1G
     p=$work/p$n.mgph
     "$bin/mg-emit" "$scene" -o "$p" --photons "$n" --quiet --stats "$work/emit$n.json"
     "$bin/mg-layer" "$p" -o "$work/L$n-0.mglayer" --memory $budget --quiet --stats "$work/L$n-0.json"
