@@ -12,8 +12,7 @@ set title 'peak RSS'
 set xlabel 'photons emitted'
 set ylabel 'MiB'
 plot 'memory.csv' using 1:3 with linespoints title 'mg-emit', \
-     '' using 1:5 with linespoints title 'mg-layer level 0 (out of core)', \
-     '' using 1:6 with lines dashtype 2 title 'layer-0 budget', \
+     '' using 1:5 with linespoints title 'mg-layer level 0 (out of core, 256 MiB)', \
      '' using 1:8 with linespoints title 'mg-render footprint'
 set title 'time'
 set ylabel 's'
