@@ -21,6 +21,7 @@
 // loaded with it, so the marks and sites are the same; each sum has the same integer terms.
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -261,25 +262,35 @@ class SiteScatter {
     std::vector<uint32_t> list_;
 };
 
-// Streams the photon file through f(photon, localState) in parallel, chunk by chunk; `seen` checks
-// the file is the one read before.
+// Streams the photon file through f(photon, localState): one thread reads and checks chunks in
+// order while the others each process a whole chunk (a pipeline of threads + 1 chunks in
+// flight), so reading overlaps the work; `seen` checks the file is the one read before.
 template <typename State, typename F>
 void StreamPhotons(const std::string &path, uint64_t expected, tbb::task_arena &arena,
                    tbb::enumerable_thread_specific<State> &states, F &&f,
                    const ProgressFn &progress) {
+    using Chunk = std::shared_ptr<std::vector<Photon>>;
     PhotonReader reader(path);
-    std::vector<Photon> chunk;
     uint64_t seen = 0;
-    while (reader.NextChunk(&chunk)) {
-        arena.execute([&] {
-            tbb::parallel_for(tbb::blocked_range<size_t>(0, chunk.size(), 2048), [&](auto r) {
-                State &state = states.local();
-                for (size_t i = r.begin(); i != r.end(); ++i) f(chunk[i], state);
-            });
-        });
-        seen += chunk.size();
-        if (progress) progress(chunk.size());
-    }
+    arena.execute([&] {
+        tbb::parallel_pipeline(
+            size_t(arena.max_concurrency()) + 1,
+            tbb::make_filter<void, Chunk>(tbb::filter_mode::serial_in_order,
+                                          [&](tbb::flow_control &fc) -> Chunk {
+                                              auto chunk = std::make_shared<std::vector<Photon>>();
+                                              if (!reader.NextChunk(chunk.get())) {
+                                                  fc.stop();
+                                                  return nullptr;
+                                              }
+                                              seen += chunk->size();
+                                              return chunk;
+                                          }) &
+                tbb::make_filter<Chunk, void>(tbb::filter_mode::parallel, [&](const Chunk &chunk) {
+                    State &state = states.local();
+                    for (const Photon &p : *chunk) f(p, state);
+                    if (progress) progress(chunk->size());
+                }));
+    });
     if (seen != expected)
         throw FormatError(path, FormatError::kNoOffset, "the photon file changed between two reads");
 }
