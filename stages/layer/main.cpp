@@ -19,9 +19,11 @@
 //   --threads T         worker threads (default all); output bytes do not depend on it
 //   --memory SIZE       peak-memory budget, e.g. 256M or 2G (default: half the physical
 //                       memory). Layer 0 from a photon file whose in-memory build would not fit
-//                       is built out of core: photons spilled to scratch files in Morton-ordered
-//                       buckets, then processed in ranges with a halo (README.md, "Out of
-//                       core"); the output bytes do not depend on the budget.
+//                       is built out of core: (position, normal) records spilled to scratch
+//                       files in Morton-ordered buckets and pruned range by range, then the
+//                       photon file streamed past the sites (README.md, "Out of core"); the
+//                       output bytes do not depend on the budget. Layer k checks that its
+//                       parent fits.
 //   --temp-dir DIR      scratch files (default: the output's directory; $TMPDIR or /tmp for
 //                       stdout). They are unlinked as soon as created, so none is left behind.
 //                       Photons from stdin are first copied there (the build reads them twice).
