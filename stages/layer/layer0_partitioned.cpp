@@ -44,8 +44,9 @@ static_assert(sizeof(PrunePoint) == 24, "spilled photons are raw 24-byte records
 
 PartitionOptions PartitionOptionsForBudget(uint64_t budgetBytes, uint64_t baselineBytes,
                                            uint64_t photons) {
-    // Fixed costs: what the process holds already and one site bit per photon. A quarter of the
-    // rest stays free for the sites found so far (24 bytes each), the bucket tables and
+    // Fixed costs: what the process holds already and a reserve of a bit per photon (the run
+    // cursors, 3 KiB a run, and slack; it was the site bits of an earlier version). A quarter of
+    // the rest stays free for the sites found so far (24 bytes each), the bucket tables and
     // allocator slack; the sums of pass 4 and the writer may use all of it.
     const uint64_t fixed = baselineBytes + photons / 8 + (16u << 20);
     if (budgetBytes <= fixed)
@@ -66,69 +67,107 @@ uint64_t Layer0PartitionedWork(uint64_t photons, const LayerOptions &options) {
 
 namespace {
 
+// All runs go to one records file, one after another, and their span tables (one span per
+// bucket present in the run, in bucket order) to a second file: what stays in memory per run
+// is its place in the span file and a small read buffer, not a span per bucket (which at 10^8
+// photons would have been 91 runs x 41 000 buckets x 24 bytes).
 struct Span {
-    uint64_t bucket, begin, count;  // bucket code; records [begin, begin + count) of a run
-    uint64_t before = 0;            // this bucket's photons in the earlier runs
+    uint64_t bucket, begin, count;  // bucket code; records [begin, begin + count) of the file
 };
 
 struct Run {
-    std::unique_ptr<SpillFile> file;
-    std::vector<Span> spans;  // by bucket code
+    uint64_t firstSpan = 0, spanCount = 0;  // in the span file
 };
 
-// Stable-sorts buffered photons by bucket and appends them to a new scratch file.
+struct Spill {
+    std::unique_ptr<SpillFile> records, spans;
+    std::vector<Run> runs;
+};
+
+// Stable-sorts buffered photons by bucket and appends them as one run.
 void SpillRun(const std::vector<PrunePoint> &points, const std::vector<uint64_t> &buckets,
-              const std::string &dir, std::vector<Run> *runs) {
+              Spill *spill) {
     if (points.empty()) return;
     std::vector<uint32_t> order(points.size());
     std::iota(order.begin(), order.end(), 0u);
     std::stable_sort(order.begin(), order.end(),
                      [&](uint32_t a, uint32_t b) { return buckets[a] < buckets[b]; });
-    Run run;
-    run.file = std::make_unique<SpillFile>(dir);
+    const uint64_t base = spill->records->size() / sizeof(PrunePoint);
+    std::vector<Span> spans;
     constexpr size_t kBlock = 1u << 16;  // records per write (1.5 MiB)
     std::vector<PrunePoint> block;
     block.reserve(kBlock);
     for (size_t i = 0; i < order.size(); ++i) {
         const uint64_t b = buckets[order[i]];
-        if (run.spans.empty() || run.spans.back().bucket != b) run.spans.push_back({b, i, 0});
-        ++run.spans.back().count;
+        if (spans.empty() || spans.back().bucket != b) spans.push_back({b, base + i, 0});
+        ++spans.back().count;
         block.push_back(points[order[i]]);
         if (block.size() == kBlock) {
-            run.file->Append(block.data(), block.size() * sizeof(PrunePoint));
+            spill->records->Append(block.data(), block.size() * sizeof(PrunePoint));
             block.clear();
         }
     }
-    run.file->Append(block.data(), block.size() * sizeof(PrunePoint));
-    runs->push_back(std::move(run));
+    spill->records->Append(block.data(), block.size() * sizeof(PrunePoint));
+    Run run;
+    run.firstSpan = spill->spans->size() / sizeof(Span);
+    run.spanCount = spans.size();
+    spill->spans->Append(spans.data(), spans.size() * sizeof(Span));
+    spill->runs.push_back(run);
 }
+
+// Reads one run's spans in order through a buffer of kSpans.
+class SpanCursor {
+   public:
+    static constexpr size_t kSpans = 128;  // 3 KiB a run
+    SpanCursor(const SpillFile *file, const Run &run) : file_(file), run_(run) {}
+    bool Done() const { return next_ == run_.spanCount; }
+    const Span &Peek() {
+        if (next_ >= loaded_) {
+            const uint64_t n = std::min<uint64_t>(kSpans, run_.spanCount - next_);
+            buffer_.resize(n);
+            file_->ReadAt((run_.firstSpan + next_) * sizeof(Span), buffer_.data(), n * sizeof(Span));
+            bufferStart_ = next_;
+            loaded_ = next_ + n;
+        }
+        return buffer_[next_ - bufferStart_];
+    }
+    void Next() { ++next_; }
+
+   private:
+    const SpillFile *file_;
+    Run run_;
+    uint64_t next_ = 0, loaded_ = 0, bufferStart_ = 0;
+    std::vector<Span> buffer_;
+};
 
 class BucketTable {
    public:
-    // Merges the runs' spans: every non-empty bucket, its photon count and the index of its
-    // first photon in bucket order (which addresses its site bits); numbers each span's photons
-    // within its bucket (Span::before).
-    BucketTable(std::vector<Run> *runs, int rings) : rings_(rings) {
-        std::vector<std::pair<uint64_t, uint64_t>> all;
-        for (const Run &r : *runs)
-            for (const Span &s : r.spans) all.push_back({s.bucket, s.count});
-        std::sort(all.begin(), all.end());
-        for (const auto &[code, count] : all) {
-            if (codes_.empty() || codes_.back() != code) {
-                codes_.push_back(code);
-                counts_.push_back(0);
+    // Merges the runs' spans, run by run: every non-empty bucket, its photon count and the
+    // index of its first photon in bucket order.
+    BucketTable(const Spill &spill, int rings) : rings_(rings) {
+        std::vector<uint64_t> codes, counts;
+        for (const Run &run : spill.runs) {
+            SpanCursor cursor(spill.spans.get(), run);
+            codes.clear();
+            counts.clear();
+            size_t k = 0;
+            for (; !cursor.Done(); cursor.Next()) {
+                const Span &sp = cursor.Peek();
+                for (; k < codes_.size() && codes_[k] < sp.bucket; ++k) {
+                    codes.push_back(codes_[k]);
+                    counts.push_back(counts_[k]);
+                }
+                codes.push_back(sp.bucket);
+                counts.push_back(sp.count);
+                if (k < codes_.size() && codes_[k] == sp.bucket) counts.back() += counts_[k++];
             }
-            counts_.back() += count;
+            codes.insert(codes.end(), codes_.begin() + k, codes_.end());
+            counts.insert(counts.end(), counts_.begin() + k, counts_.end());
+            codes_.swap(codes);
+            counts_.swap(counts);
         }
         first_.resize(codes_.size() + 1, 0);
         for (size_t k = 0; k < codes_.size(); ++k) first_[k + 1] = first_[k] + counts_[k];
-        std::vector<uint64_t> seen(codes_.size(), 0);
-        for (Run &r : *runs)
-            for (Span &s : r.spans) {
-                const size_t k = Index(s.bucket);
-                s.before = seen[k];
-                seen[k] += s.count;
-            }
     }
     size_t size() const { return codes_.size(); }
     uint64_t code(size_t k) const { return codes_[k]; }
@@ -164,21 +203,23 @@ class BucketTable {
 };
 
 // Appends the photons of buckets [b0, b1) run by run, one read per run (a run's spans are in
-// bucket order, so the range is one stretch of it). Within a bucket the photons arrive in run
-// order, which is input order: what the stable sort by fine code needs.
-void LoadBuckets(const std::vector<Run> &runs, const BucketTable &table, size_t b0, size_t b1,
-                 std::vector<PrunePoint> *points) {
+// bucket order, so the range is one stretch of it). Ranges come in bucket order, so each run's
+// cursor only moves forward. Within a bucket the photons arrive in run order, which is input
+// order: what the stable sort by fine code needs.
+void LoadBuckets(const Spill &spill, std::vector<SpanCursor> *cursors, const BucketTable &table,
+                 size_t b0, size_t b1, std::vector<PrunePoint> *points) {
     const uint64_t lo = table.code(b0), hi = table.code(b1 - 1);
-    for (const Run &r : runs) {
-        auto first = std::lower_bound(r.spans.begin(), r.spans.end(), lo,
-                                      [](const Span &sp, uint64_t c) { return sp.bucket < c; });
-        auto last = std::upper_bound(first, r.spans.end(), hi,
-                                     [](uint64_t c, const Span &sp) { return c < sp.bucket; });
-        if (first == last) continue;
-        const uint64_t begin = first->begin, count = (last - 1)->begin + (last - 1)->count - begin;
+    for (SpanCursor &cursor : *cursors) {
+        while (!cursor.Done() && cursor.Peek().bucket < lo) cursor.Next();  // none: all consumed
+        if (cursor.Done() || cursor.Peek().bucket > hi) continue;
+        const uint64_t begin = cursor.Peek().begin;
+        uint64_t end = begin;
+        for (; !cursor.Done() && cursor.Peek().bucket <= hi; cursor.Next())
+            end = cursor.Peek().begin + cursor.Peek().count;
         const size_t old = points->size();
-        points->resize(old + count);
-        r.file->ReadAt(begin * sizeof(PrunePoint), points->data() + old, count * sizeof(PrunePoint));
+        points->resize(old + (end - begin));
+        spill.records->ReadAt(begin * sizeof(PrunePoint), points->data() + old,
+                              (end - begin) * sizeof(PrunePoint));
     }
 }
 
@@ -326,7 +367,9 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     ps.boundsSeconds = t1 - t0;
 
     // Pass 2: runs spilled in bucket order.
-    std::vector<Run> runs;
+    Spill spill;
+    spill.records = std::make_unique<SpillFile>(partition.spillDirectory);
+    spill.spans = std::make_unique<SpillFile>(partition.spillDirectory);
     {
         const size_t runPhotons = size_t(std::max<uint64_t>(partition.runPhotons, 1));
         std::vector<PrunePoint> buf;
@@ -340,23 +383,25 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
                 buf.push_back({p.position, p.normal});
                 buckets.push_back(FineCellCode(p.position, grid.origin, grid.fine));
                 if (buf.size() == runPhotons) {
-                    SpillRun(buf, buckets, partition.spillDirectory, &runs);
+                    SpillRun(buf, buckets, &spill);
                     buf.clear();
                     buckets.clear();
                 }
             }
             seen += chunk.size();
         }
-        SpillRun(buf, buckets, partition.spillDirectory, &runs);
+        SpillRun(buf, buckets, &spill);
         if (seen != total)
             throw FormatError(photonPath, FormatError::kNoOffset,
                               "the photon file changed between two reads");
     }
     std::vector<Photon>().swap(chunk);
-    const BucketTable table(&runs, rings);
-    ps.runs = runs.size();
+    const BucketTable table(spill, rings);
+    ps.runs = spill.runs.size();
     ps.buckets = table.size();
-    for (const Run &r : runs) ps.spillBytes += r.file->size();
+    ps.spillBytes = spill.records->size() + spill.spans->size();
+    std::vector<SpanCursor> cursors;
+    for (const Run &run : spill.runs) cursors.emplace_back(spill.spans.get(), run);
     double t2 = NowSeconds();
     ps.partitionSeconds = t2 - t1;
 
@@ -398,9 +443,9 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
             for (uint64_t i = siteFirst[b]; i < siteFirst[b + 1]; ++i)
                 loaded.push_back({sitePositions[i], siteNormals[i]});
         const size_t ownBegin = loaded.size();
-        LoadBuckets(runs, table, i0, i1, &loaded);
+        LoadBuckets(spill, &cursors, table, i0, i1, &loaded);
         if (loaded.size() != ownBegin + own)
-            throw FormatError(runs.front().file->name(), FormatError::kNoOffset,
+            throw FormatError(spill.records->name(), FormatError::kNoOffset,
                               "scratch files disagree with their index");
         ps.loadedPhotons += own;
         ps.haloSites += haloSites;
@@ -428,7 +473,8 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         while (b < i1) siteFirst[++b] = sitePositions.size();
         if (progress) progress(own);
     }
-    runs.clear();  // closes (and so frees) the scratch files
+    cursors.clear();
+    spill = Spill();  // closes (and so frees) the scratch files
     double t3 = NowSeconds();
     ps.pruneSeconds = t3 - t2;
 
