@@ -392,13 +392,13 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
     // Both passes drop the table's pages behind them (kReleaseWindow): opening a layer larger
     // than a memory budget must not make it resident.
     const uint64_t cellBytes = slots * sizeof(CellEntry);
-    uint32_t tableCrc2 = 0;
+    uint32_t cellTableCrc = 0;
     for (uint64_t at = 0; at < cellBytes; at += kReleaseWindow) {
         const uint64_t n = std::min<uint64_t>(kReleaseWindow, cellBytes - at);
-        tableCrc2 = Crc32c(base + cellsOffset_ + at, n, tableCrc2);
+        cellTableCrc = Crc32c(base + cellsOffset_ + at, n, cellTableCrc);
         file_->Release(size_t(cellsOffset_ + at), size_t(n));
     }
-    if (tableCrc2 != cellsCrc) failAt(cellsOffset_, "cell table checksum mismatch");
+    if (cellTableCrc != cellsCrc) failAt(cellsOffset_, "cell table checksum mismatch");
     cells_ = reinterpret_cast<const Cell *>(base + cellsOffset_);
     estimates_ = reinterpret_cast<const LayerEstimate *>(base + estimatesOffset_);
     uint64_t seen = 0, total = 0;

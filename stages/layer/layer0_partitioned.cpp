@@ -142,8 +142,7 @@ class SpanCursor {
 
 class BucketTable {
    public:
-    // Merges the runs' spans, run by run: every non-empty bucket, its photon count and the
-    // index of its first photon in bucket order.
+    // Merges the runs' spans, run by run: every non-empty bucket and its photon count.
     BucketTable(const Spill &spill, int rings) : rings_(rings) {
         std::vector<uint64_t> codes, counts;
         for (const Run &run : spill.runs) {
@@ -166,13 +165,10 @@ class BucketTable {
             codes_.swap(codes);
             counts_.swap(counts);
         }
-        first_.resize(codes_.size() + 1, 0);
-        for (size_t k = 0; k < codes_.size(); ++k) first_[k + 1] = first_[k] + counts_[k];
     }
     size_t size() const { return codes_.size(); }
     uint64_t code(size_t k) const { return codes_[k]; }
     uint64_t count(size_t k) const { return counts_[k]; }
-    uint64_t first(size_t k) const { return first_[k]; }
     size_t Index(uint64_t code) const {
         return size_t(std::lower_bound(codes_.begin(), codes_.end(), code) - codes_.begin());
     }
@@ -199,7 +195,7 @@ class BucketTable {
 
    private:
     int rings_;
-    std::vector<uint64_t> codes_, counts_, first_;
+    std::vector<uint64_t> codes_, counts_;
 };
 
 // Appends the photons of buckets [b0, b1) run by run, one read per run (a run's spans are in

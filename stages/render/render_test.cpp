@@ -20,6 +20,7 @@
 #include "stages/layer/layer_builder.h"
 #include "stages/lights/light_distribution.h"
 #include "stages/render/integrator.h"
+#include "tests/support/render_rig.h"
 #include "tests/support/test_chain.h"
 #include "tests/support/test_scenes.h"
 
@@ -29,29 +30,7 @@ namespace {
 using testing::BuildChain;
 using testing::Chain;
 
-// Everything a render needs besides the options, for one scene and one chain.
-struct Rig {
-    explicit Rig(Scene s) : scene(std::move(s)), tracer(scene), lights(scene) {}
-    void Attach(const Chain &chain) {
-        layers = std::make_unique<LayerStack>(chain.layerPaths, scene);
-        knn = std::make_unique<PhotonKnn>(chain.photons, kDefaultNormalThreshold);
-    }
-    RenderResult Run(GatherMode mode, const RenderOptions &base) const {
-        RenderOptions o = base;
-        o.mode = mode;
-        LookupOptions lo;
-        lo.gatherSamples = o.gatherSamples;
-        lo.maxFootprint = scene.Diagonal();
-        lo.knnRadius = kDefaultRadiusFraction * scene.Diagonal();
-        auto lookup = MakeLookup(mode, lo, layers.get(), knn.get());
-        return Render(scene, tracer, lights, lookup.get(), o);
-    }
-    Scene scene;
-    RayTracer tracer;
-    LightDistribution lights;
-    std::unique_ptr<LayerStack> layers;
-    std::unique_ptr<PhotonKnn> knn;
-};
+using Rig = testing::RenderRig;
 
 RenderOptions SmallOptions(int size, int M, uint64_t seed = 1) {
     RenderOptions o;

@@ -18,11 +18,10 @@
 #include <sys/stat.h>
 
 #include <cstdio>
-#include <cstdlib>
-#include <fstream>
 
 #include "formats/layer/layer_file.h"
 #include "stages/core/cli.h"
+#include "stages/core/json_reader.h"
 #include "stages/core/stats.h"
 #include "stages/run/pipeline.h"
 
@@ -60,18 +59,6 @@ std::string DefaultScene(const std::string &binDir) {
 }
 
 }  // namespace
-
-// A top-level unsigned number of a stage's --stats JSON (0 when absent): the stages write
-// "key": value on one line each (stages/core/stats.h).
-uint64_t StatsNumber(const std::string &path, const std::string &key) {
-    std::ifstream in(path);
-    std::string line, quoted = "\"" + key + "\":";
-    while (std::getline(in, line)) {
-        const size_t at = line.find(quoted);
-        if (at != std::string::npos) return std::strtoull(line.c_str() + at + quoted.size(), nullptr, 10);
-    }
-    return 0;
-}
 
 int main(int argc, char **argv) {
     return mg::RunMain("mg-run", [&] {
@@ -171,8 +158,9 @@ int main(int argc, char **argv) {
         mg::JsonObject peaks;
         uint64_t budgetBytes = 0;
         auto peakOf = [&](const std::string &name, const std::string &statsFile) {
-            peaks.Set(name, StatsNumber(statsFile, "peak_rss_bytes"));
-            budgetBytes = StatsNumber(statsFile, "memory_budget_bytes");
+            const mg::JsonValue stats = mg::ReadJsonFile(statsFile);
+            peaks.Set(name, uint64_t(stats.Number("peak_rss_bytes")));
+            budgetBytes = uint64_t(stats.Number("memory_budget_bytes"));
         };
         peakOf("mg-emit", outDir + "/emit.json");
         for (size_t level = 0; level < layers.size(); ++level)

@@ -25,6 +25,7 @@
 #include "stages/lights/light_distribution.h"
 #include "stages/render/integrator.h"
 #include "stages/scene/test_gltf.h"
+#include "tests/support/render_rig.h"
 #include "tests/support/test_chain.h"
 #include "tests/support/test_scenes.h"
 
@@ -38,32 +39,17 @@ constexpr int kSize = 24, kM = 32;
 using testing::BuildChain;
 using testing::Chain;
 
-// Everything a render needs; lookup options as mg-render sets them by default.
-struct Rig {
-    explicit Rig(Scene s) : scene(std::move(s)), tracer(scene), lights(scene) {}
-    void Attach(const Chain &chain) {
-        layers = std::make_unique<LayerStack>(chain.layerPaths, scene);
-        knn = std::make_unique<PhotonKnn>(chain.photons, kDefaultNormalThreshold);
-    }
+// The shared rig with this file's small square renders.
+struct Rig : testing::RenderRig {
+    using RenderRig::RenderRig;
     RenderResult Run(GatherMode mode, uint64_t seed, int size = kSize, int M = kM) const {
         RenderOptions o;
-        o.mode = mode;
         o.width = o.height = size;
         o.gatherSamples = M;
         o.seed = seed;
         o.threads = 1;
-        LookupOptions lo;
-        lo.gatherSamples = M;
-        lo.maxFootprint = std::max(scene.Diagonal(), 1e-30f);
-        lo.knnRadius = kDefaultRadiusFraction * scene.Diagonal();
-        auto lookup = MakeLookup(mode, lo, layers.get(), knn.get());
-        return Render(scene, tracer, lights, lookup.get(), o);
+        return RenderRig::Run(mode, o);
     }
-    Scene scene;
-    RayTracer tracer;
-    LightDistribution lights;
-    std::unique_ptr<LayerStack> layers;
-    std::unique_ptr<PhotonKnn> knn;
 };
 
 bool AllFinite(const RenderResult &r) {

@@ -1,5 +1,5 @@
 #pragma once
-// mg-bench plumbing: a small JSON reader for the stages' --stats files, a stage runner that
+// mg-bench plumbing: the stages' --stats files read as JSON, a stage runner that
 // spawns the executables beside mg-bench (stages/run/pipeline.h), text tables that also write
 // CSV, count lists ("1e5,1e6"), scratch directories and gnuplot.
 #include <cstdint>
@@ -7,29 +7,14 @@
 #include <utility>
 #include <vector>
 
+#include "stages/core/json_reader.h"
+
 namespace mg::bench {
 
-// JSON ---------------------------------------------------------------------------------------
-
-struct JsonValue {
-    enum Kind { kNull, kBool, kNumber, kString, kArray, kObject } kind = kNull;
-    bool boolean = false;
-    double number = 0;
-    std::string string;
-    std::vector<JsonValue> array;
-    std::vector<std::pair<std::string, JsonValue>> object;
-
-    // The member at a dotted path ("times.emit_s"), or nullptr.
-    const JsonValue *Find(const std::string &dottedPath) const;
-    // The number at a dotted path; NaN for null (the stages write non-finite numbers as null).
-    // Throws std::runtime_error when the path is missing or not a number.
-    double Number(const std::string &dottedPath) const;
-    std::string String(const std::string &dottedPath) const;
-};
-
-// Throws std::runtime_error with the byte offset on malformed text.
-JsonValue ParseJson(const std::string &text);
-JsonValue ReadJsonFile(const std::string &path);
+// JSON: the reader lives beside the writer (stages/core/json_reader.h).
+using mg::JsonValue;
+using mg::ParseJson;
+using mg::ReadJsonFile;
 
 // Stages -------------------------------------------------------------------------------------
 
