@@ -1,7 +1,9 @@
 #include "formats/common/binary_io.h"
 
 #include <sys/stat.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 
 namespace mg {
@@ -19,8 +21,40 @@ FileReader::~FileReader() {
     if (file_ && file_ != stdin) std::fclose(file_);
 }
 
+namespace {
+// What PeekStdin read from descriptor 0 and no reader has taken yet.
+std::vector<unsigned char> gPeeked;
+size_t gPeekedTaken = 0;
+}  // namespace
+
+size_t PeekStdin(unsigned char *dst, size_t n) {
+    // Read with read(2), not stdio: MappedFile reads descriptor 0 directly, and stdio's buffer
+    // would hide what it read ahead.
+    while (gPeeked.size() - gPeekedTaken < n) {
+        unsigned char buf[64];
+        const size_t want = std::min(sizeof buf, n - (gPeeked.size() - gPeekedTaken));
+        const ssize_t got = read(0, buf, want);
+        if (got < 0 && errno == EINTR) continue;
+        if (got < 0)
+            throw FormatError("-", gPeeked.size(), "read error: " + std::string(std::strerror(errno)));
+        if (got == 0) break;
+        gPeeked.insert(gPeeked.end(), buf, buf + got);
+    }
+    const size_t have = std::min(n, gPeeked.size() - gPeekedTaken);
+    std::memcpy(dst, gPeeked.data() + gPeekedTaken, have);
+    return have;
+}
+
+size_t TakePeekedStdin(void *dst, size_t n) {
+    const size_t have = std::min(n, gPeeked.size() - gPeekedTaken);
+    std::memcpy(dst, gPeeked.data() + gPeekedTaken, have);
+    gPeekedTaken += have;
+    return have;
+}
+
 size_t FileReader::ReadSome(void *dst, size_t n) {
-    size_t got = std::fread(dst, 1, n, file_);
+    size_t peeked = file_ == stdin ? TakePeekedStdin(dst, n) : 0;
+    size_t got = peeked + std::fread(static_cast<unsigned char *>(dst) + peeked, 1, n - peeked, file_);
     if (got < n && std::ferror(file_))
         throw FormatError(path_, offset_ + got, "read error: " + std::string(std::strerror(errno)));
     offset_ += got;

@@ -93,6 +93,13 @@ class FileReader {
     int64_t fileSize_ = -1;
 };
 
+// The first n bytes of stdin (fewer when it ends sooner), read so that they are not lost: the
+// next FileReader or MappedFile of "-" starts with them again. This is how a stream is told
+// apart by its magic before a reader takes it. Throws FormatError("-", ...) on a read error.
+size_t PeekStdin(unsigned char *dst, size_t n);
+// Hands out (and forgets) up to n bytes that PeekStdin read: for the readers of "-".
+size_t TakePeekedStdin(void *dst, size_t n);
+
 // Bytes as a quoted string for error messages: printable ASCII as is, the rest as \xNN
 // (what a wrong magic number looked like).
 std::string PrintableBytes(const unsigned char *bytes, size_t n);

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cstring>
 
+#include "formats/common/binary_io.h"
 #include "formats/common/format_error.h"
 
 namespace mg {
@@ -36,8 +37,11 @@ MappedFile::MappedFile(const std::string &path) : path_(path) {
         close(fd);
         return;
     }
-    // Not mappable (pipe, stdin): read it all.
+    // Not mappable (pipe, stdin): read it all, starting with what PeekStdin took.
     unsigned char chunk[1 << 16];
+    if (fd == 0)
+        for (size_t n; (n = TakePeekedStdin(chunk, sizeof chunk)) > 0;)
+            buffer_.insert(buffer_.end(), chunk, chunk + n);
     for (;;) {
         ssize_t n = read(fd, chunk, sizeof chunk);
         if (n < 0 && errno == EINTR) continue;

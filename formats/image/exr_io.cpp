@@ -14,7 +14,9 @@
 #include <cstdio>
 #include <cstring>
 
+#include "formats/common/atomic_file.h"
 #include "formats/common/format_error.h"
+#include "formats/common/mapped_file.h"
 #include "formats/image/image.h"
 
 namespace mg {
@@ -47,13 +49,53 @@ void CheckImage(const std::string &path, const Image &image) {
     }
 }
 
-// The EXR has been closed by OpenEXR; make it durable before it replaces the old file.
-void SyncFile(const std::string &tmpPath) {
-    int fd = ::open(tmpPath.c_str(), O_RDONLY);
-    if (fd < 0) return;
-    ::fsync(fd);
-    ::close(fd);
-}
+// OpenEXR streams over memory: the encoded file is assembled in memory (OpenEXR seeks back to
+// write its offset table) and then goes out through AtomicOutputFile, which knows stdout,
+// devices, FIFOs and the temporary-and-rename of regular files; reading goes through
+// MappedFile, which maps a regular file and reads stdin or a pipe.
+class MemoryOStream : public Imf::OStream {
+  public:
+    explicit MemoryOStream(const std::string &path) : Imf::OStream(path.c_str()) {}
+    void write(const char c[], int n) override {
+        if (pos_ + size_t(n) > bytes_.size()) bytes_.resize(pos_ + size_t(n));
+        std::memcpy(bytes_.data() + pos_, c, size_t(n));
+        pos_ += size_t(n);
+    }
+    uint64_t tellp() override { return pos_; }
+    void seekp(uint64_t pos) override { pos_ = size_t(pos); }
+    const std::vector<char> &bytes() const { return bytes_; }
+
+  private:
+    std::vector<char> bytes_;
+    size_t pos_ = 0;
+};
+
+class MemoryIStream : public Imf::IStream {
+  public:
+    explicit MemoryIStream(const MappedFile &file)
+        : Imf::IStream(file.path().c_str()),
+          data_(reinterpret_cast<const char *>(file.data())),
+          size_(file.size()) {}
+    bool isMemoryMapped() const override { return true; }
+    bool read(char c[], int n) override {
+        std::memcpy(c, Take(n), size_t(n));
+        return pos_ < size_;
+    }
+    char *readMemoryMapped(int n) override { return const_cast<char *>(Take(n)); }
+    uint64_t tellg() override { return pos_; }
+    void seekg(uint64_t pos) override { pos_ = size_t(pos); }
+
+  private:
+    const char *Take(int n) {
+        if (n < 0 || pos_ > size_ || size_t(n) > size_ - pos_)
+            throw Iex::InputExc("unexpected end of file at offset " + std::to_string(pos_));
+        const char *p = data_ + pos_;
+        pos_ += size_t(n);
+        return p;
+    }
+    const char *data_;
+    size_t size_, pos_ = 0;
+};
 
 int ChannelRank(const std::string &name) {
     static const char *const kColour[] = {"R", "G", "B", "A"};
@@ -66,48 +108,40 @@ int ChannelRank(const std::string &name) {
 
 void WriteExr(const std::string &path, const Image &image) {
     CheckImage(path, image);
-    const std::string tmpPath = path + ".tmp." + std::to_string(::getpid());
+    MemoryOStream encoded(path);
     try {
-        // The file must be closed (the OutputFile destroyed) before the rename.
-        {
-            Imf::Header header(image.width, image.height);
-            header.compression() = Imf::ZIP_COMPRESSION;
-            for (const auto &[name, value] : image.stringAttributes)
-                header.insert(name, Imf::StringAttribute(value));
-            Imf::FrameBuffer frameBuffer;
-            for (size_t i = 0; i < image.channels.size(); ++i) {
-                const std::string &name = image.channelNames[i];
-                header.channels().insert(name, Imf::Channel(Imf::FLOAT));
-                // OpenEXR's Slice takes char*, yet only reads through it when writing.
-                char *base =
-                    reinterpret_cast<char *>(const_cast<float *>(image.channels[i].data()));
-                frameBuffer.insert(name, Imf::Slice(Imf::FLOAT, base, sizeof(float),
-                                                    sizeof(float) * size_t(image.width)));
-            }
-            Imf::OutputFile file(tmpPath.c_str(), header);
-            file.setFrameBuffer(frameBuffer);
-            file.writePixels(image.height);
+        Imf::Header header(image.width, image.height);
+        header.compression() = Imf::ZIP_COMPRESSION;
+        for (const auto &[name, value] : image.stringAttributes)
+            header.insert(name, Imf::StringAttribute(value));
+        Imf::FrameBuffer frameBuffer;
+        for (size_t i = 0; i < image.channels.size(); ++i) {
+            const std::string &name = image.channelNames[i];
+            header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+            // OpenEXR's Slice takes char*, yet only reads through it when writing.
+            char *base = reinterpret_cast<char *>(const_cast<float *>(image.channels[i].data()));
+            frameBuffer.insert(name, Imf::Slice(Imf::FLOAT, base, sizeof(float),
+                                                sizeof(float) * size_t(image.width)));
         }
-        SyncFile(tmpPath);
-        if (std::rename(tmpPath.c_str(), path.c_str()) != 0)
-            Fail(path, "rename failed: " + std::string(std::strerror(errno)));
+        // The OutputFile completes the offset table when it is destroyed.
+        Imf::OutputFile file(encoded, header);
+        file.setFrameBuffer(frameBuffer);
+        file.writePixels(image.height);
     } catch (const FormatError &) {
-        std::remove(tmpPath.c_str());
         throw;
     } catch (const std::exception &e) {
-        std::remove(tmpPath.c_str());
         Fail(path, std::string("cannot write EXR: ") + e.what());
     }
+    AtomicOutputFile out(path);
+    out.Write(encoded.bytes().data(), encoded.bytes().size());
+    out.Commit();
 }
 
 Image ReadExr(const std::string &path) {
-    // OpenEXR's message for a missing file repeats the path; say it plainly instead.
-    if (std::FILE *probe = std::fopen(path.c_str(), "rb"))
-        std::fclose(probe);
-    else
-        Fail(path, "cannot open: " + std::string(std::strerror(errno)));
+    const MappedFile mapped(path);  // "-" and pipes are read into memory
     try {
-        Imf::InputFile file(path.c_str());
+        MemoryIStream stream(mapped);
+        Imf::InputFile file(stream);
         const Imf::Header &header = file.header();
         const Imath::Box2i dw = header.dataWindow();
         const int64_t width = int64_t(dw.max.x) - dw.min.x + 1;

@@ -39,14 +39,16 @@ struct Image {
 // EXR ------------------------------------------------------------------------------------------
 
 // Writes every channel as 32-bit FLOAT with ZIP compression and every string attribute as an
-// EXR string attribute. The file appears atomically: OpenEXR writes "<path>.tmp.<pid>", which is
-// fsynced and renamed into place, or removed on any error. EXR stores channels sorted by name,
-// whatever order the Image has. Throws FormatError(path, kNoOffset, ...) on any failure,
+// EXR string attribute. The file is encoded in memory and written through AtomicOutputFile: it
+// appears atomically ("<path>.tmp.<pid>" renamed into place, removed on any error), and "-",
+// a device or a FIFO is written in place. EXR stores channels sorted by name, whatever order
+// the Image has. Throws FormatError(path, ...) on any failure (a failed write at its offset),
 // including an inconsistent Image or an attribute name OpenEXR reserves ("compression").
 void WriteExr(const std::string &path, const Image &image);
 
-// Reads the first part of any scanline or tiled EXR: every channel converted to float, every
-// string attribute. Channel order: R, G, B, A (those present) first, then the rest by name.
+// Reads the first part of any scanline or tiled EXR ("-" reads stdin, through MappedFile):
+// every channel converted to float, every string attribute. Channel order: R, G, B, A (those
+// present) first, then the rest by name.
 // Corrupt, truncated or unsupported files (subsampled channels, absurd sizes) throw
 // FormatError(path, kNoOffset, ...); OpenEXR's exceptions are translated, never let through.
 Image ReadExr(const std::string &path);

@@ -1,4 +1,5 @@
 #include "stages/core/cli.h"
+#include "stages/core/signals.h"
 #include "stages/core/stats.h"
 
 #include <cerrno>
@@ -160,8 +161,12 @@ std::vector<int> ParseIntList(const std::string &text, size_t expected) {
 
 int RunMain(const char *program, const std::function<int()> &body) {
     ReturnFreedMemoryPromptly();  // every stage keeps to a memory budget
+    InstallSignalCleanup(program);
     try {
         return body();
+    } catch (const Interrupted &e) {
+        std::fprintf(stderr, "%s: %s\n", program, e.what());
+        return e.status();
     } catch (const UsageError &e) {
         std::fprintf(stderr, "%s: error: %s\n", program, e.what());
         return 2;

@@ -56,6 +56,8 @@ uint64_t ParseSize(const std::string &text);
 std::vector<int> ParseIntList(const std::string &text, size_t expected);
 
 // Runs body(); prints "<program>: error: <what>" on any exception and returns 1 (2 for usage).
+// First installs the signal cleanup (signals.h); an Interrupted exception prints
+// "<program>: <what>" and returns its status.
 int RunMain(const char *program, const std::function<int()> &body);
 
 }  // namespace mg

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "formats/common/atomic_file.h"
 #include "formats/layer/layer_file.h"
 #include "stages/core/cli.h"
 #include "stages/run/pipeline.h"
@@ -199,19 +200,9 @@ std::string ReadTextFile(const std::string &path) {
 }
 
 void WriteTextFile(const std::string &path, const std::string &text) {
-    std::string tmp = path + ".tmp." + std::to_string(getpid());
-    {
-        std::ofstream out(tmp, std::ios::binary);
-        out << text;
-        if (!out.flush()) {
-            std::remove(tmp.c_str());
-            throw std::runtime_error(path + ": cannot write");
-        }
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        std::remove(tmp.c_str());
-        throw std::runtime_error(path + ": cannot rename into place");
-    }
+    AtomicOutputFile out(path);
+    out.Write(text.data(), text.size());
+    out.Commit();
 }
 
 bool FileExists(const std::string &path) {

@@ -15,6 +15,7 @@
 #include <memory>
 #include <vector>
 
+#include "formats/common/atomic_file.h"
 #include "formats/common/content_hash.h"
 #include "formats/common/binary_io.h"
 #include "formats/common/format_error.h"
@@ -260,25 +261,16 @@ void BuildVolume(const IrradianceLayer &layer, double voxelSize, vdb::Vec3SGrid:
     (*density)->setGridClass(vdb::GRID_FOG_VOLUME);
 }
 
-// Removes the temporary unless released.
-class TempFile {
-   public:
-    explicit TempFile(std::string path) : path_(std::move(path)) {}
-    ~TempFile() {
-        if (!path_.empty()) std::remove(path_.c_str());
-    }
-    void Release() { path_.clear(); }
-    const std::string &path() const { return path_; }
-
-   private:
-    std::string path_;
-};
-
+// A regular file (or a new one) is written to its registered "<out>.tmp.<pid>" and renamed into
+// place; a device or a FIFO (/dev/null) is written in place (formats/common/atomic_file.h).
 void WriteVdbAtomically(const std::string &output, const vdb::GridPtrVec &grids,
                         const vdb::MetaMap &meta) {
-    TempFile tmp(output + ".tmp." + std::to_string(getpid()));
+    std::string finalPath;
+    const bool inPlace = ClassifyOutput(output, &finalPath) != OutputKind::kReplace;
+    std::unique_ptr<TemporaryFile> tmp;
+    if (!inPlace) tmp = std::make_unique<TemporaryFile>(finalPath);
     try {
-        vdb::io::File file(tmp.path());
+        vdb::io::File file(inPlace ? output : tmp->path());
         file.write(grids, meta);
         file.close();
     } catch (const vdb::Exception &e) {
@@ -286,10 +278,7 @@ void WriteVdbAtomically(const std::string &output, const vdb::GridPtrVec &grids,
     } catch (const std::ios_base::failure &e) {
         throw FormatError(output, FormatError::kNoOffset, std::string("cannot write: ") + e.what());
     }
-    if (std::rename(tmp.path().c_str(), output.c_str()) != 0)
-        throw FormatError(output, FormatError::kNoOffset,
-                          "cannot rename " + tmp.path() + ": " + std::strerror(errno));
-    tmp.Release();
+    if (tmp) tmp->RenameIntoPlace(FormatError::kNoOffset);
 }
 
 }  // namespace
