@@ -1,7 +1,8 @@
 // mg-emit: photon emission (ALGORITHM.md §1).
 //
-// Reads:  SCENE (.gltf or .glb)
-// Writes: PHOTONS, a photon file v1 (formats/photons/README.md); "-" is stdout
+// Reads:  SCENE (.gltf or .glb; not stdin: a glTF names its buffers and images by path)
+// Writes: PHOTONS, a photon file v1 (formats/photons/README.md); "-" is stdout; a device or a
+//         FIFO (/dev/null) is written in place, a regular file replaced atomically
 // Options:
 //   -o PHOTONS        output file (required)
 //   --photons N       photon paths to emit (default 1000000)
@@ -13,7 +14,7 @@
 //                     emitter holds a wave of 4 chunks per thread; threads are capped so the
 //                     wave fits (stored photons per path <= 1/(1 - largest albedo), at most
 //                     --max-bounces); the output bytes do not depend on it
-//   --stats FILE      JSON summary: parameters, counts, timings, peak RSS
+//   --stats FILE      JSON summary: parameters, counts, timings, peak RSS ("-": stdout)
 //   --quiet           no progress bar and no notes on stderr
 #include <algorithm>
 #include <cmath>
@@ -25,6 +26,7 @@
 #include "stages/core/cli.h"
 #include "stages/core/progress.h"
 #include "stages/core/stats.h"
+#include "stages/core/stdio_args.h"
 #include "stages/emit/photon_emitter.h"
 #include "stages/scene/scene.h"
 
@@ -65,6 +67,8 @@ int main(int argc, char **argv) {
         args.AddFlag("--quiet", &quiet);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o PHOTONS is required");
+        mg::RefuseStdin(positional[0], "the scene", "a glTF names its buffers and images by path");
+        mg::AtMostOneStdout({{"-o", output}, {"--stats", statsPath}});
         if (chunk == 0 || chunk > (1u << 24)) throw mg::UsageError("--chunk must be in 1..16777216");
         if (opt.threads < 0) throw mg::UsageError("--threads must be >= 0");
         opt.maxBounces = uint32_t(maxBounces);

@@ -1,8 +1,10 @@
 // mg-layer: one level of the irradiance-estimate mipmap (ALGORITHM.md §2).
 //
 // Reads:  PHOTONS (photon file v1) -> writes layer 0, or
-//         L(k-1)  (layer file v1)  -> writes layer k, from that layer only
-// Writes: a layer file v1 (formats/layer/README.md); "-" is stdout
+//         L(k-1)  (layer file v1)  -> writes layer k, from that layer only;
+//         told apart by their magic, "-" (stdin) too
+// Writes: a layer file v1 (formats/layer/README.md); "-" is stdout, a device or a FIFO is
+//         written in place
 // Options:
 //   -o LAYER            output file (required)
 //   --radius R0         layer-0 radius (default 0.03 x the scene's bounding-box diagonal)
@@ -38,6 +40,8 @@
 #include <memory>
 #include <stdexcept>
 
+#include "formats/common/atomic_file.h"
+#include "formats/common/binary_io.h"
 #include "formats/common/content_hash.h"
 #include "formats/common/format_error.h"
 #include "formats/layer/layer_file.h"
@@ -45,6 +49,7 @@
 #include "stages/core/cli.h"
 #include "stages/core/progress.h"
 #include "stages/core/stats.h"
+#include "stages/core/stdio_args.h"
 #include "stages/layer/layer_builder.h"
 #include "stages/layer/spill_file.h"
 
@@ -68,32 +73,43 @@ const char kHelp[] =
     "  --stats FILE         write a JSON summary\n"
     "  --quiet              no progress output\n";
 
+// Told apart by the magic, stdin too (PeekStdin gives the bytes back to the reader).
 bool IsLayerFile(const std::string &path) {
-    if (path == "-") return false;  // stdin: photons are the streaming case
-    FILE *f = std::fopen(path.c_str(), "rb");
-    if (!f) throw mg::FormatError(path, mg::FormatError::kNoOffset, "cannot open");
-    char magic[8] = {};
-    size_t n = std::fread(magic, 1, 8, f);
-    std::fclose(f);
+    unsigned char magic[8] = {};
+    size_t n = 0;
+    if (path == "-") {
+        n = mg::PeekStdin(magic, sizeof magic);
+    } else {
+        FILE *f = std::fopen(path.c_str(), "rb");
+        if (!f) throw mg::FormatError(path, mg::FormatError::kNoOffset, "cannot open");
+        n = std::fread(magic, 1, sizeof magic, f);
+        std::fclose(f);
+    }
     return n == 8 && std::memcmp(magic, mg::kLayerMagic, 8) == 0;
 }
 
 // Photons from stdin copied to a named scratch file (PhotonReader reads the file twice); removed
-// when this goes out of scope, on error too.
+// when this goes out of scope, on error too, and by the signal handler (a registered temporary).
 class StdinCopy {
    public:
     explicit StdinCopy(const std::string &dir) {
         std::string pattern = dir + "/mg-layer-stdin.XXXXXX";
         std::vector<char> name(pattern.begin(), pattern.end());
         name.push_back('\0');
-        int fd = mkstemp(name.data());
+        int fd = -1;
+        {
+            mg::TemporaryChange change;  // no signal between creating and registering
+            fd = mkstemp(name.data());
+            if (fd >= 0) slot_ = mg::RegisterTemporary(name.data());
+        }
         if (fd < 0)
             throw mg::FormatError(pattern, mg::FormatError::kNoOffset,
                                   std::string("cannot create: ") + std::strerror(errno));
         path_ = name.data();
+        mg::FileReader in("-");  // starts with the bytes the magic check peeked at
         std::vector<char> buf(1 << 20);
         for (;;) {
-            size_t n = std::fread(buf.data(), 1, buf.size(), stdin);
+            size_t n = in.ReadSome(buf.data(), buf.size());
             if (n == 0) break;
             for (size_t done = 0; done < n;) {
                 ssize_t w = write(fd, buf.data() + done, n - done);
@@ -106,16 +122,18 @@ class StdinCopy {
                 done += size_t(w);
             }
         }
-        bool readError = std::ferror(stdin);
-        if (close(fd) != 0 || readError)
-            throw mg::FormatError(readError ? "-" : path_, mg::FormatError::kNoOffset,
-                                  "copying stdin failed");
+        if (close(fd) != 0)
+            throw mg::FormatError(path_, mg::FormatError::kNoOffset, "copying stdin failed");
     }
-    ~StdinCopy() { std::remove(path_.c_str()); }
+    ~StdinCopy() {
+        std::remove(path_.c_str());
+        mg::UnregisterTemporary(slot_);
+    }
     const std::string &path() const { return path_; }
 
    private:
     std::string path_;
+    int slot_ = -1;
 };
 
 }  // namespace
@@ -144,6 +162,8 @@ int main(int argc, char **argv) {
         args.AddFlag("--edge-correction", &edgeCorrection);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o LAYER is required");
+        mg::AtMostOneStdout({{"-o", output}, {"--stats", statsPath}});
+        if (tempDir == "-") throw mg::UsageError("--temp-dir -: a directory is needed");
         if (args.Given("--radius") && !(radius > 0)) throw mg::UsageError("--radius must be > 0");
         if (args.Given("--spacing") && !(spacing >= 0))
             throw mg::UsageError("--spacing must be >= 0");

@@ -1,10 +1,13 @@
 // mg-render: final gathering with ray differentials over memory-mapped layers
 // (ALGORITHM.md §0, §3, §4).
 //
-// Reads:  SCENE (.gltf/.glb); --layers L0 L1 ... (layer files v1, mapped in place);
-//         --photons PHOTONS (photon file v1, only for --gather photons)
+// Reads:  SCENE (.gltf/.glb, not stdin); --layers L0 L1 ... (layer files v1, mapped in place;
+//         one of them may be "-", read from stdin); --photons PHOTONS (photon file v1, only
+//         for --gather photons; not stdin: it is read twice)
 // Writes: OUT.exr (float RGB plus direct.*, indirect.*, layer, estimates, fallbacks channels,
-//         and every parameter and input hash as header attributes); --png a preview
+//         and every parameter and input hash as header attributes); --png a preview. The
+//         format follows the extension: -o OUT.png writes only the preview, another extension
+//         is refused, none (-o - for stdout, a device, a FIFO) is EXR
 // Options:
 //   --gather MODE        footprint | atlas | nearest | photons | path | rays-only (default
 //   footprint)
@@ -20,7 +23,9 @@
 //   --no-verify-layers (skip estimate checksums at open), --memory SIZE (default half of
 //   physical memory; photons mode refuses a map that does not fit; layer pages are dropped
 //   when the mapped layers could push the RSS over it), --stats FILE.json, --quiet
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cstdio>
 #include <mutex>
 
@@ -30,6 +35,7 @@
 #include "stages/core/cli.h"
 #include "stages/core/progress.h"
 #include "stages/core/stats.h"
+#include "stages/core/stdio_args.h"
 #include "stages/layer/layer_builder.h"
 #include "stages/render/integrator.h"
 
@@ -37,6 +43,8 @@ namespace {
 
 const char kHelp[] =
     "usage: mg-render SCENE -o OUT.exr --gather MODE [options]\n"
+    "  -o OUT               .exr (every channel and parameter) or .png (the preview only);\n"
+    "                       \"-\" = EXR on stdout\n"
     "  --gather MODE        footprint|atlas|nearest|photons|path|rays-only (default footprint)\n"
     "  --layers L0 L1 ...   the layer chain (footprint, atlas, nearest)\n"
     "  --photons FILE       the photon file (photons mode only)\n"
@@ -60,6 +68,21 @@ const char kHelp[] =
     "                       dropped as the RSS nears it; recorded in --stats\n"
     "  --stats FILE         write a JSON summary\n"
     "  --quiet              no progress output\n";
+
+enum class ImageFormat { kExr, kPng };
+
+// By the extension of the file name (any case); EXR without one ("-", /dev/null, a FIFO).
+ImageFormat ImageFormatOf(const std::string &option, const std::string &path) {
+    const size_t slash = path.rfind('/'), dot = path.rfind('.');
+    if (dot == std::string::npos || (slash != std::string::npos && dot < slash))
+        return ImageFormat::kExr;
+    std::string ext = path.substr(dot + 1);
+    for (char &c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    if (ext == "exr") return ImageFormat::kExr;
+    if (ext == "png") return ImageFormat::kPng;
+    throw mg::UsageError(option + " " + path + ": unknown image extension '." + ext +
+                         "' (.exr or .png)");
+}
 
 }  // namespace
 
@@ -99,6 +122,14 @@ int main(int argc, char **argv) {
         args.AddFlag("--quiet", &quiet);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o OUT.exr is required");
+        mg::RefuseStdin(positional[0], "the scene", "a glTF names its buffers and images by path");
+        mg::RefuseStdin(photonPath, "--photons", "the photon file is read twice");
+        mg::AtMostOneStdout({{"-o", output}, {"--png", png}, {"--stats", statsPath}});
+        if (std::count(layerPaths.begin(), layerPaths.end(), "-") > 1)
+            throw mg::UsageError("--layers: at most one layer can come from stdin");
+        const ImageFormat outputFormat = ImageFormatOf("-o", output);
+        if (!png.empty() && ImageFormatOf("--png", png) != ImageFormat::kPng)
+            throw mg::UsageError("--png " + png + ": the preview is a PNG");
         if (!mg::ParseGatherMode(gather, &opt.mode))
             throw mg::UsageError("unknown --gather mode '" + gather + "'");
         mg::FootprintFormula formula;
@@ -247,11 +278,12 @@ int main(int argc, char **argv) {
         attr("layer_hashes", layerHashes.empty() ? "none" : layerHashes);
         attr("photon_hash", photonHash ? mg::HashToHex(photonHash) : "none");
         attr("render_seconds", std::to_string(result.seconds));
-        mg::WriteExr(output, image);
-        if (!png.empty()) {
-            float e = exposure > 0 ? float(exposure) : mg::AutoExposure(image);
-            mg::WritePng(png, width, height, mg::ToneMapSrgb(image, e));
-        }
+        const float previewExposure = exposure > 0 ? float(exposure) : mg::AutoExposure(image);
+        if (outputFormat == ImageFormat::kPng)
+            mg::WritePng(output, width, height, mg::ToneMapSrgb(image, previewExposure));
+        else
+            mg::WriteExr(output, image);
+        if (!png.empty()) mg::WritePng(png, width, height, mg::ToneMapSrgb(image, previewExposure));
         double total = mg::NowSeconds() - t0;
         const auto &c = result.counters;
         if (!statsPath.empty()) {

@@ -3,10 +3,17 @@
 //   scene diagonal) -> layerK.mglayer ... -> mg-render --gather footprint -> image.exr, image.png
 // The photon file is deleted as soon as the layers exist, unless --keep-photons.
 //
-// Reads:  SCENE (default: the bundled scenes/room-spot.gltf)
-// Writes: OUTDIR/{image.exr, image.png, layer*.mglayer, *.json, summary.json}
+// Resumable: OUTDIR/steps.json records each finished step (its options, the hashes of its inputs
+// and outputs; stages/run/resume.h). Run again, mg-run reuses every step whose outputs verify
+// and whose options and inputs are unchanged, and says which it skipped; --force redoes all.
+// Signals: SIGINT, SIGTERM and SIGHUP are passed on to the running stage; mg-run waits for it
+// and exits with its status (128 + signal), keeping the finished steps. A stage never outlives
+// mg-run (it gets SIGTERM when mg-run dies, even by SIGKILL).
+//
+// Reads:  SCENE (default: the bundled scenes/room-spot.gltf; not stdin)
+// Writes: OUTDIR/{image.exr, image.png, layer*.mglayer, *.json, steps.json, summary.json}
 // Options:
-//   -o OUTDIR          output directory (required; created)
+//   -o OUTDIR          output directory (required; created; not "-")
 //   --photons N        photons to emit (default 1000000)
 //   --radius R0        layer-0 radius (default: mg-layer's, 0.03 x scene diagonal)
 //   --max-levels N     at most N layers (default 16)
@@ -15,15 +22,20 @@
 //   --light-samples N (mg-render), --memory SIZE (every stage), --edge-correction
 //   (mg-layer level 0),
 //   --seed S, --threads T, --keep-photons, --quiet
+//   --force            redo every step, even those steps.json shows finished
 #include <sys/stat.h>
 
 #include <cstdio>
 
 #include "formats/layer/layer_file.h"
+#include "formats/photons/photon_file.h"
 #include "stages/core/cli.h"
 #include "stages/core/json_reader.h"
 #include "stages/core/stats.h"
+#include "stages/core/stdio_args.h"
 #include "stages/run/pipeline.h"
+#include "stages/run/resume.h"
+#include "stages/scene/scene.h"
 
 namespace {
 
@@ -31,7 +43,7 @@ const char kHelp[] =
     "usage: mg-run [SCENE] -o OUTDIR [options]\n"
     "Runs mg-emit, mg-layer (the whole chain) and mg-render; without SCENE renders the\n"
     "bundled default scene (scenes/room-spot.gltf).\n"
-    "  -o OUTDIR          output directory (created)\n"
+    "  -o OUTDIR          output directory (created); finished steps in it are reused\n"
     "  --photons N        photons to emit (default 1000000)\n"
     "  --radius R0        layer-0 radius (default 0.03 x scene diagonal)\n"
     "  --max-levels N     at most N layers (default 16)\n"
@@ -47,6 +59,7 @@ const char kHelp[] =
     "  --seed S           random seed (default 1)\n"
     "  --threads T        worker threads per stage (default: all cores)\n"
     "  --keep-photons     keep OUTDIR/photons.mgph\n"
+    "  --force            redo every step (default: reuse the finished ones that verify)\n"
     "  --quiet            no progress output\n";
 
 std::string DefaultScene(const std::string &binDir) {
@@ -67,7 +80,7 @@ int main(int argc, char **argv) {
                             fgSamples = "200", height = "320", photons = "1000000", seed = "1",
                             threads = "0", lightSamples, memory;
         int maxLevels = 16;
-        bool keepPhotons = false, quiet = false, edgeCorrection = false;
+        bool keepPhotons = false, quiet = false, edgeCorrection = false, force = false;
         mg::ArgParser args("mg-run", kHelp);
         args.AddPositional(&positional, 0, 1);
         args.AddOption("-o", &outDir);
@@ -86,12 +99,15 @@ int main(int argc, char **argv) {
         args.AddOption("--threads", &threads);
         args.AddFlag("--keep-photons", &keepPhotons);
         args.AddFlag("--edge-correction", &edgeCorrection);
+        args.AddFlag("--force", &force);
         args.AddFlag("--quiet", &quiet);
         if (!args.Parse(argc, argv)) return 0;
         if (outDir.empty()) throw mg::UsageError("-o OUTDIR is required");
+        if (outDir == "-") throw mg::UsageError("-o -: mg-run writes a directory, not a stream");
         if (maxLevels < 1) throw mg::UsageError("--max-levels must be >= 1");
         const std::string bin = mg::ExecutableDir();
         const std::string scene = positional.empty() ? DefaultScene(bin) : positional[0];
+        mg::RefuseStdin(scene, "the scene", "a glTF names its buffers and images by path");
         if (mkdir(outDir.c_str(), 0777) != 0 && errno != EEXIST)
             throw std::runtime_error(outDir + ": cannot create the directory");
         const bool echo = !quiet;
@@ -106,33 +122,136 @@ int main(int argc, char **argv) {
         mg::JsonObject times, sizes;
         double t0 = mg::NowSeconds();
 
-        // 1. Photons.
+        // Resuming: a step is skipped when steps.json shows it finished with the same options
+        // and inputs and its outputs verify (resume.h). The scene's hash is computed here only
+        // to compare with records; a first run takes it from the photon file mg-emit writes.
+        mg::StepLog log(outDir + "/steps.json", force);
+        uint64_t sceneHash = 0;
+        if (!log.empty()) {
+            mg::LoadOptions lo;
+            lo.quiet = true;
+            sceneHash = mg::LoadScene(scene, lo).contentHash;
+        }
+        std::vector<std::string> skipped;
+        auto note = [&](const std::string &text) {
+            if (!quiet) std::fprintf(stderr, "mg-run: %s\n", text.c_str());
+        };
+        auto want = [&](const std::string &name, const std::vector<std::string> &cmd,
+                        std::vector<std::pair<std::string, uint64_t>> inputs) {
+            return mg::StepRecord{name, mg::RecordedOptions(cmd, outDir, scene), std::move(inputs),
+                                  {}};
+        };
+        // The record of a finished step that can be reused (outputs in mayBeMissing may be
+        // gone), or nullptr, saying why a recorded step is redone.
+        auto reusable = [&](const mg::StepRecord &w, const std::vector<std::string> &mayBeMissing)
+            -> const mg::StepRecord * {
+            std::string why;
+            const mg::StepRecord *r = log.Match(w, &why);
+            if (r) why = mg::CheckOutputs(*r, outDir, mayBeMissing);
+            if (r && why.empty()) return r;
+            if (!why.empty()) note("redoing " + w.name + ": " + why);
+            return nullptr;
+        };
+        // Runs a step, then records it with its outputs' hashes.
+        auto runStep = [&](mg::StepRecord *w, const std::vector<std::string> &cmd,
+                           const std::vector<std::string> &outputs) {
+            const double seconds = mg::RunStage(cmd, echo);
+            w->outputs.clear();
+            for (const std::string &o : outputs)
+                w->outputs.emplace_back(o, mg::FileContentHash(outDir + "/" + o, false));
+            log.Record(*w);
+            return seconds;
+        };
+        auto hashOf = [](const mg::StepRecord &r, const std::string &output) {
+            for (const auto &[name, hash] : r.outputs)
+                if (name == output) return hash;
+            return uint64_t(0);
+        };
+        auto skip = [&](const std::string &name, const std::string &why) {
+            skipped.push_back(name);
+            note("skipped " + name + ": " + why);
+        };
+        const bool rendersPhotons = gather == "photons";
+
+        // 1. Photons. The photon file is deleted once the layers exist: a finished emission
+        // whose file is gone counts as done when layer 0, made from it, is reused below.
         const std::string photonFile = outDir + "/photons.mgph";
-        times.Set("emit_s", mg::RunStage(with({bin + "/mg-emit", scene, "-o", photonFile,
-                                               "--photons", photons, "--seed", seed, "--stats",
-                                               outDir + "/emit.json"}, true), echo));
-        sizes.Set("photon_file_bytes", uint64_t(mg::FileBytes(photonFile)));
+        const std::vector<std::string> emitCmd =
+            with({bin + "/mg-emit", scene, "-o", photonFile, "--photons", photons, "--seed", seed,
+                  "--stats", outDir + "/emit.json"},
+                 true);
+        mg::StepRecord emitStep = want("mg-emit", emitCmd, {{"scene", sceneHash}});
+        double emitSeconds = 0;
+        auto runEmit = [&] {
+            emitSeconds = mg::RunStage(emitCmd, echo);
+            mg::PhotonHeader h;
+            mg::PeekPhotonTrailer(photonFile, &h);
+            sceneHash = h.sceneHash;  // what mg-emit found; equal to ours when we computed it
+            emitStep.inputs = {{"scene", sceneHash}};
+            emitStep.outputs.clear();
+            for (const std::string o : {"photons.mgph", "emit.json"})
+                emitStep.outputs.emplace_back(o, mg::FileContentHash(outDir + "/" + o, false));
+            log.Record(emitStep);
+        };
+        const bool photonsThere = mg::FileBytes(photonFile) > 0;
+        bool emitPending = false;  // finished before, its file deleted: decided at layer 0
+        const bool photonsNeeded = keepPhotons || rendersPhotons;
+        if (const mg::StepRecord *r =
+                reusable(emitStep, photonsNeeded ? std::vector<std::string>{}
+                                                 : std::vector<std::string>{"photons.mgph"})) {
+            emitStep = *r;
+            if (photonsThere)
+                skip("mg-emit", "photons.mgph verified, same options and scene");
+            else
+                emitPending = true;
+        } else {
+            runEmit();
+        }
 
         // 2. The layer chain, one file per level, each from the previous one only.
         std::vector<std::string> layers;
         double layerSeconds = 0;
         uint64_t layerBytes = 0;
+        std::vector<std::pair<std::string, uint64_t>> layerHashes;
+        std::string parentName = "photons.mgph";
         for (int level = 0; level < maxLevels; ++level) {
-            std::string out = outDir + "/layer" + std::to_string(level) + ".mglayer";
+            const std::string name = "layer" + std::to_string(level);
+            const std::string out = outDir + "/" + name + ".mglayer";
             std::vector<std::string> cmd = {bin + "/mg-layer", level == 0 ? photonFile : layers.back(),
-                                            "-o", out, "--stats",
-                                            outDir + "/layer" + std::to_string(level) + ".json"};
+                                            "-o", out, "--stats", outDir + "/" + name + ".json"};
             if (level == 0 && !radius.empty()) cmd.insert(cmd.end(), {"--radius", radius});
             if (level == 0 && edgeCorrection) cmd.push_back("--edge-correction");
-            layerSeconds += mg::RunStage(with(cmd, true), echo);
+            cmd = with(cmd, true);
+            const uint64_t parentHash =
+                level == 0 ? hashOf(emitStep, parentName) : layerHashes.back().second;
+            mg::StepRecord step =
+                want("mg-layer " + std::to_string(level), cmd, {{parentName, parentHash}});
+            if (const mg::StepRecord *r = reusable(step, {})) {
+                if (emitPending)
+                    skip("mg-emit", "finished before; photons.mgph was deleted once " + name +
+                                        ".mglayer, made from it, existed");
+                emitPending = false;
+                step = *r;
+                skip(step.name, name + ".mglayer verified, same options and " + parentName);
+            } else {
+                if (emitPending) {
+                    runEmit();  // the same options give the same bytes: the same hash
+                    emitPending = false;
+                    step.inputs = {{parentName, hashOf(emitStep, parentName)}};
+                }
+                layerSeconds += runStep(&step, cmd, {name + ".mglayer", name + ".json"});
+            }
+            parentName = name + ".mglayer";
+            layerHashes.emplace_back(parentName, hashOf(step, parentName));
             layers.push_back(out);
             layerBytes += mg::FileBytes(out);
             mg::IrradianceLayer made(out);
             if (made.header().radius >= made.header().sceneDiagonal) break;
         }
+        times.Set("emit_s", emitSeconds);
+        sizes.Set("photon_file_bytes", uint64_t(mg::FileBytes(photonFile)));
         times.Set("layers_s", layerSeconds);
         sizes.Set("layer_files_bytes", layerBytes).Set("layers", uint64_t(layers.size()));
-        const bool rendersPhotons = gather == "photons";
         if (!keepPhotons && !rendersPhotons) std::remove(photonFile.c_str());
 
         // 3. The image.
@@ -149,7 +268,19 @@ int main(int argc, char **argv) {
             render.push_back("--layers");
             render.insert(render.end(), layers.begin(), layers.end());
         }
-        times.Set("render_s", mg::RunStage(with(render, true), echo));
+        render = with(render, true);
+        std::vector<std::pair<std::string, uint64_t>> renderInputs = {{"scene", sceneHash}};
+        if (rendersPhotons)
+            renderInputs.emplace_back("photons.mgph", hashOf(emitStep, "photons.mgph"));
+        else if (gather != "path" && gather != "rays-only")
+            renderInputs.insert(renderInputs.end(), layerHashes.begin(), layerHashes.end());
+        mg::StepRecord renderStep = want("mg-render", render, renderInputs);
+        double renderSeconds = 0;
+        if (reusable(renderStep, {}))
+            skip("mg-render", "image.exr, image.png verified, same options and inputs");
+        else
+            renderSeconds = runStep(&renderStep, render, {"image.exr", "image.png", "render.json"});
+        times.Set("render_s", renderSeconds);
         if (rendersPhotons && !keepPhotons) std::remove(photonFile.c_str());
         times.Set("total_s", mg::NowSeconds() - t0);
         sizes.Set("image_exr_bytes", uint64_t(mg::FileBytes(outDir + "/image.exr")));
@@ -170,7 +301,7 @@ int main(int argc, char **argv) {
         mg::JsonObject root;
         root.Set("scene", scene).Set("photons", photons).Set("gather", gather).Set("times", times)
             .Set("sizes", sizes).Set("layer_files", layers).Set("peak_rss_bytes", peaks)
-            .Set("memory_budget_bytes", budgetBytes);
+            .Set("memory_budget_bytes", budgetBytes).Set("skipped", skipped);
         root.WriteFile(outDir + "/summary.json");
         std::printf("mg-run: %s -> %s/image.exr, %s/image.png\n%s\n", scene.c_str(), outDir.c_str(),
                     outDir.c_str(), root.ToString().c_str());

@@ -11,6 +11,12 @@ std::string ExecutableDir();
 
 // Runs argv[0] with the arguments, waits, and throws std::runtime_error naming the command
 // when it cannot start or exits non-zero. Returns the wall time in seconds.
+//
+// Signals: while the stage runs, SIGINT, SIGTERM and SIGHUP sent to this process are passed on
+// to it (stages/core/signals.h); once it has ended, RunStage throws Interrupted with the
+// stage's exit status (128 + signal when it ended by one, or 128 + the signal received when it
+// finished anyway). The stage also gets SIGTERM should this process die first, even by
+// SIGKILL (PR_SET_PDEATHSIG), so no stage outlives mg-run.
 double RunStage(const std::vector<std::string> &argv, bool echo);
 
 // Size of a file in bytes, 0 when it does not exist.

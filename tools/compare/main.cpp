@@ -1,6 +1,7 @@
 // mg-compare: error metrics of a rendered EXR against a reference EXR.
 //
-// Reads   TEST.exr REF.exr (same size; both need channels R, G, B; other channels are ignored)
+// Reads   TEST.exr REF.exr (same size; both need channels R, G, B; other channels are ignored);
+//         one of them may be "-" (stdin)
 // Writes  a table (default) or one JSON object (--json) to stdout; optionally a heatmap PNG.
 // Metrics per channel R, G, B and combined over all three, on pixels finite in both images
 // (pixels with a NaN/Inf in R, G or B are counted per image and excluded):
@@ -42,6 +43,10 @@ int main(int argc, char **argv) {
         args.AddOption("--downsample-reference", &downsample);
         if (!args.Parse(argc, argv)) return 0;
         if (!(epsilon > 0)) throw mg::UsageError("--epsilon must be positive");
+        if (files[0] == "-" && files[1] == "-")
+            throw mg::UsageError("- -: only one image can come from stdin");
+        if (heatmapPath == "-")
+            throw mg::UsageError("--heatmap -: stdout holds the comparison; give a file");
 
         mg::CompareOptions options;
         options.epsilon = epsilon;

@@ -1,10 +1,10 @@
 // mg-export-vdb: a photon file or an irradiance layer as an OpenVDB file (Houdini, Blender, any
 // OpenVDB tool).
 //
-// Reads   FILE: a photon file (.mgph; "-" = stdin) or a layer file (.mglayer), told apart by
-//         the magic. Photon files are streamed chunk by chunk; layers are mapped and verified.
-// Writes  OUT.vdb atomically (OUT.vdb.tmp.<pid>, then a rename): a PointDataGrid "points" with
-//         WORLD positions (internal-frame position + the header's origin) and attributes
+// Reads   FILE: a photon file (.mgph) or a layer file (.mglayer), told apart by the magic, stdin
+//         ("-") too. Photon files are streamed chunk by chunk; layers are mapped and verified.
+// Writes  OUT.vdb atomically (OUT.vdb.tmp.<pid>, then a rename; a device or a FIFO is written
+//         in place): a PointDataGrid "points" with WORLD positions (internal-frame position + the header's origin) and attributes
 //           photons: N (Vec3f normal), power (Vec3f, W), direction (Vec3f, travel direction)
 //           layers:  N (Vec3f normal), irradiance (Vec3f, W/m^2), radius (float)
 //         and with --volume (layers only) a Vec3SGrid "irradiance" and a FloatGrid "density"
@@ -14,7 +14,7 @@
 // Errors  "mg-export-vdb: error: FILE: offset N: what"; exit 1 (2 on bad usage).
 static const char kHelp[] =
     "usage: mg-export-vdb FILE -o OUT.vdb [options]\n"
-    "Writes a photon file (.mgph, \"-\" = stdin) or a layer (.mglayer) as an OpenVDB\n"
+    "Writes a photon file (.mgph) or a layer (.mglayer; either \"-\" = stdin) as an OpenVDB\n"
     "PointDataGrid named \"points\". Positions are WORLD positions: the file's internal-frame\n"
     "positions plus its header's origin. Point attributes:\n"
     "  photons: N (vec3f normal), power (vec3f, W), direction (vec3f)\n"

@@ -55,10 +55,11 @@ vdb::Vec3f ToVdb(const Vec3 &v) { return {v.x, v.y, v.z}; }
 enum class InputKind { kPhotons, kLayer };
 
 InputKind SniffInput(const std::string &path) {
-    if (path == "-") return InputKind::kPhotons;  // stdin: the one streamed format
     unsigned char magic[8] = {};
     size_t got = 0;
-    {
+    if (path == "-") {
+        got = PeekStdin(magic, sizeof magic);  // given back to the reader of stdin
+    } else {
         std::unique_ptr<FILE, int (*)(FILE *)> file(std::fopen(path.c_str(), "rb"), &std::fclose);
         if (!file)
             throw FormatError(path, FormatError::kNoOffset,
