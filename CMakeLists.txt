@@ -35,6 +35,9 @@ if(MG_SANITIZE)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
+# Every test's $TMPDIR: emptied before the suite, and whatever is left in it afterwards fails
+# test_tmpdir.leftovers (tests/CMakeLists.txt).
+set(MG_TEST_TMPDIR ${CMAKE_BINARY_DIR}/test-tmp)
 include(cmake/MgTargets.cmake)
 enable_testing()
 include(GoogleTest)

@@ -13,7 +13,8 @@ function(mg_executable name)
   target_link_libraries(${name} PRIVATE ${ARG_LINKS} mg_warnings)
 endfunction()
 
-# mg_gtest(NAME SOURCES... LINKS ...): a GoogleTest binary whose cases all show in CTest.
+# mg_gtest(NAME SOURCES... LINKS ...): a GoogleTest binary whose cases all show in CTest, each
+# with $TMPDIR in the build tree (checked for leftovers after the suite).
 function(mg_gtest name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LINKS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -22,5 +23,6 @@ function(mg_gtest name)
   target_compile_definitions(${name} PRIVATE MG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              MG_BINARY_DIR="${CMAKE_BINARY_DIR}")
   gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_BINARY_DIR} DISCOVERY_TIMEOUT 60
-                       PROPERTIES LABELS unit)
+                       PROPERTIES LABELS unit ENVIRONMENT TMPDIR=${MG_TEST_TMPDIR}
+                                  FIXTURES_REQUIRED mg_test_tmpdir)
 endfunction()

@@ -1,15 +1,24 @@
-#include <unistd.h>
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <climits>
+#include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
 
 #include "formats/common/atomic_file.h"
 #include "formats/common/binary_io.h"
 #include "formats/common/content_hash.h"
 #include "formats/common/crc32c.h"
 #include "formats/common/format_error.h"
+#include "tests/support/scratch_dir.h"
 
 namespace mg {
 namespace {
@@ -56,7 +65,7 @@ TEST(ContentHash, SplitAnywhereHashesTheSame) {
 }
 
 TEST(AtomicOutputFile, NothingUnderFinalNameUntilCommit) {
-    std::string path = ::testing::TempDir() + "/atomic_test_" + std::to_string(getpid()) + ".bin";
+    std::string path = test::ScratchPath("atomic_test.bin");
     std::remove(path.c_str());
     {
         AtomicOutputFile out(path);
@@ -72,6 +81,145 @@ TEST(AtomicOutputFile, NothingUnderFinalNameUntilCommit) {
         // destroyed without Commit(): an error path
     }
     EXPECT_FALSE(std::ifstream(path).good());
+}
+
+// Regular files and new names are replaced through a temporary; what is not a regular file is
+// written in place; a symbolic link to a regular file is replaced through (its target).
+TEST(ClassifyOutput, RegularReplacedOthersInPlace) {
+    const std::string dir = test::ScratchDir();
+    std::string final;
+    EXPECT_EQ(ClassifyOutput("-", &final), OutputKind::kStdout);
+    EXPECT_EQ(ClassifyOutput(dir + "/new.bin", &final), OutputKind::kReplace);
+    EXPECT_EQ(final, dir + "/new.bin");
+    std::ofstream(dir + "/old.bin") << "old";
+    EXPECT_EQ(ClassifyOutput(dir + "/old.bin", &final), OutputKind::kReplace);
+    EXPECT_EQ(ClassifyOutput("/dev/null", &final), OutputKind::kInPlace);  // classified only
+    ASSERT_EQ(mkfifo((dir + "/fifo").c_str(), 0600), 0);
+    EXPECT_EQ(ClassifyOutput(dir + "/fifo", &final), OutputKind::kInPlace);
+    ASSERT_EQ(symlink((dir + "/old.bin").c_str(), (dir + "/link.bin").c_str()), 0);
+    EXPECT_EQ(ClassifyOutput(dir + "/link.bin", &final), OutputKind::kReplace);
+    char real[PATH_MAX];
+    ASSERT_TRUE(realpath((dir + "/old.bin").c_str(), real));
+    EXPECT_EQ(final, real);
+    EXPECT_THROW(ClassifyOutput(dir, &final), FormatError);
+}
+
+// A FIFO stays a FIFO and its reader gets the bytes; nothing else appears beside it.
+TEST(AtomicOutputFile, WritesAFifoInPlace) {
+    const std::string dir = test::ScratchDir(), fifo = dir + "/out.fifo";
+    ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+    std::string got;
+    std::thread reader([&] {
+        std::ifstream in(fifo, std::ios::binary);
+        got.assign(std::istreambuf_iterator<char>(in), {});
+    });
+    {
+        AtomicOutputFile out(fifo);
+        EXPECT_TRUE(out.InPlace());
+        out.Write("through the pipe", 16);
+        out.Commit();
+    }
+    reader.join();
+    EXPECT_EQ(got, "through the pipe");
+    struct stat st {};
+    ASSERT_EQ(lstat(fifo.c_str(), &st), 0);
+    EXPECT_TRUE(S_ISFIFO(st.st_mode));
+    size_t entries = 0;
+    for (const auto &e : std::filesystem::directory_iterator(dir)) entries += !e.path().empty();
+    EXPECT_EQ(entries, 1u);
+}
+
+// Replacing through a symbolic link writes its target and keeps the link.
+TEST(AtomicOutputFile, ReplacesThroughASymlink) {
+    const std::string dir = test::ScratchDir();
+    std::ofstream(dir + "/target.bin") << "old";
+    ASSERT_EQ(symlink("target.bin", (dir + "/link.bin").c_str()), 0);
+    AtomicOutputFile out(dir + "/link.bin");
+    out.Write("new", 3);
+    out.Commit();
+    struct stat st {};
+    ASSERT_EQ(lstat((dir + "/link.bin").c_str(), &st), 0);
+    EXPECT_TRUE(S_ISLNK(st.st_mode));
+    std::ifstream in(dir + "/target.bin");
+    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "new");
+}
+
+// Stale temporaries: "<out>.tmp.<pid>" of a pid that is not alive and that nobody has locked
+// goes; one of a live pid, one locked by a live process, and other names stay.
+TEST(RemoveStaleTemporaries, OnlyDeadAndUnlocked) {
+    const std::string dir = test::ScratchDir(), out = dir + "/out.bin";
+    const pid_t dead = fork();
+    if (dead == 0) _exit(0);
+    ASSERT_GT(dead, 0);
+    ASSERT_EQ(waitpid(dead, nullptr, 0), dead);
+    auto touch = [](const std::string &p) { std::ofstream(p) << "partial"; };
+    const std::string stale = out + ".tmp." + std::to_string(dead),
+                      alive = out + ".tmp." + std::to_string(getppid()),
+                      locked = out + ".tmp.999999999", other = dir + "/other.bin.tmp." +
+                                                              std::to_string(dead),
+                      notPid = out + ".tmp.12x";
+    for (const auto &p : {stale, alive, locked, other, notPid}) touch(p);
+    // A writer on another host: its pid means nothing here, but it holds the lock.
+    const int fd = open(locked.c_str(), O_RDONLY);
+    ASSERT_GE(fd, 0);
+    const pid_t holder = fork();
+    if (holder == 0) {
+        flock(fd, LOCK_EX);
+        pause();
+        _exit(0);
+    }
+    ASSERT_GT(holder, 0);
+    close(fd);
+    for (int i = 0; i < 200; ++i) {  // until the child holds it
+        const int probe = open(locked.c_str(), O_RDONLY);
+        const bool held = flock(probe, LOCK_EX | LOCK_NB) != 0;
+        close(probe);
+        if (held) break;
+        usleep(5000);
+    }
+    EXPECT_EQ(RemoveStaleTemporaries(out), 1);
+    kill(holder, SIGKILL);
+    waitpid(holder, nullptr, 0);
+    auto exists = [](const std::string &p) { return access(p.c_str(), F_OK) == 0; };
+    EXPECT_FALSE(exists(stale));
+    EXPECT_TRUE(exists(alive));
+    EXPECT_TRUE(exists(locked));
+    EXPECT_TRUE(exists(other));
+    EXPECT_TRUE(exists(notPid));
+    // The next writer of out clears the stale one itself.
+    touch(stale);
+    AtomicOutputFile next(out);
+    EXPECT_FALSE(exists(stale));
+}
+
+// A registered temporary is removed by the signal-handler entry point.
+TEST(TemporaryRegistry, RemovedForSignal) {
+    const std::string path = test::ScratchPath("scratch.tmp");
+    std::ofstream(path) << "x";
+    const int slot = RegisterTemporary(path);
+    ASSERT_GE(slot, 0);
+    RemoveTemporariesForSignal();
+    EXPECT_NE(access(path.c_str(), F_OK), 0);
+    UnregisterTemporary(slot);
+    std::ofstream(path) << "x";
+    RemoveTemporariesForSignal();  // no longer registered: left alone
+    EXPECT_EQ(access(path.c_str(), F_OK), 0);
+}
+
+// PeekStdin: the bytes it read come back first to the next reader of "-".
+TEST(PeekStdin, GivenBackToTheReader) {
+    const std::string path = test::ScratchPath("stdin.bin");
+    std::ofstream(path) << "MAGIC123 and the rest";
+    ASSERT_TRUE(std::freopen(path.c_str(), "rb", stdin));
+    unsigned char magic[8];
+    ASSERT_EQ(PeekStdin(magic, 8), 8u);
+    EXPECT_EQ(std::string(reinterpret_cast<char *>(magic), 8), "MAGIC123");
+    ASSERT_EQ(PeekStdin(magic, 5), 5u);  // peeking again sees the same bytes
+    EXPECT_EQ(std::string(reinterpret_cast<char *>(magic), 5), "MAGIC");
+    FileReader in("-");
+    char all[64] = {};
+    EXPECT_EQ(in.ReadSome(all, sizeof all), 21u);
+    EXPECT_EQ(std::string(all), "MAGIC123 and the rest");
 }
 
 TEST(ByteReader, ShortReadNamesOffset) {

@@ -16,6 +16,7 @@
 #include <limits>
 
 #include "formats/common/format_error.h"
+#include "tests/support/scratch_dir.h"
 
 namespace mg {
 namespace {
@@ -27,7 +28,7 @@ class ImageTest : public ::testing::Test {
    protected:
     void SetUp() override {
         const auto *info = ::testing::UnitTest::GetInstance()->current_test_info();
-        dir_ = fs::path(::testing::TempDir()) /
+        dir_ = fs::path(test::ScratchDir()) /
                ("mg_image_test_" + std::to_string(getpid()) + "_" + info->name());
         fs::remove_all(dir_);
         fs::create_directories(dir_);

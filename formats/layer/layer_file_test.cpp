@@ -14,6 +14,7 @@
 
 #include "formats/common/crc32c.h"
 #include "formats/common/format_error.h"
+#include "tests/support/scratch_dir.h"
 
 namespace mg {
 namespace {
@@ -22,7 +23,7 @@ namespace {
 
 // Per process: ctest -j runs the cases of one binary in parallel processes.
 std::string TempPath(const std::string &name) {
-    return ::testing::TempDir() + "/mg_layer_" + std::to_string(getpid()) + "_" + name;
+    return mg::test::ScratchPath(name);
 }
 
 std::vector<unsigned char> ReadAll(const std::string &path) {

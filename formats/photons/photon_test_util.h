@@ -14,12 +14,13 @@
 #include "formats/photons/photon_file.h"
 #include "stages/core/rng.h"
 #include "stages/core/sampling.h"
+#include "tests/support/scratch_dir.h"
 
 namespace mg {
 namespace testing_util {
 
 inline std::string TempPath(const std::string &name) {
-    return ::testing::TempDir() + "/mg_photon_" + std::to_string(getpid()) + "_" + name;
+    return mg::test::ScratchPath(name);
 }
 
 inline std::vector<unsigned char> ReadFileBytes(const std::string &path) {

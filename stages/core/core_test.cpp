@@ -1,14 +1,60 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
 
+#include "formats/common/atomic_file.h"
 #include "stages/core/cli.h"
 #include "stages/core/math.h"
 #include "stages/core/rng.h"
 #include "stages/core/sampling.h"
+#include "stages/core/signals.h"
+#include "tests/support/scratch_dir.h"
 
 namespace mg {
 namespace {
+
+// A fatal signal in the middle of writing: the temporary goes, nothing appears under the final
+// name, one line on stderr, and the status is 128 + the signal (in a forked child: a death test).
+void InterruptMidWrite(const std::string &out, int sig) {
+    RunMain("mg-test", [&] {
+        AtomicOutputFile file(out);
+        file.Write("partial", 7);
+        raise(sig);
+        return 0;  // not reached
+    });
+    std::_Exit(3);
+}
+
+TEST(SignalCleanup, RemovesTemporariesAndExits128PlusSignal) {
+    const std::string out = test::ScratchPath("interrupted.bin");
+    const std::string tmpPrefix = out + ".tmp.";
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+        signal(sig, SIG_DFL);  // not ignored: the handler is installed
+        EXPECT_EXIT(InterruptMidWrite(out, sig), ::testing::ExitedWithCode(128 + sig),
+                    "^mg-test: interrupted by " + SignalName(sig) + "\n$");
+        EXPECT_NE(access(out.c_str(), F_OK), 0) << SignalName(sig);
+        for (const auto &e : std::filesystem::directory_iterator(test::ScratchDir()))
+            EXPECT_NE(e.path().string().rfind(tmpPrefix, 0), 0u) << e.path();
+    }
+}
+
+// A signal ignored when the program starts (nohup) stays ignored.
+TEST(SignalCleanup, IgnoredSignalStaysIgnored) {
+    EXPECT_EXIT(
+        {
+            signal(SIGHUP, SIG_IGN);
+            RunMain("mg-test", [] {
+                raise(SIGHUP);
+                return 0;
+            });
+            std::_Exit(7);
+        },
+        ::testing::ExitedWithCode(7), "");
+}
 
 TEST(Oct16, RoundTripWithinStatedPrecision) {
     Rng rng(1, 2);

@@ -67,6 +67,13 @@ JsonObject &JsonObject::Set(const std::string &k, const std::vector<double> &v) 
     return *this;
 }
 
+JsonObject &JsonObject::Set(const std::string &k, const std::vector<JsonObject> &v) {
+    std::string s = "[";
+    for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + v[i].ToString(1);
+    SetRaw(k, "\x01" + s + "]");
+    return *this;
+}
+
 std::string JsonObject::ToString(int indent) const {
     std::string pad(2 * (indent + 1), ' '), end(2 * indent, ' ');
     std::string s = "{\n";

@@ -20,6 +20,7 @@ class JsonObject {
     JsonObject &Set(const std::string &key, const JsonObject &v);
     JsonObject &Set(const std::string &key, const std::vector<std::string> &v);
     JsonObject &Set(const std::string &key, const std::vector<double> &v);
+    JsonObject &Set(const std::string &key, const std::vector<JsonObject> &v);
     std::string ToString(int indent = 0) const;
     // Writes atomically (temporary + rename); "-" is stdout.
     void WriteFile(const std::string &path) const;

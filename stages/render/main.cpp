@@ -69,19 +69,13 @@ const char kHelp[] =
     "  --stats FILE         write a JSON summary\n"
     "  --quiet              no progress output\n";
 
-enum class ImageFormat { kExr, kPng };
-
-// By the extension of the file name (any case); EXR without one ("-", /dev/null, a FIFO).
-ImageFormat ImageFormatOf(const std::string &option, const std::string &path) {
+// The extension of a file name, lower case; "" when it has none ("-", /dev/null, a FIFO).
+std::string ExtensionOf(const std::string &path) {
     const size_t slash = path.rfind('/'), dot = path.rfind('.');
-    if (dot == std::string::npos || (slash != std::string::npos && dot < slash))
-        return ImageFormat::kExr;
+    if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
     std::string ext = path.substr(dot + 1);
     for (char &c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-    if (ext == "exr") return ImageFormat::kExr;
-    if (ext == "png") return ImageFormat::kPng;
-    throw mg::UsageError(option + " " + path + ": unknown image extension '." + ext +
-                         "' (.exr or .png)");
+    return ext;
 }
 
 }  // namespace
@@ -127,9 +121,14 @@ int main(int argc, char **argv) {
         mg::AtMostOneStdout({{"-o", output}, {"--png", png}, {"--stats", statsPath}});
         if (std::count(layerPaths.begin(), layerPaths.end(), "-") > 1)
             throw mg::UsageError("--layers: at most one layer can come from stdin");
-        const ImageFormat outputFormat = ImageFormatOf("-o", output);
-        if (!png.empty() && ImageFormatOf("--png", png) != ImageFormat::kPng)
-            throw mg::UsageError("--png " + png + ": the preview is a PNG");
+        // -o: EXR (also without an extension) or PNG by the extension; --png: a PNG.
+        const std::string outputExt = ExtensionOf(output), pngExt = ExtensionOf(png);
+        if (outputExt != "" && outputExt != "exr" && outputExt != "png")
+            throw mg::UsageError("-o " + output + ": unknown image extension '." + outputExt +
+                                 "' (.exr or .png)");
+        const bool outputPng = outputExt == "png";
+        if (pngExt != "" && pngExt != "png")
+            throw mg::UsageError("--png " + png + ": the preview is a PNG, not '." + pngExt + "'");
         if (!mg::ParseGatherMode(gather, &opt.mode))
             throw mg::UsageError("unknown --gather mode '" + gather + "'");
         mg::FootprintFormula formula;
@@ -279,7 +278,7 @@ int main(int argc, char **argv) {
         attr("photon_hash", photonHash ? mg::HashToHex(photonHash) : "none");
         attr("render_seconds", std::to_string(result.seconds));
         const float previewExposure = exposure > 0 ? float(exposure) : mg::AutoExposure(image);
-        if (outputFormat == ImageFormat::kPng)
+        if (outputPng)
             mg::WritePng(output, width, height, mg::ToneMapSrgb(image, previewExposure));
         else
             mg::WriteExr(output, image);

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/scratch_dir.h"
+
 namespace mg::test {
 
 inline std::string Base64(const std::string &in) {
@@ -38,7 +40,7 @@ inline std::string Base64(const std::string &in) {
 // A fresh folder per test case.
 inline std::string TestDir() {
     const auto *info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "mg_scene_test" /
+    std::filesystem::path dir = std::filesystem::path(mg::test::ScratchDir()) /
                                 (std::string(info->test_suite_name()) + "." + info->name());
     std::filesystem::remove_all(dir);
     std::filesystem::create_directories(dir);

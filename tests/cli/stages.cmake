@@ -26,6 +26,9 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
                    ${MG_STAGES_INPUTS})
   set_tests_properties(stages_cli.inputs PROPERTIES LABELS cli TIMEOUT 60
                        FIXTURES_SETUP stages_cli_inputs)
+  add_test(NAME stages_cli.inputs.cleanup COMMAND ${CMAKE_COMMAND} -E rm -rf ${MG_STAGES_INPUTS})
+  set_tests_properties(stages_cli.inputs.cleanup PROPERTIES LABELS cli
+                       FIXTURES_CLEANUP stages_cli_inputs)
 
   # --help, --version, an unknown option.
   set(MG_STAGES_EXES mg-emit mg-layer mg-render mg-run mg-info)
@@ -84,6 +87,36 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
                    ${MG_STAGES_INPUTS} ${MG_STAGES_WORK}/disk_full.${stage} ${stage})
   endforeach()
 
+  # Outputs that are not regular files are written in place; a symlink is replaced through.
+  foreach(kind chardev fifo symlink)
+    mg_stages_test(special_outputs.${kind} special_outputs.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                   ${MG_STAGES_INPUTS} ${MG_STAGES_WORK}/special_outputs.${kind} ${kind})
+  endforeach()
+
+  # SIGINT, SIGTERM, SIGHUP mid-work: temporaries removed, exit status 128 + signal.
+  foreach(stage emit layer render)
+    foreach(sig INT TERM HUP)
+      mg_stages_test(signals.${stage}.${sig} signals.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                     ${MG_STAGES_INPUTS} ${MG_STAGES_WORK}/signals.${stage}.${sig} ${stage} ${sig})
+    endforeach()
+  endforeach()
+
+  # "-" where the README promises it (and the README's own pipeline examples).
+  set(MG_STAGES_COMPARE "")
+  if(TARGET mg-compare)
+    set(MG_STAGES_COMPARE $<TARGET_FILE:mg-compare>)
+  endif()
+  mg_stages_test(stdio stdio.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE} ${MG_STAGES_INPUTS}
+                 ${MG_STAGES_WORK}/stdio ${MG_STAGES_COMPARE})
+  mg_stages_test(readme_pipes readme_pipes.sh ${MG_STAGES_BIN} ${PROJECT_SOURCE_DIR}
+                 ${MG_STAGES_WORK}/readme_pipes)
+
+  # mg-info on glTF scenes and mg-render's EXRs.
+  foreach(kind gltf exr)
+    mg_stages_test(info.${kind} info_files.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                   ${MG_STAGES_INPUTS} ${MG_STAGES_WORK}/info.${kind} ${kind})
+  endforeach()
+
   # Progress only on a terminal.
   foreach(stage emit layer0 layer1 render)
     mg_stages_test(progress.${stage} progress.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
@@ -104,4 +137,10 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
   foreach(mode default keep bad-scene)
     mg_stages_test(run.${mode} run.sh ${MG_STAGES_BIN} ${MG_STAGES_WORK}/run.${mode} ${mode})
   endforeach()
+  # Signals to mg-run alone: passed on, no stage left; interrupted, then resumed.
+  foreach(sig INT TERM KILL)
+    mg_stages_test(run.signal.${sig} run_interrupt.sh ${MG_STAGES_BIN}
+                   ${MG_STAGES_WORK}/run.signal.${sig} ${sig} ${MG_STAGES_COMPARE})
+  endforeach()
+  mg_stages_test(run.resume run_resume.sh ${MG_STAGES_BIN} ${MG_STAGES_WORK}/run.resume)
 endif()

@@ -1,4 +1,5 @@
 #include "tests/support/test_scenes.h"
+#include "tests/support/scratch_dir.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -59,7 +60,7 @@ Scene MakeClosedBox(float h, const Rgb &albedo, const Rgb &emission) {
 }
 
 std::string TempPath(const std::string &name) {
-    return ::testing::TempDir() + "/mg_" + std::to_string(getpid()) + "_" + name;
+    return mg::test::ScratchPath(name);
 }
 
 }  // namespace mg::testing

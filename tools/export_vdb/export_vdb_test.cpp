@@ -19,6 +19,7 @@
 #include "formats/photons/photon_test_util.h"
 #include "stages/core/cli.h"
 #include "tools/export_vdb/vdb_export.h"
+#include "tests/support/scratch_dir.h"
 
 namespace mg {
 namespace {
@@ -27,7 +28,7 @@ namespace vdb = openvdb;
 namespace vp = openvdb::points;
 
 std::string Temp(const std::string &name) {
-    return ::testing::TempDir() + "/mg_export_vdb_" + std::to_string(getpid()) + "_" + name;
+    return mg::test::ScratchPath(name);
 }
 bool Exists(const std::string &path) { return std::ifstream(path).good(); }
 std::string TempOf(const std::string &out) { return out + ".tmp." + std::to_string(getpid()); }

@@ -4,7 +4,8 @@
 // Reads   FILE: a photon file (.mgph) or a layer file (.mglayer), told apart by the magic, stdin
 //         ("-") too. Photon files are streamed chunk by chunk; layers are mapped and verified.
 // Writes  OUT.vdb atomically (OUT.vdb.tmp.<pid>, then a rename; a device or a FIFO is written
-//         in place): a PointDataGrid "points" with WORLD positions (internal-frame position + the header's origin) and attributes
+//         in place): a PointDataGrid "points" with WORLD positions (internal-frame position +
+//         the header's origin) and attributes
 //           photons: N (Vec3f normal), power (Vec3f, W), direction (Vec3f, travel direction)
 //           layers:  N (Vec3f normal), irradiance (Vec3f, W/m^2), radius (float)
 //         and with --volume (layers only) a Vec3SGrid "irradiance" and a FloatGrid "density"

@@ -1,6 +1,7 @@
 #pragma once
-// mg-info's logic: sniffs a file's magic and describes its header (and trailer), optionally
-// verifying every checksum. Kept out of main.cpp so that it can be tested without a process.
+// mg-info's logic: sniffs a file's magic (stdin's too) and describes it: photon and layer files
+// by their header (and trailer), optionally verifying every checksum; EXR images by the render
+// parameters and input hashes mg-render stored in them; glTF scenes by what the stages load. Kept out of main.cpp so that it can be tested without a process.
 #include <string>
 #include <utility>
 #include <vector>
@@ -11,7 +12,8 @@ namespace mg {
 
 // One file's description, as aligned text lines and as a JSON object with the same fields.
 struct FileInfo {
-    std::string format;                                      // "photons", "layer"
+    std::string format;                                      // "photons", "layer", "exr", "gltf"
+    std::string title;                                       // "photon file", ...
     std::vector<std::pair<std::string, std::string>> lines;  // label, value
     JsonObject json;                                         // "file", "format", then the fields
     std::string Text() const;                                // "  label   value\n" per line

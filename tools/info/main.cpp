@@ -1,17 +1,26 @@
 // mg-info: prints the header of each of our files and optionally verifies it.
 //
-// Reads   FILE... : photon files (.mgph, magic "MGPHOT\r\n") and layer files (.mglayer, magic
-//         "MGLAYER\n"), told apart by their magic; "-" reads a photon file from stdin.
+// Reads   FILE... : photon files (.mgph, magic "MGPHOT\r\n"), layer files (.mglayer, magic
+//         "MGLAYER\n"), EXR images and glTF scenes (.gltf, .glb), told apart by their magic; "-"
+//         reads stdin, told apart the same way (a glTF is refused there: it names other files).
 //         Photon files: version, flags, scene hash, emitted paths, total power, bounds,
 //         origin, seed, max bounces, chunk paths, power scale, and from the trailer: stored
 //         photons, chunks, stored power, content hash, file size. A regular file's trailer is
 //         read by seeking to the end (its CRC and size are checked, not the chunks); a pipe is
-//         read through. Layer files: every LayerHeader field.
+//         read through. Layer files: every LayerHeader field. EXR images: size, channels, and the
+//         "mipgather.*" attributes mg-render writes: the render's parameters, then the hashes of
+//         its inputs (scene, layers, photons); all pixels are read. glTF scenes, loaded as the
+//         stages load them: scene hash, triangles, world bounds, total power, each punctual
+//         light (position, direction, cone, intensity, power), emissive triangles' power, the
+//         camera, each material as modelled (diffuse albedo, texture size, alpha, emission),
+//         and what the loader dropped.
 // Writes  the fields to stdout, one block per file (or one JSON array with --json).
 // Errors  "mg-info: error: FILE: offset N: what" on stderr; mg-info goes on to the next file.
 // Exit    0 when every file was read (and verified), 1 when any failed, 2 on bad usage.
 static const char kHelp[] =
     "usage: mg-info FILE... [options]\n"
+    "Describes photon files, layer files, EXR images (render parameters and input hashes)\n"
+    "and glTF scenes (lights, camera, materials, what was dropped); \"-\" reads stdin.\n"
     "\n"
     "  --verify   read every chunk/section and check every checksum, count and the content\n"
     "             hash; prints 'FILE: OK' for each file that passes          (header only)\n"
@@ -56,9 +65,7 @@ int main(int argc, char **argv) {
                 }
                 objects.push_back(o.ToString(1));
             } else if (error.empty()) {
-                std::printf("%s: %s file\n%s", file.c_str(),
-                            info.format == "photons" ? "photon" : info.format.c_str(),
-                            info.Text().c_str());
+                std::printf("%s: %s\n%s", file.c_str(), info.title.c_str(), info.Text().c_str());
                 if (verify) std::printf("%s: OK\n", file.c_str());
             }
             std::fflush(stdout);

@@ -13,8 +13,24 @@ fail() {
     exit 1
 }
 
-# new_dir DIR: an empty scratch directory.
-new_dir() { rm -rf "$1" && mkdir -p "$1" || fail "cannot create $1"; }
+# new_dir DIR: an empty scratch directory, removed when the script ends in success (0) or a
+# skip (77) and kept for inspection after a failure. KEEP_DIR=1 keeps it in any case (the
+# fixture's shared inputs, removed by their own cleanup test).
+new_dir() {
+    rm -rf "$1" && mkdir -p "$1" || fail "cannot create $1"
+    SCRATCH_DIRS+=("$1")
+    trap remove_scratch_dirs EXIT
+}
+SCRATCH_DIRS=()
+remove_scratch_dirs() {
+    local rc=$?
+    if [ "${KEEP_DIR:-0}" != 1 ] && { [ $rc -eq 0 ] || [ $rc -eq 77 ]; }; then
+        rm -rf "${SCRATCH_DIRS[@]}"
+    elif [ $rc -ne 0 ] && [ $rc -ne 77 ]; then
+        echo "(scratch files kept in ${SCRATCH_DIRS[*]})"
+    fi
+    exit $rc
+}
 
 # run CMD...: runs CMD with stdout and stderr captured in $WORK/last.{out,err}; sets $rc.
 run() {

@@ -1,0 +1,34 @@
+#pragma once
+// Where unit tests put their files: one directory per test process, "$TMPDIR/mg-test-<pid>"
+// (gtest's TempDir()), created on first use and removed with everything in it when the process
+// exits. CTest runs every test case in its own process (gtest_discover_tests), so every case
+// has its own directory, and the suite leaves nothing in $TMPDIR (the leftovers test checks).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+namespace mg::test {
+
+inline const std::string &ScratchDir() {
+    static const std::string dir = [] {
+        std::string d = ::testing::TempDir();
+        if (d.empty() || d.back() != '/') d += '/';
+        d += "mg-test-" + std::to_string(getpid());
+        std::filesystem::remove_all(d);
+        std::filesystem::create_directories(d);
+        std::atexit([] {
+            std::error_code ignored;
+            std::filesystem::remove_all(ScratchDir(), ignored);
+        });
+        return d;
+    }();
+    return dir;
+}
+
+// A path for a test file: ScratchDir()/name.
+inline std::string ScratchPath(const std::string &name) { return ScratchDir() + "/" + name; }
+
+}  // namespace mg::test
