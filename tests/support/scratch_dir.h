@@ -12,6 +12,8 @@
 
 namespace mg::test {
 
+inline void RemoveScratchDir();
+
 inline const std::string &ScratchDir() {
     static const std::string dir = [] {
         std::string d = ::testing::TempDir();
@@ -19,13 +21,17 @@ inline const std::string &ScratchDir() {
         d += "mg-test-" + std::to_string(getpid());
         std::filesystem::remove_all(d);
         std::filesystem::create_directories(d);
-        std::atexit([] {
-            std::error_code ignored;
-            std::filesystem::remove_all(ScratchDir(), ignored);
-        });
         return d;
     }();
+    // Registered once dir is constructed, so it runs before dir is destroyed.
+    static const bool removedAtExit = (std::atexit(RemoveScratchDir), true);
+    (void)removedAtExit;
     return dir;
+}
+
+inline void RemoveScratchDir() {
+    std::error_code ignored;
+    std::filesystem::remove_all(ScratchDir(), ignored);
 }
 
 // A path for a test file: ScratchDir()/name.

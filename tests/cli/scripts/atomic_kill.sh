@@ -6,7 +6,8 @@
 #                 mg-info --verify passes;
 #   MODE new:     OUT did not exist: it still does not.
 # The only other file may be the killed process's stale OUT.tmp.<pid>, which must itself be
-# incomplete (mg-info --verify fails on it): that proves the kill came mid-write.
+# incomplete (mg-info --verify fails on it): that proves the kill came mid-write. The next
+# mg-emit into OUT removes it (its pid is dead), not a temporary of a live pid.
 . "$(dirname "$0")/common.sh"
 bin=$1 scene=$2 inputs=$3 WORK=$4 mode=$5
 new_dir "$WORK"
@@ -40,5 +41,13 @@ run "$bin/mg-info" --verify "$tmp"
 [ "$rc" -ne 0 ] || fail "the temporary is a complete file: the kill did not come mid-write"
 left=$(cd "$WORK" && ls | grep -v -e '^out\.mgph$' -e "^out\\.mgph\\.tmp\\.$pid\$" -e '^last\.')
 [ -z "$left" ] || fail "unexpected files: $left"
-rm -f "$tmp"
+# The next run into the same place removes the dead writer's temporary (and keeps a live one's:
+# this shell's pid).
+live=$out.tmp.$$
+echo partial >"$live"
+run "$bin/mg-emit" "$scene" -o "$out" --photons 1000 --quiet
+expect_rc 0
+[ ! -e "$tmp" ] || fail "the next mg-emit into $out left the stale $tmp"
+[ -e "$live" ] || fail "the next mg-emit removed $live, whose pid is alive"
+rm -f "$live"
 exit 0
