@@ -37,7 +37,7 @@ for _ in $(seq 100); do
     gone "$stage" && break
     sleep 0.05
 done
-gone "$stage" || fail "mg-render (pid $stage) is still running after mg-run got SIG$sig"
+gone "$stage" || { kill -9 "$stage"; fail "mg-render (pid $stage) is still running after mg-run got SIG$sig"; }
 expect_no_tmp "$WORK"
 [ ! -e "$out/image.exr" ] || fail "image.exr written by an interrupted render"
 if [ "$sig" = KILL ]; then

@@ -53,7 +53,18 @@ fifo)
         cat "$fifo" >"$WORK/$name" &
         local reader=$!
         run "$@"
+        local status=$rc
+        for _ in $(seq 100); do  # the reader ends when the writer closes the FIFO
+            kill -0 $reader 2>/dev/null || break
+            sleep 0.05
+        done
+        if kill -0 $reader 2>/dev/null; then
+            kill $reader
+            rc=$status
+            fail "$* never wrote to the FIFO"
+        fi
         wait $reader
+        rc=$status
         expect_rc 0
         [ -p "$fifo" ] || fail "$* replaced the FIFO with a $(stat -c %F "$fifo")"
     }
