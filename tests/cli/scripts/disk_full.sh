@@ -1,9 +1,9 @@
 # usage: disk_full.sh BIN SCENE INPUTS WORK STAGE
 # A full disk (simulated with ulimit -f 64: files capped at 64 KiB; SIGXFSZ ignored so that
 # write() fails with EFBIG instead of killing the process) gives exit status 1, one line
-# "mg-<stage>: error: OUT: offset 65536: write failed: ..." (for mg-render's EXR, OpenEXR's
-# message without an offset), no file under the final name, no temporary; an existing output
-# is left as it was.
+# "mg-<stage>: error: OUT: offset 65536: write failed: ..." (mg-render's EXR too: it is
+# encoded in memory and written like any output), no file under the final name, no temporary;
+# an existing output is left as it was.
 #   STAGE  emit (20000 photons, ~1.4 MB), emit-small (5000 photons, 350 KB), emit-replace
 #          (over an existing valid file), emit-stdout (-o -: the error names "-"),
 #          layer (L0 from the fixture photons, 270 KB), render (EXR of 96 rows, > 64 KiB)
@@ -42,7 +42,7 @@ case $stage in
         run capped "$bin/mg-render" "$scene" -o "$out.exr" --png "$out.png" --layers \
             "$inputs/L0.mglayer" --height 96 --fg-samples 1 --quiet
         expect_error_rc
-        expect_one_error_line mg-render "^mg-render: error: $out\\.exr: .*File too large"
+        expect_one_error_line mg-render "^mg-render: error: $out\\.exr: $offset"
         expect_no_output "$out.exr" "$out.png" ;;
     *) fail "unknown stage $stage" ;;
 esac
