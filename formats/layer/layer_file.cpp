@@ -402,14 +402,26 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
     cells_ = reinterpret_cast<const Cell *>(base + cellsOffset_);
     estimates_ = reinterpret_cast<const LayerEstimate *>(base + estimatesOffset_);
     uint64_t seen = 0, total = 0;
+    // A lookup probes from the key's home slot to the first empty one: every key must sit in
+    // that run (a key past an empty slot is never found). Keys whose run wraps past the last
+    // slot are checked against the last empty slot at the end.
+    int64_t lastEmpty = -1;
+    uint64_t firstWrappedHome = slots, firstWrappedAt = 0;
     const uint64_t slotsPerWindow = kReleaseWindow / sizeof(CellEntry);
     for (uint64_t s = 0; s < slots; ++s) {
         if (s > 0 && s % slotsPerWindow == 0)
             file_->Release(size_t(cellsOffset_ + (s - slotsPerWindow) * sizeof(CellEntry)),
                            size_t(kReleaseWindow));
         const Cell &c = cells_[s];
-        if (c.key == 0) continue;
+        if (c.key == 0) {
+            lastEmpty = int64_t(s);
+            continue;
+        }
         const uint64_t at = cellsOffset_ + s * sizeof(CellEntry);
+        const uint64_t home = HashSlot(c.key, hashShift_);
+        if (home <= s ? lastEmpty >= int64_t(home) : lastEmpty >= 0)
+            failAt(at, "cell key not reachable from its hash slot");
+        if (home > s && home < firstWrappedHome) firstWrappedHome = home, firstWrappedAt = at;
         const uint64_t m = c.key - 1;
         if ((m >> 63) != 0 || CompactBits3(m) >= gridDims_[0] ||
             CompactBits3(m >> 1) >= gridDims_[1] || CompactBits3(m >> 2) >= gridDims_[2])
@@ -420,6 +432,8 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
         total += c.count;
     }
     file_->Release(size_t(cellsOffset_), size_t(cellBytes));
+    if (lastEmpty >= int64_t(firstWrappedHome))
+        failAt(firstWrappedAt, "cell key not reachable from its hash slot");
     if (seen != occupiedCells_ || total != h.count)
         failAt(cellsOffset_, "cell table does not cover the estimates exactly once");
     file_->AdviseRandom();
@@ -464,8 +478,15 @@ void IrradianceLayer::Verify() const {
     }
     std::sort(cells.begin(), cells.end(),
               [](const Cell &a, const Cell &b) { return a.begin < b.begin; });
-    uint64_t released = 0;
+    uint64_t released = 0, next = 0, lastKey = 0;
     for (const Cell &c : cells) {
+        // The writer's order: ranges back to back in increasing key order, so no two cells
+        // share a key (a lookup finds one) and no estimate is left outside every cell.
+        if (c.begin != next || c.key <= lastKey)
+            throw FormatError(p, estimatesOffset_ + uint64_t(c.begin) * sizeof(LayerEstimate),
+                              "cell ranges not in key order, back to back");
+        next = uint64_t(c.begin) + c.count;
+        lastKey = c.key;
         for (uint64_t i = c.begin; i < uint64_t(c.begin) + c.count; ++i) {
             const LayerEstimate &e = estimates_[i];
             const uint64_t at = estimatesOffset_ + i * sizeof(LayerEstimate);

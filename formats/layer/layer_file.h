@@ -4,7 +4,9 @@
 // Estimates are sorted by the Morton code of their grid cell (cell size: kLayerCellSizeFactor
 // times the layer radius, measured in README.md); a hashed table of occupied cells gives
 // fixed-radius and nearest-neighbour queries with no parse step.
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -119,6 +121,7 @@ class IrradianceLayer {
         int64_t lo[3], hi[3];
     };
     bool MakeBox(const Vec3 &p, float radius, CellBox *box) const;
+    static double SearchRadius(float r2);
     const Cell *FindCell(uint64_t morton) const;
     template <typename V>
     void ScanAllCells(const CellBox &box, V &&visit) const;
@@ -179,10 +182,18 @@ inline double IrradianceLayer::BoxDist2(const double g[3], int64_t x, int64_t y,
     return axis(g[0], x) + axis(g[1], y) + axis(g[2], z);
 }
 
+// The distance (double) beyond which no estimate can pass the float test d2 <= r2 that the
+// queries and their callers apply: rounding (the 1e-6) and underflow, since near zero a float
+// square loses up to FLT_MIN (with flush-to-zero; half a denormal without) per term. Radius 0,
+// or a denormal radius, therefore still reaches the points whose float d2 underflows to 0.
+inline double IrradianceLayer::SearchRadius(float r2) {
+    return std::sqrt(double(r2) + 3 * double(std::numeric_limits<float>::min())) * (1 + 1e-6);
+}
+
 inline bool IrradianceLayer::MakeBox(const Vec3 &p, float radius, CellBox *box) const {
     // The pad keeps float rounding in the caller's distance test from losing an estimate that
     // sits on a cell face; it costs at most one extra row of cells in rare cases.
-    double rg = double(radius) * invCellSize_ * (1 + 1e-6);
+    double rg = SearchRadius(radius * radius) * invCellSize_;
     for (int a = 0; a < 3; ++a) {
         double g = (double(p[a]) - gridOrigin_[a]) * invCellSize_;
         box->g[a] = g;
@@ -288,7 +299,7 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
     };
     // The search radius shrinks to the best distance found (grid units, padded as in MakeBox).
     auto searchRg2 = [&] {
-        double rg = std::sqrt(double(bestD2)) * invCellSize_ * (1 + 1e-6) + box.pad;
+        double rg = SearchRadius(bestD2) * invCellSize_ + box.pad;
         return rg * rg;
     };
     // Rings of cells at growing Chebyshev distance k from p's cell (clamped into the grid).

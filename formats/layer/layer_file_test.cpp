@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -123,6 +124,21 @@ std::vector<uint64_t> GridWithin(const IrradianceLayer &l, Vec3 p, float r) {
     l.ForEachWithin(p, r, [&](const LayerEstimate &e, uint64_t i) {
         EXPECT_EQ(&e, &l[i]);
         out.push_back(i);
+    });
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+// ForEachCellWithin's cells, their estimates tested by the caller as its users do.
+std::vector<uint64_t> CellsWithin(const IrradianceLayer &l, Vec3 p, float r) {
+    std::vector<uint64_t> out;
+    l.ForEachCellWithin(p, r, [&](const IrradianceLayer::CellRange &c) {
+        EXPECT_EQ(c.estimates, l.data() + c.begin);
+        for (uint32_t i = 0; i < c.count; ++i) {
+            const LayerEstimate &e = c.estimates[i];
+            float dx = e.position[0] - p.x, dy = e.position[1] - p.y, dz = e.position[2] - p.z;
+            if (dx * dx + dy * dy + dz * dz <= r * r) out.push_back(c.begin + i);
+        }
     });
     std::sort(out.begin(), out.end());
     return out;
@@ -261,7 +277,12 @@ void CheckQueries(const IrradianceLayer &l, uint64_t seed, int queries) {
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<float> u(-0.3f, 1.3f);  // some outside the bounds
     const float r = l.header().radius;
-    const float radii[] = {0, 1e-6f * r, 0.1f * r, 0.5f * r, r, 2 * r, 3 * r, 20 * r, 1e4f * r};
+    const float radii[] = {0,        std::numeric_limits<float>::denorm_min(),
+                           1e-40f,   1e-6f * r,
+                           0.1f * r, 0.5f * r,
+                           r,        2 * r,
+                           3 * r,    20 * r,
+                           1e4f * r};
     auto facingUp = [](const LayerEstimate &e) { return e.Normal().z > 0.5f; };
     auto always = [](const LayerEstimate &) { return true; };
     for (int q = 0; q < queries; ++q) {
@@ -270,6 +291,7 @@ void CheckQueries(const IrradianceLayer &l, uint64_t seed, int queries) {
         for (float radius : radii) {
             ASSERT_EQ(GridWithin(l, p, radius), BruteWithin(l, p, radius))
                 << "p=(" << p.x << "," << p.y << "," << p.z << ") radius=" << radius;
+            ASSERT_EQ(CellsWithin(l, p, radius), BruteWithin(l, p, radius)) << radius;
             ASSERT_EQ(l.Nearest(p, radius, always), BruteNearest(l, p, radius, always)) << radius;
             ASSERT_EQ(l.Nearest(p, radius, facingUp), BruteNearest(l, p, radius, facingUp))
                 << radius;
@@ -330,6 +352,45 @@ TEST(LayerQuery, EstimatesExactlyOnCellBoundaries) {
                 ASSERT_EQ(l.Nearest(p, radius, always), BruteNearest(l, p, radius, always));
             }
     CheckQueries(l, 15, 60);
+}
+
+TEST(LayerQuery, ZeroAndDenormalRadiiAgreeWithBruteForceInEveryQuery) {
+    // Estimates 1e-23 apart near the origin, in cells of 1e-26: their float squared distances
+    // underflow to 0 or a denormal, so the float test accepts some of them at radius 0 and at
+    // denormal radii although they lie hundreds of cells from the query point.
+    const float r = 1e-30f;
+    std::vector<LayerEstimate> in;
+    int k = 0;
+    for (float dx : {0.0f, 1e-45f, 1e-38f, 1e-23f, -2e-23f, 5e-23f, 1e-22f, 3e-20f})
+        for (float dy : {0.0f, 1e-23f})
+            in.push_back(
+                MakeEstimate({dx, dy, 0}, {0, k % 2 ? 1.0f : -1.0f, 1}, {1, 1, float(k)}, r)),
+                ++k;
+    std::string path = TempPath("denormal.mglayer");
+    WriteLayerFile(path, MakeHeader(r), in);
+    IrradianceLayer l(path);
+    l.Verify();
+    ASSERT_LT(l.cellSize(), 1e-25);
+    // The edge this test is about: at radius 0 the float test takes more than the exact hits.
+    ASSERT_GT(BruteWithin(l, {0, 0, 0}, 0).size(), 3u);
+    auto always = [](const LayerEstimate &) { return true; };
+    auto facingUp = [](const LayerEstimate &e) { return e.Normal().y > 0; };
+    const float radii[] = {0,      std::numeric_limits<float>::denorm_min(),
+                           1e-40f, std::numeric_limits<float>::min(),
+                           1e-23f, 3e-23f,
+                           1e-20f, r};
+    std::vector<Vec3> points = {{0, 0, 0}, {2e-23f, -1e-23f, 0}, {1e-23f, 1e-23f, 1e-23f}};
+    for (uint64_t i = 0; i < l.size(); ++i) points.push_back(l[i].Position());
+    for (const Vec3 &p : points)
+        for (float radius : radii) {
+            const auto want = BruteWithin(l, p, radius);
+            ASSERT_EQ(GridWithin(l, p, radius), want) << p.x << " " << p.y << " r=" << radius;
+            ASSERT_EQ(CellsWithin(l, p, radius), want) << p.x << " " << p.y << " r=" << radius;
+            ASSERT_EQ(l.Nearest(p, radius, always), BruteNearest(l, p, radius, always))
+                << p.x << " " << p.y << " r=" << radius;
+            ASSERT_EQ(l.Nearest(p, radius, facingUp), BruteNearest(l, p, radius, facingUp))
+                << p.x << " " << p.y << " r=" << radius;
+        }
 }
 
 TEST(LayerQuery, NearestBreaksTiesByLowestIndex) {
@@ -527,6 +588,101 @@ TEST(LayerCorrupt, CorruptCellTableCannotCauseOutOfBoundsReads) {
             ++hits;
         });
     EXPECT_GT(hits, 0u);
+}
+
+// A lookup probes from a key's home slot to the first empty slot: a table where some key lies
+// beyond that run is refused on open, and exactly those (the reference: FindCell simulated
+// here on the edited table, for every occupied entry moved to every empty slot).
+TEST(LayerCorrupt, CellKeyUnreachableFromItsHomeSlotIsRefused) {
+    const auto good = ReadAll(SmallLayer("probe_src.mglayer"));
+    const size_t cells = CellsAt(good), slots = CellBytes(good) / 16;
+    int shift = 64;
+    for (size_t s = slots; s > 1; s >>= 1) --shift;
+    auto key = [&](const std::vector<unsigned char> &b, size_t s) {
+        return Get<uint64_t>(b, cells + s * 16);
+    };
+    auto allFound = [&](const std::vector<unsigned char> &b) {
+        for (size_t s = 0; s < slots; ++s) {
+            if (key(b, s) == 0) continue;
+            size_t probe = layer_detail::HashSlot(key(b, s), shift);
+            while (key(b, probe) != 0 && probe != s) probe = (probe + 1) % slots;
+            if (probe != s) return false;
+        }
+        return true;
+    };
+    ASSERT_TRUE(allFound(good));
+    std::string p = TempPath("probe.mglayer");
+    int refused = 0, accepted = 0, wrapped = 0;
+    for (size_t from = 0; from < slots; ++from) {
+        if (key(good, from) == 0) continue;
+        for (size_t to = 0; to < slots; ++to) {
+            if (key(good, to) != 0) continue;
+            auto b = good;
+            std::memcpy(b.data() + cells + to * 16, good.data() + cells + from * 16, 16);
+            std::memset(b.data() + cells + from * 16, 0, 16);
+            FixCellCrc(b);
+            WriteAll(p, b);
+            const std::string err = OpenError(p, false);
+            if (allFound(b)) {
+                ASSERT_EQ(err, "") << from << " -> " << to;
+                ++accepted;
+            } else {
+                ASSERT_NE(err.find("not reachable"), std::string::npos) << from << " -> " << to;
+                ++refused;
+            }
+        }
+    }
+    EXPECT_GT(refused, 100);
+    EXPECT_EQ(accepted, 0);  // a moved entry leaves a hole in its own run
+    // Wrapped runs (home near the end, entry near the start) open: the writer makes them.
+    std::string many = TempPath("probe_many.mglayer");
+    std::mt19937_64 rng(41);
+    std::uniform_real_distribution<float> u(0, 1);
+    for (int tries = 0; tries < 300 && !wrapped; ++tries) {
+        std::vector<LayerEstimate> in;  // one estimate per cell, 16-31 cells
+        for (int i = 0; i < 16 + tries % 16; ++i)
+            in.push_back(MakeEstimate({u(rng), u(rng), u(rng)}, {0, 0, 1}, {1, 1, 1}, 0.01f));
+        WriteLayerFile(many, MakeHeader(0.01f), in);
+        const auto b = ReadAll(many);
+        const size_t c = CellsAt(b), m = CellBytes(b) / 16;
+        int sh = 64;
+        for (size_t s = m; s > 1; s >>= 1) --sh;
+        for (size_t s = 0; s < m; ++s) {
+            const uint64_t k = Get<uint64_t>(b, c + s * 16);
+            wrapped += k != 0 && layer_detail::HashSlot(k, sh) > s;
+        }
+        if (wrapped) {
+            EXPECT_EQ(OpenError(many), "") << tries;
+        }
+    }
+    EXPECT_GT(wrapped, 0);
+}
+
+// Two entries with the same key (a cell's range split in two, every estimate still in its
+// cell): a lookup finds one of them, so Verify refuses the file.
+TEST(LayerCorrupt, CellKeyTwiceFailsVerify) {
+    auto b = ReadAll(SmallLayer("dup_src.mglayer"));
+    const size_t cells = CellsAt(b), slots = CellBytes(b) / 16;
+    size_t s = 0;
+    while (Get<uint64_t>(b, cells + s * 16) == 0 || Get<uint32_t>(b, cells + s * 16 + 12) < 2) {
+        ++s;
+        ASSERT_LT(s, slots) << "no cell with two estimates";
+    }
+    size_t t = (s + 1) % slots;  // the first empty slot after it: reachable
+    while (Get<uint64_t>(b, cells + t * 16) != 0) t = (t + 1) % slots;
+    const uint32_t begin = Get<uint32_t>(b, cells + s * 16 + 8);
+    const uint32_t count = Get<uint32_t>(b, cells + s * 16 + 12);
+    Put<uint64_t>(b, cells + t * 16, Get<uint64_t>(b, cells + s * 16));
+    Put<uint32_t>(b, cells + s * 16 + 12, 1);
+    Put<uint32_t>(b, cells + t * 16 + 8, begin + 1);
+    Put<uint32_t>(b, cells + t * 16 + 12, count - 1);
+    Put<uint64_t>(b, 16 + 176, Get<uint64_t>(b, 16 + 176) + 1);  // occupied cells
+    FixHeaderCrc(b);
+    FixCellCrc(b);
+    std::string p = TempPath("dup.mglayer");
+    WriteAll(p, b);
+    EXPECT_EQ(OpenError(p, false), "");
+    EXPECT_NE(OpenError(p, true).find("key order"), std::string::npos) << OpenError(p, true);
 }
 
 // ---- golden file ----

@@ -1,12 +1,14 @@
-// Fuzz target: layer files (IrradianceLayer open, Verify, ForEachWithin and Nearest queries on
-// the mapped data). Input: one mode byte, then the file. Mode bit 0 recomputes every CRC32C and
-// bit 1 also the trailer's size and the content hash, so that mutations reach the field and
-// cell-table checks behind the checksums. Queries run on every file that opens, verified or
-// not (open alone must make them safe: ASan catches any read outside the mapping); on files
-// that also pass Verify() their answers are compared with a brute-force scan.
+// Fuzz target: layer files (IrradianceLayer open, Verify, and the ForEachWithin,
+// ForEachCellWithin and Nearest queries on the mapped data). Input: one mode byte, then the
+// file. Mode bit 0 recomputes every CRC32C and bit 1 also the trailer's size and the content
+// hash, so that mutations reach the field and cell-table checks behind the checksums. Queries
+// run on every file that opens, verified or not (open alone must make them safe: ASan catches
+// any read outside the mapping); on files that also pass Verify() their answers are compared
+// with a brute-force scan, for radii from 0 and denormals to infinity.
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <limits>
 #include <vector>
 
 #include "formats/common/content_hash.h"
@@ -94,6 +96,15 @@ void Query(const IrradianceLayer &layer, const Vec3 &p, float radius, bool verif
         }
         ++found;
     });
+    // ForEachCellWithin with the caller's own float test, as the renderer uses it.
+    uint64_t inCells = 0;
+    layer.ForEachCellWithin(p, radius, [&](const IrradianceLayer::CellRange &c) {
+        FUZZ_CHECK(c.count > 0 && uint64_t(c.begin) + c.count <= n);
+        FUZZ_CHECK(c.estimates == layer.data() + c.begin);
+        for (uint32_t i = 0; i < c.count; ++i)
+            inCells += Dist2(c.estimates[i], p) <= radius * radius;
+    });
+    FUZZ_CHECK(inCells == found);
     const Vec3 axis = Normalize(Vec3(0.3f, -0.5f, 0.8f));
     auto facing = [&](const LayerEstimate &e) { return Dot(e.Normal(), axis) > 0.2f; };
     const int64_t any = layer.Nearest(p, radius, [](const LayerEstimate &) { return true; });
@@ -164,8 +175,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
             }
         }
         points.push_back(Vec3(1e30f, -1e30f, 3e38f));
-        const float radii[] = {0,     h.radius, 3 * h.radius, float(layer.cellSize()) * 4,
-                               1e30f, INFINITY};
+        const float radii[] = {0,
+                               std::numeric_limits<float>::denorm_min(),
+                               1e-40f,
+                               h.radius,
+                               3 * h.radius,
+                               float(layer.cellSize()) * 4,
+                               1e30f,
+                               INFINITY};
         for (const Vec3 &p : points)
             for (float r : radii)
                 if (r >= 0) Query(layer, p, r, verified);
