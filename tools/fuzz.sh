@@ -5,7 +5,7 @@
 #   (MG_FUZZ_JOBS, default 2), starting from the committed corpus tests/fuzz/corpus/<target>.
 #   New inputs go to build-fuzz/corpus/<target> (not committed); crashes, leaks and timeouts
 #   to build-fuzz/artifacts/<target>/. Prints executions per target; exit 1 if any target failed.
-#   Targets: fuzz_photon_file fuzz_layer_file fuzz_scene fuzz_cli (default: all).
+#   Targets: fuzz_photon_file fuzz_layer_file fuzz_scene fuzz_image fuzz_cli (default: all).
 #   Environment: MG_FUZZ_BUILD (build-fuzz), MG_FUZZ_JOBS (2), MG_FUZZ_ARGS (extra libFuzzer flags).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,7 +16,7 @@ fi
 seconds=$1
 shift
 targets=("$@")
-[[ ${#targets[@]} -gt 0 ]] || targets=(fuzz_photon_file fuzz_layer_file fuzz_scene fuzz_cli)
+[[ ${#targets[@]} -gt 0 ]] || targets=(fuzz_photon_file fuzz_layer_file fuzz_scene fuzz_image fuzz_cli)
 build=${MG_FUZZ_BUILD:-build-fuzz}
 jobs=${MG_FUZZ_JOBS:-2}
 flags="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined"

@@ -14,7 +14,12 @@
 //                     wave fits (stored photons per path <= 1/(1 - largest albedo), at most
 //                     --max-bounces); the output bytes do not depend on it
 //   --stats FILE      JSON summary: parameters, counts, timings, peak RSS
+//   --allow-missing-textures  a texture file that cannot be read: its factor alone, with a
+//                     note (default: an error)
+//   --no-scene-notes  do not list the scene's unmodelled features on stderr
 //   --quiet           no progress bar and no notes on stderr
+// Before writing, the output's size is estimated (stored photons per path measured on the
+// first chunk) and a file larger than its file system's free space is refused.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -25,6 +30,7 @@
 #include "stages/core/cli.h"
 #include "stages/core/progress.h"
 #include "stages/core/stats.h"
+#include "stages/emit/output_size.h"
 #include "stages/emit/photon_emitter.h"
 #include "stages/scene/scene.h"
 
@@ -41,6 +47,8 @@ const char kHelp[] =
     "  --threads T       worker threads (default: all cores)\n"
     "  --memory SIZE     peak-memory budget, e.g. 256M (default: half the physical memory)\n"
     "  --stats FILE      write a JSON summary\n"
+    "  --allow-missing-textures  render a texture that cannot be read as its factor alone\n"
+    "  --no-scene-notes  do not list the scene's unmodelled features\n"
     "  --quiet           no progress output\n";
 
 }  // namespace
@@ -51,7 +59,7 @@ int main(int argc, char **argv) {
         std::vector<std::string> positional;
         std::string output, statsPath, memoryText;
         uint64_t maxBounces = opt.maxBounces, chunk = opt.chunkPaths;
-        bool quiet = false;
+        bool quiet = false, allowMissingTextures = false, noSceneNotes = false;
         mg::ArgParser args("mg-emit", kHelp);
         args.AddPositional(&positional, 1, 1);
         args.AddOption("-o", &output);
@@ -63,6 +71,8 @@ int main(int argc, char **argv) {
         args.AddOption("--memory", &memoryText);
         args.AddOption("--stats", &statsPath);
         args.AddFlag("--quiet", &quiet);
+        args.AddFlag("--allow-missing-textures", &allowMissingTextures);
+        args.AddFlag("--no-scene-notes", &noSceneNotes);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o PHOTONS is required");
         if (chunk == 0 || chunk > (1u << 24)) throw mg::UsageError("--chunk must be in 1..16777216");
@@ -70,9 +80,15 @@ int main(int argc, char **argv) {
         opt.maxBounces = uint32_t(maxBounces);
         opt.chunkPaths = uint32_t(chunk);
 
+        const uint64_t budget = args.Given("--memory") ? mg::ParseSize(memoryText)
+                                                       : mg::PhysicalMemoryBytes() / 2;
+        if (budget == 0) throw mg::UsageError("--memory must be > 0");
         double t0 = mg::NowSeconds();
         mg::LoadOptions loadOptions;
-        loadOptions.quiet = quiet;
+        loadOptions.quiet = quiet || noSceneNotes;
+        loadOptions.allowMissingTextures = allowMissingTextures;
+        loadOptions.memoryBudget = budget;
+        loadOptions.program = "mg-emit";
         mg::Scene scene = mg::LoadScene(positional[0], loadOptions);
         double loadSeconds = mg::NowSeconds() - t0;
 
@@ -80,9 +96,6 @@ int main(int argc, char **argv) {
         // writing them, each chunkPaths x (stored photons per path) photons of 48 bytes, twice
         // that as vector capacity. Russian roulette survives with the largest albedo rho, so a
         // path stores at most 1/(1 - rho) photons on average, and never more than --max-bounces.
-        const uint64_t budget = args.Given("--memory") ? mg::ParseSize(memoryText)
-                                                       : mg::PhysicalMemoryBytes() / 2;
-        if (budget == 0) throw mg::UsageError("--memory must be > 0");
         float rho = 0;
         for (const auto &m : scene.materials) rho = std::max(rho, mg::MaxComponent(m.baseColor));
         double perPath = rho < 1 ? 1 / (1 - double(rho)) : 1e9;
@@ -101,6 +114,9 @@ int main(int argc, char **argv) {
             opt.threads = maxThreads;
         }
 
+        if (output != "-")
+            mg::CheckPhotonFileFits(output, mg::EstimatePhotonFile(scene, opt),
+                                    mg::FreeBytesFor(output));
         mg::PhotonWriter writer(output, mg::MakePhotonHeader(scene, opt));
         mg::Progress progress("emit", opt.photons, quiet);
         mg::EmitStats stats = mg::EmitPhotons(scene, opt, &writer, [&](uint64_t n) { progress.Add(n); });

@@ -19,7 +19,10 @@
 //   --seed S, --threads T, --crop X0,Y0,X1,Y1, --png OUT.png, --exposure E (0 = auto),
 //   --no-verify-layers (skip estimate checksums at open), --memory SIZE (default half of
 //   physical memory; photons mode refuses a map that does not fit; layer pages are dropped
-//   when the mapped layers could push the RSS over it), --stats FILE.json, --quiet
+//   when the mapped layers could push the RSS over it; decoded textures must fit it),
+//   --stats FILE.json, --quiet, --allow-missing-textures (a texture file that cannot be read
+//   renders as its factor alone, with a note; default: an error), --no-scene-notes (skip the
+//   list of unmodelled features on stderr; mg-run passes it, mg-emit printed them)
 #include <atomic>
 #include <cstdio>
 #include <mutex>
@@ -59,6 +62,8 @@ const char kHelp[] =
     "                       refuses a photon map that does not fit; layer pages are\n"
     "                       dropped as the RSS nears it; recorded in --stats\n"
     "  --stats FILE         write a JSON summary\n"
+    "  --allow-missing-textures  render a texture that cannot be read as its factor alone\n"
+    "  --no-scene-notes     do not list the scene's unmodelled features (mg-run: mg-emit did)\n"
     "  --quiet              no progress output\n";
 
 }  // namespace
@@ -71,7 +76,7 @@ int main(int argc, char **argv) {
         mg::RenderOptions opt;
         int height = 0, width = 0, knn = 50;
         double knnRadius = 0, exposure = 0;
-        bool quiet = false, noVerify = false;
+        bool quiet = false, noVerify = false, allowMissingTextures = false, noSceneNotes = false;
         std::string memoryText;
         mg::ArgParser args("mg-render", kHelp);
         args.AddFlag("--no-verify-layers", &noVerify);
@@ -97,6 +102,8 @@ int main(int argc, char **argv) {
         args.AddOption("--exposure", &exposure);
         args.AddOption("--stats", &statsPath);
         args.AddFlag("--quiet", &quiet);
+        args.AddFlag("--allow-missing-textures", &allowMissingTextures);
+        args.AddFlag("--no-scene-notes", &noSceneNotes);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o OUT.exr is required");
         if (!mg::ParseGatherMode(gather, &opt.mode))
@@ -125,7 +132,10 @@ int main(int argc, char **argv) {
             memoryText.empty() ? mg::PhysicalMemoryBytes() / 2 : mg::ParseSize(memoryText);
         double t0 = mg::NowSeconds();
         mg::LoadOptions loadOptions;
-        loadOptions.quiet = quiet;
+        loadOptions.quiet = quiet || noSceneNotes;
+        loadOptions.allowMissingTextures = allowMissingTextures;
+        loadOptions.memoryBudget = budget;
+        loadOptions.program = "mg-render";
         mg::Scene scene = mg::LoadScene(positional[0], loadOptions);
         float aspect = scene.camera.aspect > 0 ? scene.camera.aspect : 1.0f;
         if (height == 0 && width == 0) height = 256;

@@ -14,7 +14,8 @@
 //   --fg-samples M, --spp S, --width W, --height H (default 320), --footprint F,
 //   --light-samples N (mg-render), --memory SIZE (every stage), --edge-correction
 //   (mg-layer level 0),
-//   --seed S, --threads T, --keep-photons, --quiet
+//   --seed S, --threads T, --keep-photons, --quiet, --allow-missing-textures (mg-emit and
+//   mg-render). The scene's notes (unmodelled features) come from mg-emit only.
 #include <sys/stat.h>
 
 #include <cstdio>
@@ -47,6 +48,7 @@ const char kHelp[] =
     "  --seed S           random seed (default 1)\n"
     "  --threads T        worker threads per stage (default: all cores)\n"
     "  --keep-photons     keep OUTDIR/photons.mgph\n"
+    "  --allow-missing-textures  render a texture that cannot be read as its factor alone\n"
     "  --quiet            no progress output\n";
 
 std::string DefaultScene(const std::string &binDir) {
@@ -67,7 +69,8 @@ int main(int argc, char **argv) {
                             fgSamples = "200", height = "320", photons = "1000000", seed = "1",
                             threads = "0", lightSamples, memory;
         int maxLevels = 16;
-        bool keepPhotons = false, quiet = false, edgeCorrection = false;
+        bool keepPhotons = false, quiet = false, edgeCorrection = false,
+             allowMissingTextures = false;
         mg::ArgParser args("mg-run", kHelp);
         args.AddPositional(&positional, 0, 1);
         args.AddOption("-o", &outDir);
@@ -87,6 +90,7 @@ int main(int argc, char **argv) {
         args.AddFlag("--keep-photons", &keepPhotons);
         args.AddFlag("--edge-correction", &edgeCorrection);
         args.AddFlag("--quiet", &quiet);
+        args.AddFlag("--allow-missing-textures", &allowMissingTextures);
         if (!args.Parse(argc, argv)) return 0;
         if (outDir.empty()) throw mg::UsageError("-o OUTDIR is required");
         if (maxLevels < 1) throw mg::UsageError("--max-levels must be >= 1");
@@ -108,9 +112,11 @@ int main(int argc, char **argv) {
 
         // 1. Photons.
         const std::string photonFile = outDir + "/photons.mgph";
-        times.Set("emit_s", mg::RunStage(with({bin + "/mg-emit", scene, "-o", photonFile,
-                                               "--photons", photons, "--seed", seed, "--stats",
-                                               outDir + "/emit.json"}, true), echo));
+        std::vector<std::string> emit = {bin + "/mg-emit", scene, "-o", photonFile, "--photons",
+                                         photons, "--seed", seed, "--stats",
+                                         outDir + "/emit.json"};
+        if (allowMissingTextures) emit.push_back("--allow-missing-textures");
+        times.Set("emit_s", mg::RunStage(with(emit, true), echo));
         sizes.Set("photon_file_bytes", uint64_t(mg::FileBytes(photonFile)));
 
         // 2. The layer chain, one file per level, each from the previous one only.
@@ -140,7 +146,8 @@ int main(int argc, char **argv) {
                                            "--gather", gather, "--fg-samples", fgSamples, "--spp",
                                            spp, "--height", height, "--seed", seed, "--png",
                                            outDir + "/image.png", "--stats",
-                                           outDir + "/render.json"};
+                                           outDir + "/render.json", "--no-scene-notes"};
+        if (allowMissingTextures) render.push_back("--allow-missing-textures");
         if (!width.empty()) render.insert(render.end(), {"--width", width});
         if (!footprint.empty()) render.insert(render.end(), {"--footprint", footprint});
         if (!lightSamples.empty()) render.insert(render.end(), {"--light-samples", lightSamples});

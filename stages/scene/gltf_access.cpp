@@ -60,6 +60,25 @@ void GltfReader::Fail(const std::string &what, uint64_t offset) const {
     throw FormatError(path_, offset, what);
 }
 
+void GltfReader::ViewBytes(int index, const std::string &what, const uint8_t **data,
+                           size_t *size) const {
+    if (index < 0 || size_t(index) >= model_.bufferViews.size())
+        Fail(what + ": bufferView " + std::to_string(index) + " does not exist");
+    const tinygltf::BufferView &bv = model_.bufferViews[index];
+    const std::string viewName = Indexed("bufferViews", index);
+    if (bv.buffer < 0 || size_t(bv.buffer) >= model_.buffers.size())
+        Fail(viewName + ": buffer " + std::to_string(bv.buffer) + " does not exist");
+    const tinygltf::Buffer &buf = model_.buffers[bv.buffer];
+    if (bv.byteOffset > buf.data.size() || bv.byteLength > buf.data.size() - bv.byteOffset)
+        Fail(viewName + ": bytes [" + std::to_string(bv.byteOffset) + ", " +
+                 std::to_string(uint64_t(bv.byteOffset) + bv.byteLength) + ") lie outside " +
+                 Indexed("buffers", bv.buffer) + " (" + std::to_string(buf.data.size()) +
+                 " bytes)",
+             bv.byteOffset);
+    *data = buf.data.data() + bv.byteOffset;
+    *size = bv.byteLength;
+}
+
 AccessorView GltfReader::View(int index, const std::string &what) const {
     if (index < 0 || size_t(index) >= model_.accessors.size())
         Fail(what + ": accessor " + std::to_string(index) + " does not exist (" +

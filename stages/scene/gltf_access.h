@@ -34,6 +34,8 @@ class GltfReader {
     // Rejects NaN and Inf with the element's byte offset.
     std::vector<float> ReadFloats(int index, int components, bool allowNormalized,
                                   const std::string &what) const;
+    // The bytes of buffer view `index` (an image's), after checking it lies inside its buffer.
+    void ViewBytes(int index, const std::string &what, const uint8_t **data, size_t *size) const;
     // Scalar unsigned byte/short/int indices.
     std::vector<uint32_t> ReadIndices(int index, const std::string &what) const;
 

@@ -79,8 +79,9 @@ struct Scene {
     Camera camera;
     Bounds3 bounds;  // of all triangles (internal frame)
 
-    // Everything the loader ignored (unsupported extensions, non-triangle primitives, ...),
-    // each listed once.
+    // What the scene uses that is not modelled, one line per material, node or mesh (by
+    // name), each feature once with what is used instead:
+    // "material 'steel' (materials[3]): metallic 1 (diffuse with the base colour used)".
     std::vector<std::string> ignored;
 
     size_t TriangleCount() const { return indices.size() / 3; }
@@ -94,12 +95,17 @@ struct Scene {
 };
 
 struct LoadOptions {
-    bool quiet = false;  // do not print the "ignored" report to stderr
+    bool quiet = false;  // do not print Scene::ignored to stderr
+    bool allowMissingTextures = false;  // a texture file that cannot be read: a note, not an error
+    uint64_t memoryBudget = 0;  // decoded textures must fit in it (0: only the fixed image limit)
+    std::string program = "mg";  // prefix of the notes: "<program>: note: <path>: <line>"
 };
 
 // Loads a .gltf or .glb. Throws FormatError(path, offset or none, "<json path>: <what>") on
 // malformed input: missing file, bad JSON, buffers/accessors/indices out of range,
-// NaN/Inf positions, unsupported light types. Never crashes.
+// NaN/Inf positions, unsupported light types, an extensionsRequired entry not implemented, a
+// used material's albedo above 1 or its base-colour image missing (unless allowed), not PNG
+// or JPEG, damaged, or too large. Never crashes.
 Scene LoadScene(const std::string &path, const LoadOptions &options = {});
 
 // A surface point found by a ray.

@@ -58,11 +58,16 @@ Vec3d TransformNormal(const Mat4 &m, const Vec3d &n, double det) {
 
 class Loader {
    public:
-    Loader(const tinygltf::Model &model, const std::string &path, Scene *scene)
-        : model_(model), reader_(model, path), scene_(*scene) {}
+    Loader(const tinygltf::Model &model, const std::string &path, const EncodedImages &images,
+           const MaterialOptions &materialOptions, Scene *scene)
+        : model_(model),
+          reader_(model, path),
+          images_(images),
+          materialOptions_(materialOptions),
+          scene_(*scene) {}
 
     void Run();
-    const IgnoredList &ignored() const { return ignored_; }
+    const SceneNotes &notes() const { return notes_; }
 
    private:
     void CheckIndex(int index, size_t size, const std::string &what) const {
@@ -78,10 +83,16 @@ class Loader {
     void Finish();
     void DefaultCamera();
 
+    std::string NodeSubject(size_t node) const {
+        return Subject("node", "nodes", node, model_.nodes[node].name);
+    }
+
     const tinygltf::Model &model_;
     GltfReader reader_;
+    const EncodedImages &images_;
+    const MaterialOptions &materialOptions_;
     Scene &scene_;
-    IgnoredList ignored_;
+    SceneNotes notes_;
     std::vector<Vec3d> world_;  // world-space positions, recentred at the end
     struct PendingLight {
         PunctualLight light;
@@ -194,13 +205,19 @@ void Loader::Run() {
             stack.push_back({c, childWorld, 0});  // invalidates f
         }
     }
-    ConvertMaterials(model_, reader_, &scene_, &ignored_);
+    // Materials (the default one last) that some triangle uses: only these get textures
+    // decoded and notes.
+    std::vector<char> used(model_.materials.size() + 1, 0);
+    for (uint32_t m : scene_.triangleMaterial) used[m] = 1;
+    ConvertMaterials(model_, reader_, images_, used, materialOptions_, &scene_, &notes_);
     Finish();
 
+    if (!model_.animations.empty()) notes_.Add("scene", "animations (the static pose used)");
+    // Declared extensions that no material, node or mesh note named.
     for (const std::string &e : model_.extensionsUsed)
-        if (e != "KHR_lights_punctual" && e != "KHR_materials_emissive_strength") ignored_.Add(e);
-    if (!model_.animations.empty()) ignored_.Add("animations");
-    if (!model_.skins.empty()) ignored_.Add("skins");
+        if (e != "KHR_lights_punctual" && e != "KHR_materials_emissive_strength" &&
+            !notes_.Mentions(e))
+            notes_.Add("scene", "extensionsUsed " + e + " (ignored)");
 }
 
 void Loader::VisitNode(int i, const Mat4 &world) {
@@ -210,7 +227,7 @@ void Loader::VisitNode(int i, const Mat4 &world) {
         CheckIndex(n.mesh, model_.meshes.size(), jp + ".mesh");
         for (size_t p = 0; p < model_.meshes[n.mesh].primitives.size(); ++p)
             AddPrimitive(n.mesh, p, world);
-        if (n.skin >= 0) ignored_.Add("skins");
+        if (n.skin >= 0) notes_.Add(NodeSubject(i), "skin (the mesh's bind pose used)");
     }
     if (n.camera >= 0) {
         CheckIndex(n.camera, model_.cameras.size(), jp + ".camera");
@@ -220,23 +237,25 @@ void Loader::VisitNode(int i, const Mat4 &world) {
         if (ext.first == "KHR_lights_punctual")
             AddLight(i, world);
         else
-            ignored_.Add(ext.first);
+            notes_.Add(NodeSubject(i), ext.first + " (ignored)");
     }
 }
 
 void Loader::AddPrimitive(size_t mesh, size_t prim, const Mat4 &world) {
     const tinygltf::Primitive &p = model_.meshes[mesh].primitives[prim];
     std::string jp = Indexed("meshes", mesh) + "." + Indexed("primitives", prim);
+    const std::string subject = Subject("mesh", "meshes", mesh, model_.meshes[mesh].name);
     if (p.mode != -1 && p.mode != TINYGLTF_MODE_TRIANGLES) {
         static const char *kModes[] = {"points",       "lines",     "line loops",
                                        "line strips",  "triangles", "triangle strips",
                                        "triangle fans"};
         std::string name = p.mode >= 0 && p.mode <= 6 ? kModes[p.mode] : "unknown";
-        ignored_.Add("primitive mode " + std::to_string(p.mode) + " (" + name + ")");
+        notes_.Add(subject, "primitive mode " + std::to_string(p.mode) + " (" + name +
+                                "): skipped, triangles only");
         return;
     }
-    if (!p.targets.empty()) ignored_.Add("morph targets");
-    for (const auto &ext : p.extensions) ignored_.Add(ext.first);
+    if (!p.targets.empty()) notes_.Add(subject, "morph targets (the base shape used)");
+    for (const auto &ext : p.extensions) notes_.Add(subject, ext.first + " (ignored)");
 
     auto pos = p.attributes.find("POSITION");
     if (pos == p.attributes.end()) reader_.Fail(jp + ": no POSITION attribute");
@@ -254,7 +273,10 @@ void Loader::AddPrimitive(size_t mesh, size_t prim, const Mat4 &world) {
             uvs = reader_.ReadFloats(attr.second, 2, true, what);
             count = uvs.size() / 2;
         } else {
-            if (attr.first != "POSITION") ignored_.Add("attribute " + attr.first);
+            // Vertex colours multiply the base colour in glTF; the other attributes serve
+            // features noted elsewhere (skins, texCoord > 0, normal maps) or none.
+            if (attr.first.rfind("COLOR_", 0) == 0)
+                notes_.Add(subject, "attribute " + attr.first + " (vertex colours not applied)");
             continue;
         }
         if (count != vertexCount)
@@ -358,7 +380,10 @@ void Loader::AddLight(size_t node, const Mat4 &world) {
     // Photon power (4 pi I for a point light) must be a float too, or the light CDF is NaN.
     if (!IsFinite(l.Power()))
         reader_.Fail(lp + ": intensity x color overflows float in the light's power");
-    if (gl.range > 0) ignored_.Add("light range (inverse-square falloff used)");
+    if (gl.range > 0)
+        notes_.Add(NodeSubject(node), "light " + Indexed("lights", li) + " range " +
+                                          std::to_string(gl.range) +
+                                          " (inverse-square falloff to infinity used)");
     pl.position = TransformPoint(world, Vec3d(0, 0, 0));
     Vec3d dir = TransformVector(world, Vec3d(0, 0, -1));
     if (!(Length(dir) > 0)) reader_.Fail(Indexed("nodes", node) + ": degenerate transform");
@@ -373,11 +398,13 @@ void Loader::SetCamera(size_t node, const Mat4 &world) {
     int ci = model_.nodes[node].camera;
     const tinygltf::Camera &gc = model_.cameras[ci];
     if (gc.type != "perspective") {
-        ignored_.Add(gc.type + " camera");
+        notes_.Add(NodeSubject(node), gc.type + " camera " + Indexed("cameras", ci) +
+                                          " (ignored: only perspective cameras are used)");
         return;
     }
     if (haveCamera_) {
-        ignored_.Add("cameras after the first");
+        notes_.Add(NodeSubject(node), "camera " + Indexed("cameras", ci) +
+                                          " (ignored: the first perspective camera is used)");
         return;
     }
     const tinygltf::PerspectiveCamera &pc = gc.perspective;
@@ -460,6 +487,24 @@ void Loader::DefaultCamera() {
     c.up = Cross(c.right, c.forward);
 }
 
+// tinygltf's image-loader hook: keeps the encoded bytes, decodes nothing (ConvertMaterials
+// decodes the images that used materials reference, with image_decoder.h; tinygltf's own
+// loader would run stb_image on every image). A bufferView image is skipped here: tinygltf
+// passes it without checking the view against the buffer, and ConvertMaterials reads it
+// through the checked view.
+bool KeepImageBytes(tinygltf::Image *image, const int index, std::string *, std::string *, int,
+                    int, const unsigned char *bytes, int size, void *user) {
+    if (image->bufferView >= 0 || index < 0) return true;
+    auto *images = static_cast<EncodedImages *>(user);
+    if (images->bytes.size() <= size_t(index)) {
+        images->bytes.resize(size_t(index) + 1);
+        images->delivered.resize(size_t(index) + 1, 0);
+    }
+    images->bytes[index].assign(bytes, bytes + std::max(size, 0));
+    images->delivered[index] = 1;
+    return true;
+}
+
 // tinygltf reads buffers and images through this, so every file a scene uses is hashed.
 bool HashingReadWholeFile(std::vector<unsigned char> *out, std::string *err,
                           const std::string &path, void *user) {
@@ -479,6 +524,47 @@ std::string OneLine(std::string s) {
 
 }  // namespace
 
+void SceneNotes::Add(const std::string &subject, const std::string &what) {
+    const std::string s = Printable(subject), w = Printable(what);
+    for (Entry &e : entries_) {
+        if (e.subject != s) continue;
+        for (const std::string &item : e.items)
+            if (item == w) return;
+        e.items.push_back(w);
+        return;
+    }
+    entries_.push_back({s, {w}});
+}
+
+bool SceneNotes::Mentions(const std::string &text) const {
+    for (const Entry &e : entries_)
+        for (const std::string &item : e.items)
+            if (item.find(text) != std::string::npos) return true;
+    return false;
+}
+
+std::vector<std::string> SceneNotes::Lines() const {
+    std::vector<std::string> lines;
+    for (const Entry &e : entries_) {
+        std::string line = e.subject + ": ";
+        for (size_t i = 0; i < e.items.size(); ++i) line += (i ? "; " : "") + e.items[i];
+        lines.push_back(line);
+    }
+    return lines;
+}
+
+std::string Subject(const char *kind, const char *array, size_t index, const std::string &name) {
+    if (name.empty()) return Indexed(array, index);
+    return std::string(kind) + " '" + name + "' (" + Indexed(array, index) + ")";
+}
+
+std::string Printable(const std::string &s) {
+    constexpr size_t kMax = 200;
+    std::string out;
+    for (char c : s.substr(0, kMax)) out += (unsigned char)c < 32 || c == 127 ? '?' : c;
+    return s.size() > kMax ? out + "..." : out;
+}
+
 Scene LoadScene(const std::string &path, const LoadOptions &options) {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw FormatError(path, FormatError::kNoOffset, "cannot open file");
@@ -497,6 +583,8 @@ Scene LoadScene(const std::string &path, const LoadOptions &options) {
     tinygltf::FsCallbacks fs{&tinygltf::FileExists, &tinygltf::ExpandFilePath,
                              &HashingReadWholeFile, &tinygltf::WriteWholeFile, &hasher};
     gltf.SetFsCallbacks(fs);
+    EncodedImages images;
+    gltf.SetImageLoader(&KeepImageBytes, &images);
     size_t slash = path.find_last_of('/');
     std::string baseDir = slash == std::string::npos ? "." : path.substr(0, slash);
     if (baseDir.empty()) baseDir = "/";
@@ -515,26 +603,28 @@ Scene LoadScene(const std::string &path, const LoadOptions &options) {
         throw FormatError(path, FormatError::kNoOffset, (json ? "invalid JSON: " : "glTF: ") + why);
     }
 
-    for (const std::string &e : model.extensionsRequired) {
-        bool harmless = e == "KHR_lights_punctual" || e == "KHR_materials_emissive_strength" ||
-                        e.rfind("KHR_materials_", 0) == 0 || e == "KHR_texture_transform";
-        if (!harmless)
+    // The glTF specification: a loader must refuse a scene that requires an extension it does
+    // not implement (rendering without it gives a wrong image).
+    for (const std::string &e : model.extensionsRequired)
+        if (e != "KHR_lights_punctual" && e != "KHR_materials_emissive_strength")
             throw FormatError(path, FormatError::kNoOffset,
-                              "extensionsRequired: " + e + " is not supported");
-    }
+                              "extensionsRequired: " + Printable(e) +
+                                  " is not implemented (only KHR_lights_punctual and "
+                                  "KHR_materials_emissive_strength are)");
 
     Scene scene;
     scene.path = path;
-    Loader loader(model, path, &scene);
+    MaterialOptions materialOptions;
+    materialOptions.allowMissingTextures = options.allowMissingTextures;
+    materialOptions.memoryBudget = options.memoryBudget;
+    Loader loader(model, path, images, materialOptions, &scene);
     loader.Run();
     scene.contentHash = hasher.Digest();
-    scene.ignored = loader.ignored().items();
-    if (!options.quiet && !scene.ignored.empty()) {
-        std::string line = "mg: scene: ignored: ";
-        for (size_t i = 0; i < scene.ignored.size(); ++i)
-            line += (i ? ", " : "") + scene.ignored[i];
-        std::fprintf(stderr, "%s\n", line.c_str());
-    }
+    scene.ignored = loader.notes().Lines();
+    if (!options.quiet)
+        for (const std::string &line : scene.ignored)
+            std::fprintf(stderr, "%s: note: %s: %s\n", options.program.c_str(), path.c_str(),
+                         line.c_str());
     return scene;
 }
 

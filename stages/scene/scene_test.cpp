@@ -417,14 +417,17 @@ TEST(SceneLoader, IgnoredFeaturesListedOnce) {
         "\"extensionsUsed\":[\"KHR_materials_clearcoat\",\"EXT_foo\"]";
     Scene s = LoadScene(g.Write(TestDir(), "t", members), Quiet());
     EXPECT_EQ(s.TriangleCount(), 1u);
-    EXPECT_THAT(s.ignored, ::testing::UnorderedElementsAre("primitive mode 1 (lines)",
-                                                           "KHR_materials_clearcoat", "EXT_foo"));
-    // Not quiet: one line on stderr.
+    // One line per subject (the mesh, the scene), each item once.
+    EXPECT_THAT(s.ignored, ::testing::ElementsAre(
+                               "meshes[0]: primitive mode 1 (lines): skipped, triangles only",
+                               "scene: extensionsUsed KHR_materials_clearcoat (ignored); "
+                               "extensionsUsed EXT_foo (ignored)"));
+    // Not quiet: the same lines on stderr, as notes naming the file.
     ::testing::internal::CaptureStderr();
     LoadScene(s.path);
     std::string err = ::testing::internal::GetCapturedStderr();
-    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1);
-    EXPECT_THAT(err, ::testing::StartsWith("mg: scene: ignored: "));
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 2);
+    EXPECT_THAT(err, ::testing::StartsWith("mg: note: " + s.path + ": meshes[0]: "));
     EXPECT_THAT(err, HasSubstr("EXT_foo"));
 }
 

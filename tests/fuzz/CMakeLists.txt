@@ -3,10 +3,11 @@
 # the committed corpus (CTest label fuzz-replay, tests/cli/fuzz_replay.cmake).
 # With -DMG_FUZZ=ON (clang; tools/fuzz.sh sets the sanitizer flags): <target> linked with
 # libFuzzer.
-set(MG_FUZZ_TARGETS fuzz_photon_file fuzz_layer_file fuzz_scene fuzz_cli)
+set(MG_FUZZ_TARGETS fuzz_photon_file fuzz_layer_file fuzz_scene fuzz_image fuzz_cli)
 set(fuzz_photon_file_LINKS mg_format_photons)
 set(fuzz_layer_file_LINKS mg_format_layer mg_core)
 set(fuzz_scene_LINKS mg_scene)
+set(fuzz_image_LINKS mg_scene)
 set(fuzz_cli_LINKS mg_core)
 
 foreach(t ${MG_FUZZ_TARGETS})
