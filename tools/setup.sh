@@ -3,7 +3,7 @@
 set -euo pipefail
 packages=(cmake g++ make pkg-config python3
           libembree-dev libtbb-dev libopenexr-dev libopenvdb-dev libboost-iostreams-dev
-          libtinygltf-dev libgtest-dev libpng-dev gnuplot-nox)
+          libtinygltf-dev libgtest-dev libpng-dev libjpeg62-turbo-dev gnuplot-nox)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -39,6 +39,8 @@ void Declare(int stage, ArgParser *a, Values *v) {
             a->AddOption("--threads", &v->i[0]);
             a->AddOption("--stats", &v->s[1]);
             a->AddFlag("--quiet", &v->f[0]);
+            a->AddFlag("--allow-missing-textures", &v->f[1]);
+            a->AddFlag("--no-scene-notes", &v->f[2]);
             break;
         case 1:  // mg-layer
             a->AddPositional(&v->positional, 1, 1);
@@ -74,6 +76,8 @@ void Declare(int stage, ArgParser *a, Values *v) {
             a->AddOption("--exposure", &v->d[1]);
             a->AddOption("--stats", &v->s[5]);
             a->AddFlag("--quiet", &v->f[0]);
+            a->AddFlag("--allow-missing-textures", &v->f[1]);
+            a->AddFlag("--no-scene-notes", &v->f[2]);
             break;
         case 3:  // mg-run (numbers it forwards are strings)
             a->AddPositional(&v->positional, 0, 1);
@@ -91,6 +95,7 @@ void Declare(int stage, ArgParser *a, Values *v) {
             a->AddOption("--threads", &v->s[5]);
             a->AddFlag("--keep-photons", &v->f[0]);
             a->AddFlag("--quiet", &v->f[1]);
+            a->AddFlag("--allow-missing-textures", &v->f[2]);
             break;
         case 4:  // mg-info
             a->AddPositional(&v->positional, 1, size_t(-1));
