@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # AddressSanitizer + UndefinedBehaviorSanitizer build (all but mg-export-vdb), then the unit tests:
 #   tools/sanitize.sh   configures build-asan/ with -DMG_SANITIZE=ON, builds, runs ctest -L unit,
-#                       then replays the fuzz corpus under the sanitizers (ctest -L fuzz-replay)
+#                       then replays the fuzz corpus under the sanitizers (ctest -L fuzz-replay:
+#                       every file in tests/fuzz/corpus/<target>/, the crash inputs included, for
+#                       every target in tests/cli/fuzz_replay.cmake)
 # Environment: MG_ASAN_BUILD (build-asan), MG_JOBS (nproc).
 # Prints the configure/build and test times; exit status is ctest's.
 set -euo pipefail

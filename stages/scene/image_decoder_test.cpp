@@ -176,7 +176,9 @@ TEST(ImageDecoder, DamagedPngAndJpegAreRefused) {
     EXPECT_THAT(DecodeError(flipped), HasSubstr("PNG"));
 
     const Bytes jpeg = test::EncodeJpeg(16, 16, 3, pixels.data(), 90);
-    // Truncated: libjpeg warns (premature end of data) and pads; we refuse.
+    // Truncated inside the scan: libjpeg only warns (premature end) and pads; we refuse.
+    EXPECT_THAT(DecodeError(Bytes(jpeg.begin(), jpeg.end() - 10)),
+                HasSubstr("JPEG: Premature end of JPEG file"));
     EXPECT_THAT(DecodeError(Bytes(jpeg.begin(), jpeg.begin() + jpeg.size() * 2 / 3)),
                 HasSubstr("JPEG"));
     EXPECT_THAT(DecodeError(Bytes(jpeg.begin(), jpeg.begin() + 40)), HasSubstr("JPEG"));
