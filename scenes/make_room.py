@@ -3,6 +3,9 @@
 
   room-spot.gltf/.bin  closed 1x1x1 room, two blocks, a spot light on the floor aimed at the ceiling
   room-area.gltf/.bin  the same room lit by a downward emissive quad of equal emitted power
+  room-slab.gltf/.bin  the spot room with thin things instead of the blocks (a table whose top
+                       and legs are thinner than r_0, a thin panel, a shelf against a wall),
+                       seen from above: every visible surface is lit only indirectly
 
 Units: the room spans x, z in [-0.5, 0.5] and y in [0, 1] (floor at y = 0, +Y up).
 Spot intensity is radiant intensity (W/sr); emission is radiance (W/(m^2 sr)).
@@ -102,6 +105,45 @@ def room_objects():
     ]
 
 
+def slab(centre, half):
+    """Axis-aligned closed box (all six faces, outward) with half-extents `half`."""
+    cx, cy, cz = centre
+    hx, hy, hz = half
+    return merge([
+        quad((cx + hx, cy, cz), (0, hy, 0), (0, 0, hz)),    # +X
+        quad((cx - hx, cy, cz), (0, 0, hz), (0, hy, 0)),    # -X
+        quad((cx, cy + hy, cz), (0, 0, hz), (hx, 0, 0)),    # +Y
+        quad((cx, cy - hy, cz), (hx, 0, 0), (0, 0, hz)),    # -Y
+        quad((cx, cy, cz + hz), (hx, 0, 0), (0, hy, 0)),    # +Z
+        quad((cx, cy, cz - hz), (0, hy, 0), (hx, 0, 0)),    # -Z
+    ])
+
+
+# Thin things (r_0 is 0.052 in this room): a table at x in [-0.40, -0.06], z in [0, 0.3]
+# with a 0.012-thick top at height 0.4 on 0.02-wide legs, a 0.01-thick panel standing on the
+# floor, and a 0.012-thick shelf touching the back wall. None is inside the spot's cone.
+TABLE_TOP_Y, TABLE_THICK, LEG_HALF = 0.4, 0.012, 0.01
+SLAB_CAM_POS = (0.0, 0.85, 0.49)
+SLAB_CAM_PITCH = -0.7  # looking down at the table: the lit ceiling is out of view
+
+
+def slab_objects():
+    room = [o for o in room_objects() if not o[0].endswith('_block')]
+    x0, x1, z0, z1 = -0.40, -0.06, 0.0, 0.3
+    xc, zc = (x0 + x1) / 2, (z0 + z1) / 2
+    top_c = TABLE_TOP_Y - TABLE_THICK / 2
+    things = [('table_top', 'white', slab((xc, top_c, zc), ((x1 - x0) / 2, TABLE_THICK / 2,
+                                                              (z1 - z0) / 2)))]
+    leg_h = (TABLE_TOP_Y - TABLE_THICK) / 2
+    for i, (lx, lz) in enumerate([(x0 + 0.03, z0 + 0.03), (x1 - 0.03, z0 + 0.03),
+                                  (x0 + 0.03, z1 - 0.03), (x1 - 0.03, z1 - 0.03)]):
+        things.append(('table_leg_%d' % i, 'white', slab((lx, leg_h, lz),
+                                                         (LEG_HALF, leg_h, LEG_HALF))))
+    things.append(("panel", "white", slab((0.3, 0.25, 0.15), (0.005, 0.25, 0.15))))
+    things.append(('shelf', 'white', slab((0.25, 0.45, -0.5 + 0.075), (0.15, 0.006, 0.075))))
+    return room + things
+
+
 def lambert(name, rgb, double_sided=True):
     return {'name': name, 'pbrMetallicRoughness': {'baseColorFactor': list(rgb) + [1.0],
                                                    'metallicFactor': 0.0, 'roughnessFactor': 1.0},
@@ -184,6 +226,12 @@ def main():
         'spot': {'innerConeAngle': SPOT_INNER, 'outerConeAngle': SPOT_OUTER}}]}}
     write('room-spot', room_objects(), materials, [camera, spot_node], lights,
           ['KHR_lights_punctual'], {'variant': 'spot', 'light_power_W': power})
+
+    slab_half = SLAB_CAM_PITCH / 2
+    slab_camera = {'name': 'camera', 'camera': 0, 'translation': list(SLAB_CAM_POS),
+                   'rotation': [math.sin(slab_half), 0.0, 0.0, math.cos(slab_half)]}
+    write('room-slab', slab_objects(), materials, [slab_camera, spot_node], lights,
+          ['KHR_lights_punctual'], {'variant': 'slab', 'light_power_W': power})
 
     area = (2 * AREA_HALF) ** 2
     strength = power / (math.pi * area)
