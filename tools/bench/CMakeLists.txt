@@ -1,11 +1,12 @@
 # mg-bench: the benchmark executable (a thin main over mg_bench) and its unit test.
-mg_library(mg_bench SOURCES bench_util.cpp curve_compare.cpp emit_bench.cpp layers_bench.cpp
+mg_library(mg_bench SOURCES bench_util.cpp bias_bench.cpp curve_compare.cpp emit_bench.cpp layers_bench.cpp
            cornell_bench.cpp layer_query_rate.cpp maps.cpp paper_bench.cpp ray_cast_rate.cpp
            reference.cpp render_bench.cpp sweep_bench.cpp
            LINKS mg_pipeline mg_compare mg_scene mg_format_layer mg_format_image mg_core TBB::tbb)
 target_compile_definitions(mg_bench PRIVATE
                            MG_BENCH_DEFAULT_SCENE="${PROJECT_SOURCE_DIR}/scenes/room-spot.gltf"
-                           MG_BENCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes")
+                           MG_BENCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes"
+                           MG_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 mg_executable(mg-bench SOURCES main.cpp LINKS mg_bench)
 # mg-bench spawns its sibling stages.
 add_dependencies(mg-bench mg-emit mg-layer mg-render)

@@ -9,5 +9,6 @@ int RenderBench(int argc, char **argv);   // gather modes against rays-only; the
 int SweepBench(int argc, char **argv);    // speed against error
 int PaperBench(int argc, char **argv);    // the paper's section 5 table, with error columns
 int CornellBench(int argc, char **argv);  // against an external (Tungsten) reference
+int BiasBench(int argc, char **argv);     // every mode's bias per scene against path references
 
 }  // namespace mg::bench

@@ -24,6 +24,9 @@
 //           emission excluded, with each image's error against the path-traced reference
 //   cornell [--scene cornell-box.gltf] [--reference EXR] [--photons 1e6] [--fg-samples 200]
 //           [--height 256] [--modes footprint,photons]: against Tungsten's reference
+//   bias    [--scenes LIST] [--modes LIST] [--run-args "..."] [--tag T] [--ref-spp 64]
+//           [--ref-samples 128] [--ref-cache DIR] [--tile 16]: each mode's mean bias, relMSE
+//           and tiles against two-half path references, with mg-run's defaults
 //   Regenerating docs/bench: tools/bench/regenerate.sh
 //   Every subcommand: --threads T (default all cores), --out DIR, --verbose, --help.
 #include <cstdio>
@@ -53,6 +56,9 @@ const char kHelp[] =
     "           [--samples 200,800,1800] [--height 48] [--from-sweep sweep.csv]\n"
     "  cornell  the Cornell box against Tungsten's reference [--photons 1e6] [--fg-samples\n"
     "           200] [--height 256] [--modes footprint,photons]\n"
+    "  bias     every mode's bias per scene with mg-run's defaults against cached path\n"
+    "           references: mean, relMSE, 16x16 tiles off by > 5 %, bias maps\n"
+    "           [--scenes ...] [--modes ...] [--run-args \"...\"] [--tag T]\n"
     "  every subcommand: --threads T (default all cores), --out DIR (default mg-bench-out),\n"
     "  --verbose (echo stage commands)\n"
     "Timings are from one run on whatever else the machine is doing: compare the ratios.\n";
@@ -76,6 +82,7 @@ int main(int argc, char **argv) {
         if (sub == "sweep") return mg::bench::SweepBench(argc - 1, argv + 1);
         if (sub == "paper") return mg::bench::PaperBench(argc - 1, argv + 1);
         if (sub == "cornell") return mg::bench::CornellBench(argc - 1, argv + 1);
+        if (sub == "bias") return mg::bench::BiasBench(argc - 1, argv + 1);
         throw mg::UsageError("unknown subcommand '" + sub + "' (see --help)");
     });
 }

@@ -8,42 +8,35 @@
 
 namespace mg::bench {
 
-std::string CachedReference(const StageRunner &runner, const std::string &scene,
-                            const std::string &sceneHash, int samples, int height, uint64_t seed,
-                            const std::string &cacheDir) {
-    std::vector<std::string> args = {scene,
-                                     "--gather",
-                                     "path",
-                                     "--fg-samples",
-                                     std::to_string(samples),
-                                     "--height",
-                                     std::to_string(height),
-                                     "--seed",
-                                     std::to_string(seed)};
+namespace {
+
+// The render behind `command`, cached as reference-<key>.exr beside reference-<key>.json.
+std::string Cached(const StageRunner &runner, const std::string &scene,
+                   const std::vector<std::string> &args, const std::string &keyPrefix,
+                   const std::string &cacheDir) {
     std::string command = "mg-render";
-    for (size_t i = 1; i < args.size(); ++i) command += " " + args[i];  // path-free: keyed by hash
-    const std::string keyText = sceneHash + "\n" + command;
+    for (const std::string &a : args) command += " " + a;  // path-free: keyed by the scene
+    const std::string keyText = keyPrefix + "\n" + command;
     const std::string key = HashToHex(HashBytes(keyText.data(), keyText.size()));
     const std::string exr = cacheDir + "/reference-" + key + ".exr",
                       json = cacheDir + "/reference-" + key + ".json";
     if (FileExists(exr) && FileExists(json)) {
         JsonValue j = ReadJsonFile(json);
-        if (j.String("command") == command && j.String("scene_hash") == sceneHash) {
+        if (j.String("command") == command && j.String("scene_hash") == keyPrefix) {
             std::printf("reference: reused %s (%s)\n", exr.c_str(), command.c_str());
             return exr;
         }
     }
     MakeDirs(cacheDir);
-    std::vector<std::string> full = args;
-    full.insert(full.begin() + 1, {"-o", exr});
+    std::vector<std::string> full = {scene, "-o", exr};
+    full.insert(full.end(), args.begin(), args.end());
     // The stage's own stats stay in the scratch-free cache too: the reference's render time.
     StageRun r = runner.Run("mg-render", full, exr + ".stats.json");
     std::remove((exr + ".stats.json").c_str());
     JsonObject meta;
     meta.Set("key", key)
         .Set("command", command)
-        .Set("scene_hash", sceneHash)
-        .Set("seed", seed)
+        .Set("scene_hash", keyPrefix)
         .Set("render_s", r.stats.Number("times.render_s"))
         .Set("wall_s", r.wallSeconds)
         .Set("threads", runner.threads());
@@ -51,6 +44,22 @@ std::string CachedReference(const StageRunner &runner, const std::string &scene,
     std::printf("reference: rendered %s in %.1f s (%s)\n", exr.c_str(), r.wallSeconds,
                 command.c_str());
     return exr;
+}
+
+}  // namespace
+
+std::string CachedRender(const StageRunner &runner, const std::string &scene,
+                         const std::vector<std::string> &args, const std::string &cacheDir) {
+    return Cached(runner, scene, args, "file:" + HashToHex(HashFile(scene)), cacheDir);
+}
+
+std::string CachedReference(const StageRunner &runner, const std::string &scene,
+                            const std::string &sceneHash, int samples, int height, uint64_t seed,
+                            const std::string &cacheDir) {
+    return Cached(runner, scene,
+                  {"--gather", "path", "--fg-samples", std::to_string(samples), "--height",
+                   std::to_string(height), "--seed", std::to_string(seed)},
+                  sceneHash, cacheDir);
 }
 
 }  // namespace mg::bench

@@ -4,10 +4,16 @@
 // reference-<key>.json holding the command, seed and scene hash.
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "tools/bench/bench_util.h"
 
 namespace mg::bench {
+
+// mg-render SCENE `args`, cached under cacheDir keyed by the glTF file's bytes and the
+// command; returns the EXR's path. (A reference follows the file, camera included.)
+std::string CachedRender(const StageRunner &runner, const std::string &scene,
+                         const std::vector<std::string> &args, const std::string &cacheDir);
 
 // mg-render SCENE --gather path --fg-samples samples --height height --seed seed, cached under
 // cacheDir; returns the EXR's path.
