@@ -10,5 +10,6 @@ int SweepBench(int argc, char **argv);    // speed against error
 int PaperBench(int argc, char **argv);    // the paper's section 5 table, with error columns
 int CornellBench(int argc, char **argv);  // against an external (Tungsten) reference
 int BiasBench(int argc, char **argv);     // every mode's bias per scene against path references
+int EqualTimeBench(int argc, char **argv);  // the pipeline against path tracing at equal CPU time
 
 }  // namespace mg::bench

@@ -7,8 +7,6 @@
 // more than 5 %, the stage times and the layer bytes; writes bias.csv, tiles-<scene>-<mode>.csv
 // and a bias map PNG per scene and mode (tile ratio, blue low, red high, grey where the
 // reference has not converged).
-#include <sys/resource.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -19,7 +17,7 @@
 #include "stages/run/pipeline.h"
 #include "tools/bench/bench_util.h"
 #include "tools/bench/benches.h"
-#include "tools/bench/reference.h"
+#include "tools/bench/bias_common.h"
 #include "tools/compare/image_metrics.h"
 
 namespace mg::bench {
@@ -44,72 +42,6 @@ const char kHelp[] =
     "  --verbose          echo each stage's command line\n"
     "Scenes and sizes: room-spot 128x128, room-slab 128x128, room-area 128x128, cornell-box\n"
     "128x128, cornell-box-spot 128x128, living-room 160x90, modern-hall 160x90.\n";
-
-struct BiasScene {
-    std::string name, path;
-    int width, height;
-};
-
-std::vector<BiasScene> KnownScenes(const std::string &shared) {
-    const std::string own = MG_BENCH_SCENES_DIR;
-    return {{"room-spot", own + "/room-spot.gltf", 128, 128},
-            {"room-slab", own + "/room-slab.gltf", 128, 128},
-            {"room-area", own + "/room-area.gltf", 128, 128},
-            {"cornell-box", own + "/cornell-box/cornell-box.gltf", 128, 128},
-            {"cornell-box-spot", own + "/cornell-box/cornell-box-spot.gltf", 128, 128},
-            {"living-room", shared + "/living-room/living-room-spot.gltf", 160, 90},
-            {"modern-hall", shared + "/modern-hall/modern-hall.gltf", 160, 90}};
-}
-
-std::vector<std::string> SplitList(const std::string &text) {
-    std::vector<std::string> out;
-    for (size_t s = 0; s <= text.size();) {
-        size_t c = text.find(',', s);
-        if (c == std::string::npos) c = text.size();
-        if (c > s) out.push_back(text.substr(s, c - s));
-        s = c + 1;
-    }
-    return out;
-}
-
-std::vector<std::string> SplitWords(const std::string &text) {
-    std::vector<std::string> out;
-    size_t s = 0;
-    while ((s = text.find_first_not_of(' ', s)) != std::string::npos) {
-        size_t e = text.find(' ', s);
-        out.push_back(text.substr(s, e == std::string::npos ? e : e - s));
-        s = e;
-    }
-    return out;
-}
-
-double ChildrenCpuSeconds() {
-    rusage u{};
-    getrusage(RUSAGE_CHILDREN, &u);
-    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-           1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
-
-// R+G+B per pixel.
-std::vector<double> PixelSums(const Image &image) {
-    std::vector<double> s(image.PixelCount(), 0);
-    for (const char *c : {"R", "G", "B"}) {
-        const std::vector<float> *v = image.FindChannel(c);
-        if (!v) throw std::runtime_error(std::string("an image has no channel ") + c);
-        for (size_t i = 0; i < s.size(); ++i) s[i] += (*v)[i];
-    }
-    return s;
-}
-
-Image Average(const Image &a, const Image &b) {
-    Image out(a.width, a.height);
-    for (const char *c : {"R", "G", "B"}) {
-        std::vector<float> &o = out.AddChannel(c);
-        const std::vector<float> &x = *a.FindChannel(c), &y = *b.FindChannel(c);
-        for (size_t i = 0; i < o.size(); ++i) o[i] = 0.5f * (x[i] + y[i]);
-    }
-    return out;
-}
 
 struct TileSummary {
     int tiles = 0, converged = 0, offBy5 = 0;
@@ -173,21 +105,6 @@ TileSummary Tiles(const Image &test, const Image &halfA, const Image &halfB, int
     return s;
 }
 
-// mean(((a-b)/2)^2 / (r^2 + eps)) over R, G, B: the reference's own share of a relMSE.
-double ReferenceRelMse(const Image &halfA, const Image &halfB, double eps) {
-    double sum = 0;
-    size_t n = 0;
-    for (const char *c : {"R", "G", "B"}) {
-        const std::vector<float> &x = *halfA.FindChannel(c), &y = *halfB.FindChannel(c);
-        for (size_t i = 0; i < x.size(); ++i) {
-            const double r = 0.5 * (double(x[i]) + y[i]), d = 0.5 * (double(x[i]) - y[i]);
-            sum += d * d / (r * r + eps);
-            ++n;
-        }
-    }
-    return n ? sum / double(n) : 0;
-}
-
 }  // namespace
 
 int BiasBench(int argc, char **argv) {
@@ -219,23 +136,7 @@ int BiasBench(int argc, char **argv) {
     for (const std::string &m : modes)
         if (m != "footprint" && m != "atlas" && m != "nearest" && m != "photons")
             throw UsageError("--modes takes footprint, atlas, nearest, photons");
-    std::vector<BiasScene> scenes;
-    const std::vector<std::string> wanted = SplitList(scenesText);
-    for (const BiasScene &s : KnownScenes(shared)) {
-        if (!wanted.empty() && std::find(wanted.begin(), wanted.end(), s.name) == wanted.end())
-            continue;
-        if (!FileExists(s.path)) {
-            std::printf("bias: %s skipped: %s is absent\n", s.name.c_str(), s.path.c_str());
-            continue;
-        }
-        scenes.push_back(s);
-    }
-    for (const std::string &w : wanted)
-        if (std::none_of(scenes.begin(), scenes.end(), [&](auto &s) { return s.name == w; }) &&
-            std::none_of(KnownScenes(shared).begin(), KnownScenes(shared).end(),
-                         [&](auto &s) { return s.name == w; }))
-            throw UsageError("--scenes: unknown scene '" + w + "' (see --help)");
-
+    const std::vector<BiasScene> scenes = SelectScenes(shared, SplitList(scenesText));
     StageRunner runner(ExecutableDir(), threads, verbose);
     MakeDirs(out);
     const std::string scratch = MakeScratchDir("mg-bench-bias");
@@ -246,15 +147,9 @@ int BiasBench(int argc, char **argv) {
         for (const BiasScene &s : scenes) {
             const std::vector<std::string> size = {"--width", std::to_string(s.width), "--height",
                                                    std::to_string(s.height)};
-            Image half[2];
-            for (int k = 0; k < 2; ++k) {
-                std::vector<std::string> ref = {"--gather", "path", "--spp", std::to_string(refSpp),
-                                                "--fg-samples", std::to_string(refSamples)};
-                ref.insert(ref.end(), size.begin(), size.end());
-                ref.insert(ref.end(), {"--seed", std::to_string(k + 1)});
-                half[k] = ReadExr(CachedRender(runner, s.path, ref, refCache));
-            }
-            const Image reference = Average(half[0], half[1]);
+            const TwoHalfReference ref = PathReference(runner, s, refSpp, refSamples, refCache);
+            const Image &reference = ref.mean;
+            const Image *half = ref.half;
             for (const std::string &mode : modes) {
                 const std::string dir = scratch + "/" + s.name + "-" + mode;
                 std::vector<std::string> run = {runner.binDir() + "/mg-run", s.path, "-o", dir,

@@ -27,6 +27,8 @@
 //   bias    [--scenes LIST] [--modes LIST] [--run-args "..."] [--tag T] [--ref-spp 64]
 //           [--ref-samples 128] [--ref-cache DIR] [--tile 16]: each mode's mean bias, relMSE
 //           and tiles against two-half path references, with mg-run's defaults
+//   equal-time [--scene living-room] [--path-spp 16,...] [--configs P:S:M,...] [--budgets
+//           30,120]: relMSE against CPU time, mg-run against path tracing
 //   Regenerating docs/bench: tools/bench/regenerate.sh
 //   Every subcommand: --threads T (default all cores), --out DIR, --verbose, --help.
 #include <cstdio>
@@ -59,6 +61,8 @@ const char kHelp[] =
     "  bias     every mode's bias per scene with mg-run's defaults against cached path\n"
     "           references: mean, relMSE, 16x16 tiles off by > 5 %, bias maps\n"
     "           [--scenes ...] [--modes ...] [--run-args \"...\"] [--tag T]\n"
+    "  equal-time  relMSE against CPU time: mg-run configurations against path tracing on\n"
+    "           one scene [--scene living-room] [--path-spp ...] [--configs P:S:M,...]\n"
     "  every subcommand: --threads T (default all cores), --out DIR (default mg-bench-out),\n"
     "  --verbose (echo stage commands)\n"
     "Timings are from one run on whatever else the machine is doing: compare the ratios.\n";
@@ -83,6 +87,7 @@ int main(int argc, char **argv) {
         if (sub == "paper") return mg::bench::PaperBench(argc - 1, argv + 1);
         if (sub == "cornell") return mg::bench::CornellBench(argc - 1, argv + 1);
         if (sub == "bias") return mg::bench::BiasBench(argc - 1, argv + 1);
+        if (sub == "equal-time") return mg::bench::EqualTimeBench(argc - 1, argv + 1);
         throw mg::UsageError("unknown subcommand '" + sub + "' (see --help)");
     });
 }

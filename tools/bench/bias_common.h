@@ -1,0 +1,42 @@
+#pragma once
+// What mg-bench bias and mg-bench equal-time share: the scenes and their sizes, the two-half
+// path references and the reference's own share of an error, and the CPU time of children.
+#include <string>
+#include <vector>
+
+#include "formats/image/image.h"
+#include "tools/bench/bench_util.h"
+
+namespace mg::bench {
+
+struct BiasScene {
+    std::string name, path;
+    int width, height;
+};
+// The bundled scenes and, under `shared`, the living room and the modern hall.
+std::vector<BiasScene> KnownScenes(const std::string &shared);
+// The scenes named in `names` (all when empty) whose files exist; the absent ones are named on
+// stdout; an unknown name throws UsageError.
+std::vector<BiasScene> SelectScenes(const std::string &shared, const std::vector<std::string> &names);
+
+std::vector<std::string> SplitList(const std::string &text);   // "a,b" -> {a, b}
+std::vector<std::string> SplitWords(const std::string &text);  // "a b" -> {a, b}
+
+// User + system CPU seconds of the waited-for children (and theirs) so far.
+double ChildrenCpuSeconds();
+
+// The two halves (seeds 1 and 2) of the cached path reference of `scene` at its size.
+struct TwoHalfReference {
+    Image half[2];
+    Image mean;  // R, G, B of (half[0] + half[1]) / 2
+};
+TwoHalfReference PathReference(const StageRunner &runner, const BiasScene &scene, int spp,
+                               int samples, const std::string &cacheDir);
+
+// mean(((a-b)/2)^2 / (r^2 + eps)) over R, G, B: the reference's own share of a relMSE.
+double ReferenceRelMse(const Image &halfA, const Image &halfB, double eps);
+
+// R+G+B per pixel.
+std::vector<double> PixelSums(const Image &image);
+
+}  // namespace mg::bench
