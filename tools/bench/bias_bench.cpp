@@ -56,6 +56,9 @@ TileSummary Tiles(const Image &test, const Image &halfA, const Image &halfB, int
     const std::vector<double> t = PixelSums(test), a = PixelSums(halfA), b = PixelSums(halfB);
     const int w = test.width, h = test.height, tw = (w + tile - 1) / tile,
               th = (h + tile - 1) / tile;
+    double refMean = 0;
+    for (size_t i = 0; i < a.size(); ++i) refMean += 0.5 * (a[i] + b[i]) / double(a.size());
+    refMean = std::max(refMean, 1e-30);
     TileSummary s;
     std::string csv = "tile_x,tile_y,ratio,reference_se_rel,converged\n";
     std::vector<uint8_t> rgb(size_t(w) * h * 3, 0);
@@ -83,7 +86,7 @@ TileSummary Tiles(const Image &test, const Image &halfA, const Image &halfB, int
             std::snprintf(line, sizeof line, "%d,%d,%.5f,%.5f,%d\n", tx, ty, ratio, seRel,
                           int(converged));
             csv += line;
-            // Diverging map: ratio 0.8 full blue, 1 white, 1.2 full red; grey: not converged.
+            // Diverging tint: ratio 0.8 full blue, 1 white, 1.2 full red; grey: not converged.
             uint8_t c[3] = {128, 128, 128};
             if (converged && std::isfinite(ratio)) {
                 const double d = std::clamp((ratio - 1) / 0.2, -1.0, 1.0);
@@ -95,9 +98,14 @@ TileSummary Tiles(const Image &test, const Image &halfA, const Image &halfB, int
             for (int y = ty * tile; y < std::min(h, (ty + 1) * tile); ++y)
                 for (int x = tx * tile; x < std::min(w, (tx + 1) * tile); ++x) {
                     // a one-pixel dark grid between tiles
-                    const bool edge = x % tile == 0 || y % tile == 0;
+                    // shaded by the reference so the scene shows through the tint
+                    const size_t i = size_t(y) * w + x;
+                    const double shade =
+                        (x % tile == 0 || y % tile == 0)
+                            ? 0.5
+                            : std::clamp(std::sqrt(0.5 * (a[i] + b[i]) / (2 * refMean)), 0.3, 1.0);
                     for (int k = 0; k < 3; ++k)
-                        rgb[(size_t(y) * w + x) * 3 + k] = edge ? uint8_t(c[k] * 3 / 4) : c[k];
+                        rgb[i * 3 + k] = uint8_t(std::lround(c[k] * shade));
                 }
         }
     WriteTextFile(csvPath, csv);
