@@ -1,10 +1,13 @@
 // mg-render: final gathering with ray differentials over memory-mapped layers
 // (ALGORITHM.md §0, §3, §4).
 //
-// Reads:  SCENE (.gltf/.glb); --layers L0 L1 ... (layer files v1, mapped in place);
-//         --photons PHOTONS (photon file v1, only for --gather photons)
+// Reads:  SCENE (.gltf/.glb, not stdin); --layers L0 L1 ... (layer files v1, mapped in place;
+//         one of them may be "-", read from stdin); --photons PHOTONS (photon file v1, only
+//         for --gather photons; not stdin: it is read twice)
 // Writes: OUT.exr (float RGB plus direct.*, indirect.*, layer, estimates, fallbacks channels,
-//         and every parameter and input hash as header attributes); --png a preview
+//         and every parameter and input hash as header attributes); --png a preview. The
+//         format follows the extension: -o OUT.png writes only the preview, another extension
+//         is refused, none (-o - for stdout, a device, a FIFO) is EXR
 // Options:
 //   --gather MODE        footprint | atlas | nearest | photons | path | rays-only (default
 //   footprint)
@@ -23,7 +26,9 @@
 //   --stats FILE.json, --quiet, --allow-missing-textures (a texture file that cannot be read
 //   renders as its factor alone, with a note; default: an error), --no-scene-notes (skip the
 //   list of unmodelled features on stderr; mg-run passes it, mg-emit printed them)
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cstdio>
 #include <mutex>
 
@@ -33,6 +38,7 @@
 #include "stages/core/cli.h"
 #include "stages/core/progress.h"
 #include "stages/core/stats.h"
+#include "stages/core/stdio_args.h"
 #include "stages/layer/layer_builder.h"
 #include "stages/render/integrator.h"
 
@@ -40,6 +46,8 @@ namespace {
 
 const char kHelp[] =
     "usage: mg-render SCENE -o OUT.exr --gather MODE [options]\n"
+    "  -o OUT               .exr (every channel and parameter) or .png (the preview only);\n"
+    "                       \"-\" = EXR on stdout\n"
     "  --gather MODE        footprint|atlas|nearest|photons|path|rays-only (default footprint)\n"
     "  --layers L0 L1 ...   the layer chain (footprint, atlas, nearest)\n"
     "  --photons FILE       the photon file (photons mode only)\n"
@@ -65,6 +73,15 @@ const char kHelp[] =
     "  --allow-missing-textures  render a texture that cannot be read as its factor alone\n"
     "  --no-scene-notes     do not list the scene's unmodelled features (mg-run: mg-emit did)\n"
     "  --quiet              no progress output\n";
+
+// The extension of a file name, lower case; "" when it has none ("-", /dev/null, a FIFO).
+std::string ExtensionOf(const std::string &path) {
+    const size_t slash = path.rfind('/'), dot = path.rfind('.');
+    if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+    std::string ext = path.substr(dot + 1);
+    for (char &c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return ext;
+}
 
 }  // namespace
 
@@ -106,6 +123,19 @@ int main(int argc, char **argv) {
         args.AddFlag("--no-scene-notes", &noSceneNotes);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o OUT.exr is required");
+        mg::RefuseStdin(positional[0], "the scene", "a glTF names its buffers and images by path");
+        mg::RefuseStdin(photonPath, "--photons", "the photon file is read twice");
+        mg::AtMostOneStdout({{"-o", output}, {"--png", png}, {"--stats", statsPath}});
+        if (std::count(layerPaths.begin(), layerPaths.end(), "-") > 1)
+            throw mg::UsageError("--layers: at most one layer can come from stdin");
+        // -o: EXR (also without an extension) or PNG by the extension; --png: a PNG.
+        const std::string outputExt = ExtensionOf(output), pngExt = ExtensionOf(png);
+        if (outputExt != "" && outputExt != "exr" && outputExt != "png")
+            throw mg::UsageError("-o " + output + ": unknown image extension '." + outputExt +
+                                 "' (.exr or .png)");
+        const bool outputPng = outputExt == "png";
+        if (pngExt != "" && pngExt != "png")
+            throw mg::UsageError("--png " + png + ": the preview is a PNG, not '." + pngExt + "'");
         if (!mg::ParseGatherMode(gather, &opt.mode))
             throw mg::UsageError("unknown --gather mode '" + gather + "'");
         mg::FootprintFormula formula;
@@ -257,11 +287,12 @@ int main(int argc, char **argv) {
         attr("layer_hashes", layerHashes.empty() ? "none" : layerHashes);
         attr("photon_hash", photonHash ? mg::HashToHex(photonHash) : "none");
         attr("render_seconds", std::to_string(result.seconds));
-        mg::WriteExr(output, image);
-        if (!png.empty()) {
-            float e = exposure > 0 ? float(exposure) : mg::AutoExposure(image);
-            mg::WritePng(png, width, height, mg::ToneMapSrgb(image, e));
-        }
+        const float previewExposure = exposure > 0 ? float(exposure) : mg::AutoExposure(image);
+        if (outputPng)
+            mg::WritePng(output, width, height, mg::ToneMapSrgb(image, previewExposure));
+        else
+            mg::WriteExr(output, image);
+        if (!png.empty()) mg::WritePng(png, width, height, mg::ToneMapSrgb(image, previewExposure));
         double total = mg::NowSeconds() - t0;
         const auto &c = result.counters;
         if (!statsPath.empty()) {

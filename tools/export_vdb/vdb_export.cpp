@@ -15,6 +15,7 @@
 #include <memory>
 #include <vector>
 
+#include "formats/common/atomic_file.h"
 #include "formats/common/content_hash.h"
 #include "formats/common/binary_io.h"
 #include "formats/common/format_error.h"
@@ -54,10 +55,11 @@ vdb::Vec3f ToVdb(const Vec3 &v) { return {v.x, v.y, v.z}; }
 enum class InputKind { kPhotons, kLayer };
 
 InputKind SniffInput(const std::string &path) {
-    if (path == "-") return InputKind::kPhotons;  // stdin: the one streamed format
     unsigned char magic[8] = {};
     size_t got = 0;
-    {
+    if (path == "-") {
+        got = PeekStdin(magic, sizeof magic);  // given back to the reader of stdin
+    } else {
         std::unique_ptr<FILE, int (*)(FILE *)> file(std::fopen(path.c_str(), "rb"), &std::fclose);
         if (!file)
             throw FormatError(path, FormatError::kNoOffset,
@@ -260,25 +262,16 @@ void BuildVolume(const IrradianceLayer &layer, double voxelSize, vdb::Vec3SGrid:
     (*density)->setGridClass(vdb::GRID_FOG_VOLUME);
 }
 
-// Removes the temporary unless released.
-class TempFile {
-   public:
-    explicit TempFile(std::string path) : path_(std::move(path)) {}
-    ~TempFile() {
-        if (!path_.empty()) std::remove(path_.c_str());
-    }
-    void Release() { path_.clear(); }
-    const std::string &path() const { return path_; }
-
-   private:
-    std::string path_;
-};
-
+// A regular file (or a new one) is written to its registered "<out>.tmp.<pid>" and renamed into
+// place; a device or a FIFO (/dev/null) is written in place (formats/common/atomic_file.h).
 void WriteVdbAtomically(const std::string &output, const vdb::GridPtrVec &grids,
                         const vdb::MetaMap &meta) {
-    TempFile tmp(output + ".tmp." + std::to_string(getpid()));
+    std::string finalPath;
+    const bool inPlace = ClassifyOutput(output, &finalPath) != OutputKind::kReplace;
+    std::unique_ptr<TemporaryFile> tmp;
+    if (!inPlace) tmp = std::make_unique<TemporaryFile>(finalPath);
     try {
-        vdb::io::File file(tmp.path());
+        vdb::io::File file(inPlace ? output : tmp->path());
         file.write(grids, meta);
         file.close();
     } catch (const vdb::Exception &e) {
@@ -286,10 +279,7 @@ void WriteVdbAtomically(const std::string &output, const vdb::GridPtrVec &grids,
     } catch (const std::ios_base::failure &e) {
         throw FormatError(output, FormatError::kNoOffset, std::string("cannot write: ") + e.what());
     }
-    if (std::rename(tmp.path().c_str(), output.c_str()) != 0)
-        throw FormatError(output, FormatError::kNoOffset,
-                          "cannot rename " + tmp.path() + ": " + std::strerror(errno));
-    tmp.Release();
+    if (tmp) tmp->RenameIntoPlace(FormatError::kNoOffset);
 }
 
 }  // namespace
