@@ -24,7 +24,7 @@ bool ParseFootprintFormula(const std::string &name, FootprintFormula *out) {
 // Initial Differential Methods
 float InitialGatherBeta(FootprintFormula formula, int M, float cosTheta) {
     // Written so that NaN falls to the floor too.
-    double c = cosTheta >= kMinGatherCos ? double(std::min(cosTheta, 1.0f)) : kMinGatherCos;
+    double c = cosTheta >= kMinGatherCos ? double(std::min(cosTheta, kMaxGatherCos)) : kMinGatherCos;
     double m = std::max(M, 1);
     if (formula == FootprintFormula::kPaper) return float(std::sqrt(2.0 / m) / c);
     return float(1.0 / std::sqrt(m * c));

@@ -11,10 +11,16 @@
 // extra projection.
 //
 // Clamps (all documented constants, all there so that no input gives Inf or NaN):
-//  - kMinGatherCos: cos θ of a gather ray is clamped to ≥ 1e-3 before computing β. The exact
+//  - The β formulas take the ray's density p as c = π p, the cosine a cosine-sampled ray of
+//    the same density would have (c = cos θ for cosine sampling; guided rays, gather_guide.h,
+//    can have c > 1). A ray drawn with density p stands for the solid angle 1/(M p)
+//    (ALGORITHM.md §3), so β follows the density, not the angle.
+//  - kMinGatherCos: c is clamped to ≥ 1e-3 before computing β. The exact
 //    per-ray solid angle π/(M cos θ) is unbounded at θ → 90°; the clamp changes the expected
 //    hemisphere coverage of `solid-angle` from 2π to 2π(1 − c/2) (−0.05 %), and makes the
 //    `paper` coverage finite: 2π(2 ln(1/c) + 1) = 14.8 × 2π (derivation in the tests).
+//    kMaxGatherCos = 1e6 bounds it above (a density of 3·10⁵ per steradian) so that no input
+//    makes β zero or NaN.
 //  - kMinHitCos: |D·n_y| / (|D| |n_y|) is clamped to ≥ 1e-6 (sign kept) in the transfer,
 //    bounding the grazing stretch of the footprint at 10⁶; in practice the radius cap (the
 //    scene diagonal) engages long before, so the floor only keeps the arithmetic finite. The
@@ -31,10 +37,11 @@
 namespace mg {
 
 // FootprintFormula Definitions
-// How the initial direction differentials are sized (ALGORITHM.md §3).
+// How the initial direction differentials are sized (ALGORITHM.md §3), with c = π p (cos θ for
+// a cosine-sampled ray).
 enum class FootprintFormula {
-    kPaper,       // "paper": β = sqrt(2/M) / cos θ, as printed in the paper
-    kSolidAngle,  // "solid-angle": β = 1 / sqrt(M cos θ), each ray owns π/(M cos θ) sr
+    kPaper,       // "paper": β = sqrt(2/M) / c, as printed in the paper (c = cos θ there)
+    kSolidAngle,  // "solid-angle": β = 1 / sqrt(M c), each ray owns 1/(M p) = π/(M c) sr
 };
 // "paper" or "solid-angle".
 const char *FootprintFormulaName(FootprintFormula formula);
@@ -42,6 +49,7 @@ const char *FootprintFormulaName(FootprintFormula formula);
 bool ParseFootprintFormula(const std::string &name, FootprintFormula *out);
 
 constexpr float kMinGatherCos = 1e-3f;
+constexpr float kMaxGatherCos = 1e6f;
 constexpr float kMinHitCos = 1e-6f;
 
 // Ray Differential Definitions
@@ -50,12 +58,13 @@ struct RayDifferential {
     Vec3 dDdu, dDdv;  // direction differentials
 };
 
-// β of a gather ray at angle θ to the normal when M rays are sent: the radius of its footprint
-// on the unit sphere. cos θ is clamped to ≥ kMinGatherCos (NaN counts as 0), M to ≥ 1.
+// β of one of M gather rays drawn with density p = c / π (c = cos θ for cosine sampling): the
+// radius of its footprint on the unit sphere. c is clamped to [kMinGatherCos, kMaxGatherCos]
+// (NaN counts as 0), M to ≥ 1.
 float InitialGatherBeta(FootprintFormula formula, int M, float cosTheta);
 
 // Initial differentials of a gather ray with unit direction d: ∂P = 0, ∂D/∂u = β t₁,
-// ∂D/∂v = β t₂ with t₁, t₂, d orthonormal.
+// ∂D/∂v = β t₂ with t₁, t₂, d orthonormal. cosTheta is c = π p as for InitialGatherBeta.
 RayDifferential InitialGatherDifferential(FootprintFormula formula, int M, const Vec3 &d,
                                           float cosTheta);
 

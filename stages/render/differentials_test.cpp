@@ -299,10 +299,15 @@ TEST(Grazing, InitialDifferentialsStayFinite) {
             RayDifferential rd = InitialGatherDifferential(f, 50, Vec3(1, 0, 0), c);
             EXPECT_TRUE(IsFinite(rd.dDdu) && IsFinite(rd.dDdv)) << c;
         }
-        // M < 1 counts as 1; cos θ > 1 as 1.
+        // M < 1 counts as 1; c = π p > 1 (a guided ray denser than the cosine's pole) shrinks
+        // β further, down to the ceiling kMaxGatherCos; +Inf counts as the ceiling.
         EXPECT_EQ(InitialGatherBeta(f, 0, 0.5f), InitialGatherBeta(f, 1, 0.5f));
         EXPECT_EQ(InitialGatherBeta(f, -7, 0.5f), InitialGatherBeta(f, 1, 0.5f));
-        EXPECT_EQ(InitialGatherBeta(f, 50, 1.5f), InitialGatherBeta(f, 50, 1.0f));
+        EXPECT_LT(InitialGatherBeta(f, 50, 1.5f), InitialGatherBeta(f, 50, 1.0f));
+        const float atCeiling = InitialGatherBeta(f, 50, kMaxGatherCos);
+        EXPECT_GT(atCeiling, 0.0f);
+        EXPECT_EQ(InitialGatherBeta(f, 50, 10 * kMaxGatherCos), atCeiling);
+        EXPECT_EQ(InitialGatherBeta(f, 50, std::numeric_limits<float>::infinity()), atCeiling);
     }
 }
 

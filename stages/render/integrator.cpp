@@ -120,8 +120,8 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
     const Camera &cam = scene.camera;
     const float tanY = std::tan(0.5f * cam.yfov), aspect = float(w) / float(h);
     const float eps = scene.RayEpsilon();
-    const int strata = std::max(1, int(std::sqrt(float(o.spp))));
-    const bool square = strata * strata == o.spp;
+    const std::vector<int> pixelStrata = GatherStrataColumns(o.spp);
+    const int M = std::max(1, o.gatherSamples);
     std::mutex merge;
     tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
     arena.execute([&] {
@@ -130,18 +130,19 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                 EnableFlushToZero();
                 LookupCounters counters;
                 uint64_t cameraRays = 0, gatherRays = 0, shadowRays = 0, pathRays = 0,
-                         nonFinite = 0;
-                std::vector<Vec3> dirs;
-                std::vector<float> cosines;
+                         nonFinite = 0, guidedPoints = 0, unguidedPoints = 0;
+                PixelGatherStrata strata(M, o.spp);
+                std::vector<float> square(2 * size_t(M));
+                GatherRays rays;
                 for (int y = rows.begin(); y != rows.end(); ++y) {
                     for (int x = x0; x < x1; ++x) {
                         const size_t pixel = size_t(y) * w + x;
                         Rng rng(o.seed, pixel);
+                        strata.Shuffle(rng);
                         PixelSample acc;
                         for (int s = 0; s < o.spp; ++s) {
-                            float jx = rng.Uniform(), jy = rng.Uniform();
-                            float sx = square ? (s % strata + jx) / strata : jx;
-                            float sy = square ? (s / strata + jy) / strata : jy;
+                            float jx = rng.Uniform(), jy = rng.Uniform(), sx, sy;
+                            PixelSamplePosition(o.spp, pixelStrata, s, jx, jy, &sx, &sy);
                             float ndcX = (2 * (x + sx) / w - 1) * tanY * aspect;
                             float ndcY = (1 - 2 * (y + sy) / h) * tanY;
                             Vec3 dir = Normalize(cam.forward + cam.right * ndcX + cam.up * ndcY);
@@ -158,12 +159,21 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                             }
                             Rgb eDirect = DirectIrradiance(scene, tracer, lights, sp.p, sp.ng,
                                                            sp.ns, rng, o.lightSamples, &shadowRays);
-                            // Final gathering: E = pi/M * sum L_j over cosine-weighted rays.
-                            GatherDirections(sp.ns, o.gatherSamples, rng, &dirs, &cosines);
+                            // Final gathering: E = 1/M * sum L_j cos_j / p_j = pi/M * sum L_j w_j
+                            // with w_j = cos_j / (pi p_j), 1 for cosine-weighted rays.
+                            strata.Points(s, rng, square.data());
+                            GuideDistribution guide;
+                            const bool guided = o.guide && o.guide->Find(sp.p, sp.ns, &guide);
+                            if (o.guide) ++(guided ? guidedPoints : unguidedPoints);
+                            MapGatherDirections(sp.ns, guided ? &guide : nullptr,
+                                                guided ? o.guide->mix() : 0.0f, square.data(), M,
+                                                &rays);
+                            const std::vector<Vec3> &dirs = rays.dirs;
                             Vec3d sumL;
                             const Vec3 org = sp.p + sp.ng * eps;
-                            for (int j = 0; j < o.gatherSamples; ++j) {
-                                if (Dot(dirs[j], sp.ng) <= 0) continue;  // below the true surface
+                            for (int j = 0; j < M; ++j) {
+                                // Below the true surface, or outside the shading hemisphere.
+                                if (Dot(dirs[j], sp.ng) <= 0 || !(rays.weight[j] > 0)) continue;
                                 RayHit g;
                                 ++gatherRays;
                                 if (!tracer.Intersect(org, dirs[j], 0.0f, INFINITY, &g)) continue;
@@ -179,7 +189,9 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                     uint64_t before = counters.estimatesAveraged,
                                              fb = counters.fallbacks;
                                     double layerBefore = counters.layerSum;
-                                    GatherHit gh{ys.p, ys.ng, dirs[j], g.t, cosines[j]};
+                                    // The footprint follows the density: cosTheta carries pi p.
+                                    GatherHit gh{ys.p, ys.ng, dirs[j], g.t,
+                                                 rays.equivalentCos[j]};
                                     l = ys.albedo * lookup->Irradiance(gh, &counters) / kPi;
                                     if (o.afterLookup) o.afterLookup();
                                     acc.estimates += counters.estimatesAveraged - before;
@@ -191,9 +203,12 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                     ++nonFinite;
                                     continue;
                                 }
-                                sumL += Vec3d(l);
+                                if (guided)
+                                    sumL += Vec3d(l) * double(rays.weight[j]);
+                                else
+                                    sumL += Vec3d(l);
                             }
-                            Rgb eIndirect = Rgb(sumL * (kPiD / std::max(1, o.gatherSamples)));
+                            Rgb eIndirect = Rgb(sumL * (kPiD / M));
                             Rgb direct = sp.albedo * eDirect / kPi,
                                 indirect = sp.albedo * eIndirect / kPi;
                             if (!IsFinite(direct) || !IsFinite(indirect) || !IsFinite(le)) {
@@ -224,6 +239,8 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                 out.shadowRays += shadowRays;
                 out.pathRays += pathRays;
                 out.nonFinite += nonFinite;
+                out.guidedPoints += guidedPoints;
+                out.unguidedPoints += unguidedPoints;
             });
     });
     out.seconds = NowSeconds() - start;

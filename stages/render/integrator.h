@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "stages/lights/light_distribution.h"
+#include "stages/render/gather_guide.h"
 #include "stages/render/irradiance_lookup.h"
 #include "stages/scene/ray_tracer.h"
 
@@ -16,6 +17,9 @@ struct RenderOptions {
     int width = 256, height = 256;
     int spp = 1;              // camera samples per pixel (stratified, box filter)
     int gatherSamples = 200;  // M final-gather rays per camera hit
+    // Guided gather directions (gather_guide.h) when set, in every mode: the mixture of the
+    // guide and the cosine, with weight guide->mix(). Cosine-weighted when null.
+    const GatherGuide *guide = nullptr;
     int lightSamples = 4;     // emissive-area shadow rays per shading point
     int maxDepth = 64;        // path mode: a safety cap; Russian roulette ends paths first
     uint64_t seed = 1;
@@ -36,6 +40,9 @@ struct RenderResult {
     LookupCounters counters;
     uint64_t cameraRays = 0, gatherRays = 0, shadowRays = 0, pathRays = 0;
     uint64_t nonFinite = 0;  // samples that were not finite (replaced by zero)
+    // Camera hits that gathered with a guide / without one (no related anchor, or its table is
+    // empty: cosine sampling alone). Both zero without a guide.
+    uint64_t guidedPoints = 0, unguidedPoints = 0;
     double seconds = 0;
 };
 

@@ -12,6 +12,8 @@
 //   --spp S              camera samples per pixel (default 1)
 //   --width W, --height H  image size (default 256 high, width from the camera's aspect)
 //   --footprint F        paper | solid-angle initial differentials (default solid-angle)
+//   --gather-sampling S  cosine | guided gather directions (default guided when --layers are
+//                        given, else cosine); --guide-mix A, --guide-level K, --guide-probes N
 //   --light-samples N    emissive-area shadow rays per shading point (default 4)
 //   --knn K              photons mode: photons per estimate (default 50)
 //   --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)
@@ -45,6 +47,13 @@ const char kHelp[] =
     "  --width W            image width (default: height x camera aspect)\n"
     "  --height H           image height (default 256)\n"
     "  --footprint F        paper|solid-angle initial differentials (default solid-angle)\n"
+    "  --gather-sampling S  cosine|guided gather directions (default: guided when --layers\n"
+    "                       are given, else cosine); guided in photons or path mode needs\n"
+    "                       --layers too (the guide is built from them)\n"
+    "  --guide-mix A        share of guided gather rays, 0 <= A < 1 (default 0.5)\n"
+    "  --guide-level K      the layer whose estimates anchor the guide (default: the finest\n"
+    "                       with at most 4096 estimates)\n"
+    "  --guide-probes N     probe rays per guide-table bin (default 4; 128 bins)\n"
     "  --light-samples N    emissive-area shadow rays per shading point (default 4)\n"
     "  --knn K              photons mode: photons per estimate (default 50)\n"
     "  --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)\n"
@@ -72,7 +81,9 @@ int main(int argc, char **argv) {
         int height = 0, width = 0, knn = 50;
         double knnRadius = 0, exposure = 0;
         bool quiet = false, noVerify = false;
-        std::string memoryText;
+        std::string memoryText, sampling;
+        double guideMix = 0.5;
+        int guideLevel = -1, guideProbes = 4;
         mg::ArgParser args("mg-render", kHelp);
         args.AddFlag("--no-verify-layers", &noVerify);
         args.AddOption("--memory", &memoryText);
@@ -86,6 +97,10 @@ int main(int argc, char **argv) {
         args.AddOption("--width", &width);
         args.AddOption("--height", &height);
         args.AddOption("--footprint", &footprint);
+        args.AddOption("--gather-sampling", &sampling);
+        args.AddOption("--guide-mix", &guideMix);
+        args.AddOption("--guide-level", &guideLevel);
+        args.AddOption("--guide-probes", &guideProbes);
         args.AddOption("--light-samples", &opt.lightSamples);
         args.AddOption("--knn", &knn);
         args.AddOption("--knn-radius", &knnRadius);
@@ -116,8 +131,22 @@ int main(int argc, char **argv) {
             throw mg::UsageError("--gather " + gather + " needs --layers");
         if (opt.mode == mg::GatherMode::kPhotons && photonPath.empty())
             throw mg::UsageError("--gather photons needs --photons");
-        if (!needLayers && !layerPaths.empty())
-            throw mg::UsageError("--layers is unused in --gather " + gather);
+        // Guided gathering: every mode draws the same directions from a guide built from the
+        // layers, so photons, path and rays-only take --layers for the guide alone.
+        if (sampling.empty()) sampling = layerPaths.empty() ? "cosine" : "guided";
+        if (sampling != "cosine" && sampling != "guided")
+            throw mg::UsageError("--gather-sampling must be cosine or guided");
+        const bool guided = sampling == "guided";
+        if (guided && layerPaths.empty())
+            throw mg::UsageError("--gather-sampling guided needs --layers (the guide is built "
+                                 "from them)");
+        if (!needLayers && !guided && !layerPaths.empty())
+            throw mg::UsageError("--layers is unused in --gather " + gather +
+                                 " with --gather-sampling cosine");
+        if (!(guideMix >= 0 && guideMix < 1))
+            throw mg::UsageError("--guide-mix must be >= 0 and < 1");
+        if (guideLevel < -1 || guideProbes < 1 || guideProbes > 1024)
+            throw mg::UsageError("--guide-level must be >= 0 and --guide-probes 1..1024");
         if (opt.mode != mg::GatherMode::kPhotons && !photonPath.empty())
             throw mg::UsageError("--photons is used only by --gather photons");
 
@@ -154,7 +183,8 @@ int main(int argc, char **argv) {
         lookupOptions.knn = knn;
         lookupOptions.knnRadius =
             knnRadius > 0 ? float(knnRadius) : mg::kDefaultRadiusFraction * scene.Diagonal();
-        if (needLayers) layers = std::make_unique<mg::LayerStack>(layerPaths, scene, !noVerify);
+        if (!layerPaths.empty())
+            layers = std::make_unique<mg::LayerStack>(layerPaths, scene, !noVerify);
         if (opt.mode == mg::GatherMode::kPhotons) {
             mg::PhotonHeader ph;
             mg::PhotonTrailer pt = mg::PeekPhotonTrailer(photonPath, &ph);
@@ -174,6 +204,19 @@ int main(int argc, char **argv) {
             photonHash = pt.contentHash;
             photons =
                 std::make_unique<mg::PhotonKnn>(std::move(all), lookupOptions.normalThreshold);
+        }
+        // The guide's tables (built on first use during the render) get a quarter of the
+        // budget at most; the anchor layer is chosen to fit it.
+        std::unique_ptr<mg::GatherGuide> guide;
+        if (guided) {
+            mg::GuideOptions go;
+            go.mix = float(guideMix);
+            go.level = guideLevel;
+            go.probesPerBin = guideProbes;
+            go.maxBytes = budget / 4;
+            go.seed = opt.seed;
+            guide = std::make_unique<mg::GatherGuide>(scene, tracer, *layers, go);
+            opt.guide = guide.get();
         }
         double setupSeconds = mg::NowSeconds() - t0;
         auto lookup = mg::MakeLookup(opt.mode, lookupOptions, layers.get(), photons.get());
@@ -231,6 +274,9 @@ int main(int argc, char **argv) {
         };
         attr("gather", gather);
         attr("footprint", footprint);
+        attr("gather_sampling", sampling);
+        attr("guide_mix", guided ? std::to_string(guideMix) : "none");
+        attr("guide_level", guided ? std::to_string(guide->anchorLevel()) : "none");
         attr("fg_samples", std::to_string(opt.gatherSamples));
         attr("spp", std::to_string(opt.spp));
         attr("light_samples", std::to_string(opt.lightSamples));
@@ -259,6 +305,11 @@ int main(int argc, char **argv) {
             params.Set("scene", positional[0])
                 .Set("gather", gather)
                 .Set("footprint", footprint)
+                .Set("gather_sampling", sampling)
+                .Set("guide_mix", guided ? guideMix : 0.0)
+                .Set("guide_level", guided ? guide->anchorLevel() : -1)
+                .Set("guide_probe_level", guided ? guide->probeLevel() : -1)
+                .Set("guide_probes_per_anchor", guided ? guide->probesPerAnchor() : 0)
                 .Set("fg_samples", opt.gatherSamples)
                 .Set("spp", opt.spp)
                 .Set("width", width)
@@ -286,9 +337,17 @@ int main(int argc, char **argv) {
                 .Set("layer_bytes", layers ? layers->TotalBytes() : uint64_t(0))
                 .Set("rss_before_render_bytes", rssBeforeRender)
                 .Set("layer_page_guard", guardPages)
-                .Set("layer_page_releases", pageReleases.load());
+                .Set("layer_page_releases", pageReleases.load())
+                .Set("guide_anchors", guided ? guide->anchors() : uint64_t(0))
+                .Set("guide_tables_built", guided ? guide->built() : uint64_t(0))
+                .Set("guide_tables_empty", guided ? guide->empty() : uint64_t(0))
+                .Set("guide_probe_rays", guided ? guide->probeRays() : uint64_t(0))
+                .Set("guide_bytes", guided ? guide->bytes() : uint64_t(0))
+                .Set("guided_points", result.guidedPoints)
+                .Set("unguided_points", result.unguidedPoints);
             times.Set("setup_s", setupSeconds)
                 .Set("render_s", result.seconds)
+                .Set("guide_build_thread_s", guided ? guide->buildSeconds() : 0.0)
                 .Set("total_s", total)
                 .Set("gather_rays_per_s", result.gatherRays / std::max(result.seconds, 1e-9));
             mg::JsonObject root;
