@@ -88,6 +88,8 @@ Rgb PathRadiance(const Scene &scene, const RayTracer &tracer, const LightDistrib
     return radiance;
 }
 
+constexpr uint64_t kCameraStream = 0x63616d6572617321ull;
+
 struct PixelSample {
     Rgb total, direct, indirect;
     double layerSum = 0;
@@ -137,11 +139,13 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                 for (int y = rows.begin(); y != rows.end(); ++y) {
                     for (int x = x0; x < x1; ++x) {
                         const size_t pixel = size_t(y) * w + x;
-                        Rng rng(o.seed, pixel);
+                        // The camera samples' positions come from their own stream, so that
+                        // renders differing only in M, mode or gather sampling share them.
+                        Rng rng(o.seed, pixel), cameraRng(MixBits(o.seed ^ kCameraStream), pixel);
                         strata.Shuffle(rng);
                         PixelSample acc;
                         for (int s = 0; s < o.spp; ++s) {
-                            float jx = rng.Uniform(), jy = rng.Uniform(), sx, sy;
+                            float jx = cameraRng.Uniform(), jy = cameraRng.Uniform(), sx, sy;
                             PixelSamplePosition(o.spp, pixelStrata, s, jx, jy, &sx, &sy);
                             float ndcX = (2 * (x + sx) / w - 1) * tanY * aspect;
                             float ndcY = (1 - 2 * (y + sy) / h) * tanY;
