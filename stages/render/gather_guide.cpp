@@ -11,12 +11,44 @@
 namespace mg {
 
 // GatherGuide Methods
+namespace {
+
+// Bytes one anchor can hold at most, and always holds (its empty vector and once flag).
+uint64_t AnchorOverhead() { return sizeof(std::vector<GuideRecord>) + sizeof(std::once_flag); }
+uint64_t AnchorMaxBytes(int probes) {
+    return AnchorOverhead() + uint64_t(kGuideBins) * probes * sizeof(GuideRecord);
+}
+
+// The table bin of the direction of (x, y, z) in a frame (z > 0, any length): row from
+// s = sin²θ = (x² + y²) / (x² + y² + z²), column from φ without atan2: the octant from the signs
+// and |x| against |y|, then one comparison with tan 22.5° splits it at the column edge (the
+// columns are 22.5° wide). Exact up to rounding at the edges, which only moves mass between
+// neighbouring bins of a table that is a proposal anyway.
+static_assert(kGuideCols == 16, "BinOf splits octants in two");
+int BinOf(float x, float y, float z) {
+    const float r2 = x * x + y * y;
+    const int row = std::min(int(r2 / (r2 + z * z) * kGuideRows), kGuideRows - 1);
+    const float ax = std::fabs(x), ay = std::fabs(y);
+    constexpr float kTan = 0.41421356f;  // tan 22.5°
+    // Angle in [0°, 90°) of the quadrant, in 22.5° steps: 0..3.
+    int q = ax >= ay ? (ay < kTan * ax ? 0 : 1) : (ax < kTan * ay ? 3 : 2);
+    int col;
+    if (x >= 0 && y >= 0) col = q;           // [0°, 90°)
+    else if (x < 0 && y >= 0) col = 7 - q;   // (90°, 180°]
+    else if (x < 0) col = 8 + q;             // [180°, 270°)
+    else col = 15 - q;                       // (270°, 360°)
+    return row * kGuideCols + col;
+}
+
+}  // namespace
+
 GatherGuide::GatherGuide(const Scene &scene, const RayTracer &tracer, const LayerStack &layers,
                          const GuideOptions &options)
-    : scene_(scene), tracer_(tracer), layers_(layers), options_(options) {
+    : scene_(scene), tracer_(tracer), layers_(layers), options_(options),
+      probes_(std::max(options.probesPerBin, 2)) {
     const int numLayers = int(layers.size());
     if (numLayers == 0) throw UsageError("guided gathering needs the layers (--layers)");
-    const uint64_t perAnchor = kGuideCdfFloats * sizeof(float) + 1 + sizeof(std::once_flag);
+    const uint64_t perAnchor = AnchorMaxBytes(probes_);
     auto fits = [&](int k) { return layers[k].size() * perAnchor <= options.maxBytes; };
     if (options.level >= 0) {
         if (options.level >= numLayers)
@@ -32,20 +64,24 @@ GatherGuide::GatherGuide(const Scene &scene, const RayTracer &tracer, const Laye
             }
     }
     if (!fits(level_))
-        throw UsageError("the guide's tables for layer " + std::to_string(level_) + " (" +
+        throw UsageError("the guide's records for layer " + std::to_string(level_) + " (up to " +
                          std::to_string(layers[level_].size() * perAnchor >> 20) +
                          " MiB) exceed its memory share of " +
                          std::to_string(options.maxBytes >> 20) + " MiB");
-    // Probes are answered two layers finer than the anchors: the table's bins are coarse, but
-    // a bright patch should not be smeared over the anchors' whole reach.
+    // Probes are answered two layers finer than the anchors (measured: the probe layer hardly
+    // matters; the number of probes does).
     probeLevel_ = std::max(0, level_ - 2);
     count_ = layers[level_].size();
-    cdf_.assign(size_t(count_) * kGuideCdfFloats, 0.0f);
-    state_ = std::make_unique<uint8_t[]>(count_);
+    anchorRecords_ = std::make_unique<std::vector<GuideRecord>[]>(count_);
     once_ = std::make_unique<std::once_flag[]>(count_);
 }
 
 GatherGuide::~GatherGuide() = default;
+
+uint64_t GatherGuide::bytes() const {
+    return count_ * AnchorOverhead() + records_.load() * sizeof(GuideRecord);
+}
+uint64_t GatherGuide::maxBytes() const { return count_ * AnchorMaxBytes(probes_); }
 
 void GatherGuide::Build(uint64_t anchor) const {
     const auto start = std::chrono::steady_clock::now();
@@ -57,67 +93,135 @@ void GatherGuide::Build(uint64_t anchor) const {
     const Vec3 org = anchors[anchor].Position() + n * scene_.RayEpsilon();
     Vec3 t1, t2;
     OrthonormalBasis(n, &t1, &t2);
-    // Probes jittered on a g × (k / g) grid inside each bin, g the largest divisor ≤ √k.
-    const int k = std::max(options_.probesPerBin, 1);
-    int gs = int(std::sqrt(double(k)));
-    while (k % gs != 0) --gs;
-    const int gphi = k / gs;
     Rng rng(MixBits(options_.seed ^ 0x6d67677569646531ull), anchor);
-    float values[kGuideBins];
     uint64_t rays = 0;
-    for (int r = 0; r < kGuideRows; ++r)
-        for (int c = 0; c < kGuideCols; ++c) {
-            double sum = 0;
-            for (int j = 0; j < k; ++j) {
-                const float s = (r + (j / gphi + rng.Uniform()) / gs) / kGuideRows;
-                const float phi = 2 * kPi * (c + (j % gphi + rng.Uniform()) / gphi) / kGuideCols;
-                const float sinTheta = std::sqrt(std::min(s, 1.0f)),
-                            cosTheta = std::sqrt(std::max(0.0f, 1 - s));
-                const Vec3 dir = t1 * (sinTheta * std::cos(phi)) + t2 * (sinTheta * std::sin(phi)) +
-                                 n * cosTheta;
-                RayHit hit;
-                ++rays;
-                if (!tracer_.Intersect(org, dir, 0.0f, INFINITY, &hit)) continue;
-                const SurfacePoint y =
-                    MakeSurfacePoint(scene_, hit.triangle, hit.u, hit.v, dir, org + dir * hit.t);
-                if (MaxComponent(y.albedo) <= 0) continue;
-                // The nearest estimate that faces the probe and lies on the hit's side.
-                const int64_t e = probe.Nearest(y.p, reach, [&](const LayerEstimate &est) {
-                    return Dot(dir, DecodeOct16Unnormalized(est.normal)) < 0 &&
-                           RelatedOct16(est.normal, y.ng, threshold);
-                });
-                if (e < 0) continue;
-                const Rgb l = y.albedo * probe[uint64_t(e)].Irradiance();
-                if (IsFinite(l)) sum += (double(l.x) + l.y + l.z) / 3;
-            }
-            values[r * kGuideCols + c] = float(sum / k);
+
+    // One probe at (s, φ/2π) of the polar cosine map: the radiance it sees (the mean of R, G, B
+    // of ρ E / π... up to the constant π, which the table normalises away) and where.
+    struct Probe {
+        Vec3 y;
+        float l, cosTheta;
+        int bin;
+    };
+    std::vector<Probe> found;
+    found.reserve(size_t(kGuideBins) * probes_);
+    auto cast = [&](int bin, float s, float u) {
+        const float phi = 2 * kPi * u;
+        const float sinTheta = std::sqrt(std::min(s, 1.0f)),
+                    cosTheta = std::sqrt(std::max(0.0f, 1 - s));
+        const Vec3 dir =
+            t1 * (sinTheta * std::cos(phi)) + t2 * (sinTheta * std::sin(phi)) + n * cosTheta;
+        RayHit hit;
+        ++rays;
+        if (!tracer_.Intersect(org, dir, 0.0f, INFINITY, &hit)) return 0.0f;
+        const SurfacePoint y =
+            MakeSurfacePoint(scene_, hit.triangle, hit.u, hit.v, dir, org + dir * hit.t);
+        if (MaxComponent(y.albedo) <= 0) return 0.0f;
+        // The nearest estimate that faces the probe and lies on the hit's side.
+        const int64_t e = probe.Nearest(y.p, reach, [&](const LayerEstimate &est) {
+            return Dot(dir, DecodeOct16Unnormalized(est.normal)) < 0 &&
+                   RelatedOct16(est.normal, y.ng, threshold);
+        });
+        if (e < 0) return 0.0f;
+        const Rgb l = y.albedo * probe[uint64_t(e)].Irradiance();
+        const float v = (l.x + l.y + l.z) / 3;
+        if (!(v > 0) || !std::isfinite(v)) return 0.0f;
+        found.push_back({y.p, v, std::max(cosTheta, kMinProbeCos), bin});
+        return v;
+    };
+    auto binS = [](int bin, float xi) { return ((bin / kGuideCols) + xi) / kGuideRows; };
+    auto binU = [](int bin, float xi) { return ((bin % kGuideCols) + xi) / kGuideCols; };
+
+    // Pass 1: two probes per bin, one in each half along φ.
+    double first[kGuideBins], total = 0;
+    int perBin[kGuideBins];
+    for (int b = 0; b < kGuideBins; ++b) {
+        first[b] = 0;
+        for (int h = 0; h < 2; ++h)
+            first[b] += cast(b, binS(b, rng.Uniform()), binU(b, (h + rng.Uniform()) / 2));
+        perBin[b] = 2;
+        total += first[b];
+    }
+    // Pass 2: the rest in proportion to what pass 1 found in each bin (largest remainders, ties
+    // to the lower bin), uniformly inside the bin.
+    const int rest = kGuideBins * (probes_ - 2);
+    if (total > 0 && rest > 0) {
+        int extra[kGuideBins], given = 0;
+        double frac[kGuideBins];
+        for (int b = 0; b < kGuideBins; ++b) {
+            const double share = rest * first[b] / total;
+            extra[b] = int(share);
+            frac[b] = share - extra[b];
+            given += extra[b];
         }
-    const bool ok = BuildGuideCdf(values, &cdf_[size_t(anchor) * kGuideCdfFloats]);
-    state_[anchor] = ok ? 1 : 2;
+        std::vector<int> order(kGuideBins);
+        for (int b = 0; b < kGuideBins; ++b) order[b] = b;
+        std::stable_sort(order.begin(), order.end(),
+                         [&](int a, int b) { return frac[a] > frac[b]; });
+        for (int i = 0; given < rest; ++i, ++given) ++extra[order[i % kGuideBins]];
+        for (int b = 0; b < kGuideBins; ++b) {
+            for (int j = 0; j < extra[b]; ++j) cast(b, binS(b, rng.Uniform()), binU(b, rng.Uniform()));
+            perBin[b] += extra[b];
+        }
+    }
+    // A probe of a bin with k probes covers 1/(B k) of the square: Ω = π / (B k cos θ), and
+    // its record carries w = L Ω d². (Merging the probes of a cell into one record at their
+    // centroid was tried: it cost a third more variance, the centroid of two surfaces being
+    // neither.)
+    std::vector<GuideRecord> &out = anchorRecords_[anchor];
+    out.reserve(found.size());
+    for (const Probe &p : found) {
+        const Vec3 d = p.y - anchors[anchor].Position();
+        const float omega = kPi / (float(kGuideBins) * float(perBin[p.bin]) * p.cosTheta);
+        out.push_back({{p.y.x, p.y.y, p.y.z}, p.l * omega * Dot(d, d)});
+    }
     ++built_;
-    if (!ok) ++emptyTables_;
+    records_ += out.size();
     probeRays_ += rays;
     buildNanos_ += uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(
                                 std::chrono::steady_clock::now() - start)
                                 .count());
 }
 
-const float *GatherGuide::AnchorCdf(uint64_t anchor) const {
+const std::vector<GuideRecord> &GatherGuide::AnchorRecords(uint64_t anchor) const {
     std::call_once(once_[anchor], [&] { Build(anchor); });
-    return state_[anchor] == 1 ? &cdf_[size_t(anchor) * kGuideCdfFloats] : nullptr;
+    return anchorRecords_[anchor];
 }
 
-bool GatherGuide::Find(const Vec3 &p, const Vec3 &n, GuideDistribution *out) const {
+int64_t GatherGuide::Anchor(const Vec3 &p, const Vec3 &n) const {
     const IrradianceLayer &anchors = layers_[level_];
     const float threshold = anchors.header().normalThreshold;
-    const int64_t i = anchors.Nearest(p, layers_.radii()[level_], [&](const LayerEstimate &e) {
+    return anchors.Nearest(p, layers_.radii()[level_], [&](const LayerEstimate &e) {
         return RelatedOct16(e.normal, n, threshold);
     });
-    if (i < 0) return false;
-    const float *cdf = AnchorCdf(uint64_t(i));
-    if (!cdf) return false;
-    *out = GuideDistribution(cdf, anchors[uint64_t(i)].Normal());
+}
+
+bool GatherGuide::Table(int64_t anchor, const Vec3 &p, const Vec3 &n, LocalGuide *out) const {
+    if (anchor < 0) return false;
+    const std::vector<GuideRecord> &records = AnchorRecords(uint64_t(anchor));
+    if (records.empty()) return false;
+    // Each record as seen from p: mass L Ω_p cos θ_p = w cos θ_p / d_p² in the bin of its
+    // direction. d_p² is floored at the probe layer's r² (the map's resolution there), so a
+    // record next to p cannot take the whole table.
+    Vec3 t1, t2;
+    OrthonormalBasis(n, &t1, &t2);
+    const float r = layers_.radii()[probeLevel_], minD2 = r * r;
+    float mass[kGuideBins] = {};
+    for (const GuideRecord &rec : records) {
+        const Vec3 v = Vec3(rec.p[0], rec.p[1], rec.p[2]) - p;
+        const float z = Dot(v, n);
+        if (!(z > 0)) continue;
+        const float d2 = Dot(v, v), d = std::sqrt(d2);
+        // cos θ_p / d_p² = z / d³, with d_p² floored.
+        mass[BinOf(Dot(v, t1), Dot(v, t2), z)] += rec.w * (z / d) / std::max(d2, minD2);
+    }
+    if (!BuildGuideCdf(mass, out->cdf)) return false;
+    out->dist = GuideDistribution(out->cdf, n);
     return true;
+}
+
+bool GatherGuide::Find(const Vec3 &p, const Vec3 &n, LocalGuide *out) const {
+    return Table(Anchor(p, n), p, n, out);
 }
 
 }  // namespace mg

@@ -3,18 +3,21 @@
 // where the light that a gather ray can bring back comes from, and the gather directions follow
 // it, mixed with cosine sampling so that no direction loses support.
 //
-// The guide is a set of anchors, the estimates of one coarse layer. Each anchor holds a table of
-// the incident radiance over its hemisphere, measured by probe rays cast from it into the scene
-// and answered by the nearest estimate of a finer layer (ρ/π · E at the hit, as a gather lookup
-// would answer; visibility is in the table because the probes are real rays). The table is a
-// piecewise-constant density on the unit square of the polar cosine map, rows along s = sin²θ
-// and columns along φ/2π: every bin covers the same projected solid angle, so a table of equal
-// values is exactly cosine sampling. A shading point uses the nearest anchor whose normal is
-// related to its own; with none, it samples the cosine distribution alone.
+// Anchors are the estimates of one coarse layer. From each anchor, probe rays are cast into the
+// scene and answered by the nearest estimate of a finer layer (ρ/π · E at the hit, as a gather
+// lookup would answer; visibility is in the records because the probes are real rays): a probe
+// that finds light leaves a record, its hit point and the radiance it saw times the area it
+// stands for. Probes go two per table bin first, then the rest of the budget in proportion to
+// what each bin found, so bright regions are resolved with more of them.
+// A shading point takes the records of the nearest anchor whose normal is related to its own
+// and bins them as seen from itself (directions, solid angles and cosines recomputed from the
+// shading point: parallax between anchor and shading point is corrected), into a
+// GuideDistribution table around its own normal. With no anchor, or no record above its
+// horizon, it samples the cosine distribution alone.
 //
-// Tables are built on first use, each from its own random stream (seed, anchor index), so the
-// result does not depend on which thread builds it or when: the images are the same bytes for
-// any thread count.
+// Records are built on first use, each anchor from its own random stream (seed, anchor index),
+// so the result does not depend on which thread builds it or when: the images are the same
+// bytes for any thread count.
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -29,42 +32,66 @@
 namespace mg {
 
 // GatherGuide Definitions
+// A probe's cos θ at the anchor is floored here before its solid angle π/(B k cos θ) is taken.
+constexpr float kMinProbeCos = 1e-2f;
+
 struct GuideOptions {
     float mix = 0.5f;        // α: the share of gather rays drawn from the guide
     int level = -1;          // anchor layer; −1: the finest layer with at most maxAnchors
-    int maxAnchors = 4096;   // (auto level)
-    int probesPerBin = 4;    // probe rays per table bin (a 2×2 jittered grid for 4)
-    uint64_t maxBytes = 64ull << 20;  // tables of the chosen layer must fit this
+    int maxAnchors = 512;    // (auto level)
+    int probesPerBin = 16;   // probe rays per anchor = probesPerBin × kGuideBins (≥ 2 per bin)
+    uint64_t maxBytes = 64ull << 20;  // the records of every anchor of the chosen layer
     uint64_t seed = 1;
+};
+
+// One probe that found light: its hit point (internal frame) and w = L · A cos θ_y, the
+// radiance it saw times the projected area it stands for (A cos θ_y = Ω d² from the anchor).
+// Seen from a point x at distance d_x it covers the solid angle ≈ w / (L d_x²).
+struct GuideRecord {
+    float p[3];
+    float w;
+};
+
+// A shading point's guide: its table (CDF) and the distribution over it.
+struct LocalGuide {
+    float cdf[kGuideCdfFloats];
+    GuideDistribution dist;
 };
 
 class GatherGuide {
    public:
-    // Throws UsageError when no layer's tables fit maxBytes or an explicit level is absent.
+    // Throws UsageError when the layers are missing, an explicit level is absent, or the chosen
+    // layer's records cannot fit maxBytes.
     GatherGuide(const Scene &scene, const RayTracer &tracer, const LayerStack &layers,
                 const GuideOptions &options);
     ~GatherGuide();
 
-    // The guide at shading point p (internal frame) with unit normal n: the distribution of
-    // the nearest anchor within reach whose normal is related to n (n·n_a ≥ 0.9) and whose
-    // table is not empty; false (cosine sampling only) otherwise. Builds that anchor's table
-    // on first use; thread-safe.
-    bool Find(const Vec3 &p, const Vec3 &n, GuideDistribution *out) const;
+    // The guide at shading point p (internal frame) with unit normal n, from the nearest anchor
+    // within reach whose normal is related to n (n·n_a ≥ the layer's threshold); false (cosine
+    // sampling only) when there is none or its records give nothing above n's horizon. Builds
+    // that anchor's records on first use; thread-safe.
+    bool Find(const Vec3 &p, const Vec3 &n, LocalGuide *out) const;
+    // Find in two steps: the anchor (−1 for none), and the table of p from its records.
+    int64_t Anchor(const Vec3 &p, const Vec3 &n) const;
+    bool Table(int64_t anchor, const Vec3 &p, const Vec3 &n, LocalGuide *out) const;
 
     float mix() const { return options_.mix; }
     int anchorLevel() const { return level_; }
     int probeLevel() const { return probeLevel_; }
     uint64_t anchors() const { return count_; }
-    uint64_t bytes() const { return uint64_t(cdf_.size()) * sizeof(float) + count_; }
-    int probesPerAnchor() const { return kGuideBins * options_.probesPerBin; }
-    // Tables built so far, the empty ones among them, and the thread-seconds spent building.
+    int probesPerAnchor() const { return kGuideBins * probes_; }
+    // Records and tables so far: anchors built, their records, bytes held (records plus the
+    // per-anchor index), probe rays cast, thread-seconds spent building.
     uint64_t built() const { return built_.load(); }
-    uint64_t empty() const { return emptyTables_.load(); }
+    uint64_t records() const { return records_.load(); }
+    uint64_t bytes() const;
     uint64_t probeRays() const { return probeRays_.load(); }
     double buildSeconds() const { return buildNanos_.load() * 1e-9; }
+    // The most the records can take: every anchor built (what maxBytes is checked against).
+    uint64_t maxBytes() const;
 
-    // The table of one anchor (built on demand): for tests. nullptr when it is empty.
-    const float *AnchorCdf(uint64_t anchor) const;
+    // The records of one anchor (built on demand): for tests.
+    const std::vector<GuideRecord> &AnchorRecords(uint64_t anchor) const;
 
    private:
     void Build(uint64_t anchor) const;
@@ -73,12 +100,11 @@ class GatherGuide {
     const RayTracer &tracer_;
     const LayerStack &layers_;
     GuideOptions options_;
-    int level_ = 0, probeLevel_ = 0;
+    int level_ = 0, probeLevel_ = 0, probes_ = 4;
     uint64_t count_ = 0;
-    mutable std::vector<float> cdf_;               // count_ × kGuideCdfFloats
-    mutable std::unique_ptr<uint8_t[]> state_;     // 0 unbuilt, 1 has a table, 2 empty
+    mutable std::unique_ptr<std::vector<GuideRecord>[]> anchorRecords_;
     mutable std::unique_ptr<std::once_flag[]> once_;
-    mutable std::atomic<uint64_t> built_{0}, emptyTables_{0}, probeRays_{0}, buildNanos_{0};
+    mutable std::atomic<uint64_t> built_{0}, records_{0}, probeRays_{0}, buildNanos_{0};
 };
 
 }  // namespace mg

@@ -136,14 +136,18 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                 PixelGatherStrata strata(M, o.spp);
                 std::vector<float> square(2 * size_t(M));
                 GatherRays rays;
+                LocalGuide local;
                 for (int y = rows.begin(); y != rows.end(); ++y) {
                     for (int x = x0; x < x1; ++x) {
                         const size_t pixel = size_t(y) * w + x;
                         // The camera samples' positions come from their own stream, so that
                         // renders differing only in M, mode or gather sampling share them.
-                        Rng rng(o.seed, pixel), cameraRng(MixBits(o.seed ^ kCameraStream), pixel);
+                        Rng rng(o.seed, pixel), cameraRng(MixBits(o.cameraSeed ^ kCameraStream), pixel);
                         strata.Shuffle(rng);
                         PixelSample acc;
+                        int64_t localAnchor = -2;
+                        Vec3 localNormal;
+                        bool localValid = false;
                         for (int s = 0; s < o.spp; ++s) {
                             float jx = cameraRng.Uniform(), jy = cameraRng.Uniform(), sx, sy;
                             PixelSamplePosition(o.spp, pixelStrata, s, jx, jy, &sx, &sy);
@@ -166,10 +170,20 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                             // Final gathering: E = 1/M * sum L_j cos_j / p_j = pi/M * sum L_j w_j
                             // with w_j = cos_j / (pi p_j), 1 for cosine-weighted rays.
                             strata.Points(s, rng, square.data());
-                            GuideDistribution guide;
-                            const bool guided = o.guide && o.guide->Find(sp.p, sp.ns, &guide);
+                            // One table serves a pixel's camera samples that find the same
+                            // anchor with the same normal (it is built at the first one's point).
+                            bool guided = false;
+                            if (o.guide) {
+                                const int64_t anchor = o.guide->Anchor(sp.p, sp.ns);
+                                if (anchor != localAnchor || !(Dot(sp.ns, localNormal) > 0.999f)) {
+                                    localValid = o.guide->Table(anchor, sp.p, sp.ns, &local);
+                                    localAnchor = anchor;
+                                    localNormal = sp.ns;
+                                }
+                                guided = localValid;
+                            }
                             if (o.guide) ++(guided ? guidedPoints : unguidedPoints);
-                            MapGatherDirections(sp.ns, guided ? &guide : nullptr,
+                            MapGatherDirections(sp.ns, guided ? &local.dist : nullptr,
                                                 guided ? o.guide->mix() : 0.0f, square.data(), M,
                                                 &rays);
                             const std::vector<Vec3> &dirs = rays.dirs;

@@ -23,6 +23,10 @@ struct RenderOptions {
     int lightSamples = 4;     // emissive-area shadow rays per shading point
     int maxDepth = 64;        // path mode: a safety cap; Russian roulette ends paths first
     uint64_t seed = 1;
+    // The camera samples' positions in each pixel come from their own stream, seeded by this
+    // (mg-render: --camera-seed, default --seed): renders that share it share those positions
+    // whatever their M, mode or gather sampling.
+    uint64_t cameraSeed = 1;
     int threads = 0;
     int crop[4] = {0, 0, 0, 0};  // x0, y0, x1, y1 (exclusive); all zero = whole image
     // Called by the rendering thread after each irradiance lookup when set (mg-render's

@@ -52,13 +52,15 @@ const char kHelp[] =
     "                       --layers too (the guide is built from them)\n"
     "  --guide-mix A        share of guided gather rays, 0 <= A < 1 (default 0.5)\n"
     "  --guide-level K      the layer whose estimates anchor the guide (default: the finest\n"
-    "                       with at most 4096 estimates)\n"
-    "  --guide-probes N     probe rays per guide-table bin (default 4; 128 bins)\n"
+    "                       with at most 512 estimates)\n"
+    "  --guide-probes N     probe rays per anchor / 128 (default 16), at least 2\n"
     "  --light-samples N    emissive-area shadow rays per shading point (default 4)\n"
     "  --knn K              photons mode: photons per estimate (default 50)\n"
     "  --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)\n"
     "  --max-depth D        path mode: path length cap (default 64)\n"
     "  --seed S             random seed (default 1)\n"
+    "  --camera-seed C      seed of the camera samples' positions in the pixels (default: S);\n"
+    "                       renders sharing it share them whatever M, mode or sampling\n"
     "  --threads T          worker threads (default: all cores)\n"
     "  --crop X0,Y0,X1,Y1   render only this window (the rest stays black)\n"
     "  --png OUT.png        tone-mapped sRGB preview\n"
@@ -82,8 +84,9 @@ int main(int argc, char **argv) {
         double knnRadius = 0, exposure = 0;
         bool quiet = false, noVerify = false;
         std::string memoryText, sampling;
+        uint64_t cameraSeed = ~0ull;  // not given: --seed
         double guideMix = 0.5;
-        int guideLevel = -1, guideProbes = 4;
+        int guideLevel = -1, guideProbes = mg::GuideOptions().probesPerBin;
         mg::ArgParser args("mg-render", kHelp);
         args.AddFlag("--no-verify-layers", &noVerify);
         args.AddOption("--memory", &memoryText);
@@ -106,6 +109,7 @@ int main(int argc, char **argv) {
         args.AddOption("--knn-radius", &knnRadius);
         args.AddOption("--max-depth", &opt.maxDepth);
         args.AddOption("--seed", &opt.seed);
+        args.AddOption("--camera-seed", &cameraSeed);
         args.AddOption("--threads", &opt.threads);
         args.AddOption("--crop", &crop);
         args.AddOption("--png", &png);
@@ -143,10 +147,11 @@ int main(int argc, char **argv) {
         if (!needLayers && !guided && !layerPaths.empty())
             throw mg::UsageError("--layers is unused in --gather " + gather +
                                  " with --gather-sampling cosine");
+        opt.cameraSeed = cameraSeed != ~0ull ? cameraSeed : opt.seed;
         if (!(guideMix >= 0 && guideMix < 1))
             throw mg::UsageError("--guide-mix must be >= 0 and < 1");
-        if (guideLevel < -1 || guideProbes < 1 || guideProbes > 1024)
-            throw mg::UsageError("--guide-level must be >= 0 and --guide-probes 1..1024");
+        if (guideLevel < -1 || guideProbes < 2 || guideProbes > 1024)
+            throw mg::UsageError("--guide-level must be >= 0 and --guide-probes 2..1024");
         if (opt.mode != mg::GatherMode::kPhotons && !photonPath.empty())
             throw mg::UsageError("--photons is used only by --gather photons");
 
@@ -205,7 +210,7 @@ int main(int argc, char **argv) {
             photons =
                 std::make_unique<mg::PhotonKnn>(std::move(all), lookupOptions.normalThreshold);
         }
-        // The guide's tables (built on first use during the render) get a quarter of the
+        // The guide's records (built on first use during the render) get a quarter of the
         // budget at most; the anchor layer is chosen to fit it.
         std::unique_ptr<mg::GatherGuide> guide;
         if (guided) {
@@ -281,6 +286,7 @@ int main(int argc, char **argv) {
         attr("spp", std::to_string(opt.spp));
         attr("light_samples", std::to_string(opt.lightSamples));
         attr("seed", std::to_string(opt.seed));
+        attr("camera_seed", std::to_string(opt.cameraSeed));
         attr("knn", std::to_string(knn));
         attr("knn_radius", std::to_string(lookupOptions.knnRadius));
         attr("max_depth", std::to_string(opt.maxDepth));
@@ -316,6 +322,7 @@ int main(int argc, char **argv) {
                 .Set("height", height)
                 .Set("light_samples", opt.lightSamples)
                 .Set("seed", opt.seed)
+                .Set("camera_seed", opt.cameraSeed)
                 .Set("threads", opt.threads)
                 .Set("knn", knn)
                 .Set("knn_radius", double(lookupOptions.knnRadius))
@@ -339,10 +346,11 @@ int main(int argc, char **argv) {
                 .Set("layer_page_guard", guardPages)
                 .Set("layer_page_releases", pageReleases.load())
                 .Set("guide_anchors", guided ? guide->anchors() : uint64_t(0))
-                .Set("guide_tables_built", guided ? guide->built() : uint64_t(0))
-                .Set("guide_tables_empty", guided ? guide->empty() : uint64_t(0))
+                .Set("guide_anchors_built", guided ? guide->built() : uint64_t(0))
+                .Set("guide_records", guided ? guide->records() : uint64_t(0))
                 .Set("guide_probe_rays", guided ? guide->probeRays() : uint64_t(0))
                 .Set("guide_bytes", guided ? guide->bytes() : uint64_t(0))
+                .Set("guide_max_bytes", guided ? guide->maxBytes() : uint64_t(0))
                 .Set("guided_points", result.guidedPoints)
                 .Set("unguided_points", result.unguidedPoints);
             times.Set("setup_s", setupSeconds)
