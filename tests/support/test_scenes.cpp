@@ -3,6 +3,11 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
+#include <cmath>
+#include <map>
+#include <vector>
+
 namespace mg::testing {
 
 uint32_t AddQuad(Scene *scene, const Vec3 &c, const Vec3 &u, const Vec3 &v, const Rgb &albedo,
@@ -54,6 +59,63 @@ Scene MakeClosedBox(float h, const Rgb &albedo, const Rgb &emission) {
     AddQuad(&s, {h, 0, 0}, {0, 0, h}, {0, h, 0}, albedo, emission, false);    // right, -x
     AddQuad(&s, {0, 0, -h}, {h, 0, 0}, {0, h, 0}, albedo, emission, false);   // back, +z
     AddQuad(&s, {0, 0, h}, {0, h, 0}, {h, 0, 0}, albedo, emission, false);    // front, -z
+    FinishScene(&s);
+    return s;
+}
+
+Scene MakeSphereInterior(float radius, int subdivisions, const Rgb &albedo) {
+    Scene s;
+    s.path = "<sphere interior>";
+    s.contentHash = 0x5f3e7e;
+    Material m;
+    m.name = "sphere";
+    m.baseColor = albedo;
+    s.materials.push_back(m);
+    // The icosahedron, then each triangle cut in four with midpoints pushed onto the sphere.
+    const double t = (1 + std::sqrt(5.0)) / 2;
+    std::vector<Vec3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
+                            {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+    for (Vec3d &p : v) p = p / Length(p);
+    std::vector<std::array<int, 3>> f = {
+        {0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+        {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+        {3, 8, 9},  {4, 9, 5},  {2, 4, 11},  {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+    for (int level = 0; level < subdivisions; ++level) {
+        std::map<std::pair<int, int>, int> mid;
+        auto midpoint = [&](int a, int b) {
+            const auto key = std::minmax(a, b);
+            auto it = mid.find(key);
+            if (it != mid.end()) return it->second;
+            Vec3d p = v[a] + v[b];
+            v.push_back(p / Length(p));
+            return mid[key] = int(v.size()) - 1;
+        };
+        std::vector<std::array<int, 3>> next;
+        for (const auto &tri : f) {
+            const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]),
+                      c = midpoint(tri[2], tri[0]);
+            next.push_back({tri[0], a, c});
+            next.push_back({tri[1], b, a});
+            next.push_back({tri[2], c, b});
+            next.push_back({a, b, c});
+        }
+        f.swap(next);
+    }
+    for (const Vec3d &p : v) {
+        s.positions.push_back(Vec3(p * double(radius)));
+        s.normals.push_back(Vec3(-p));
+        s.uvs.push_back(0);
+        s.uvs.push_back(0);
+    }
+    // The icosahedron's faces are counter-clockwise seen from outside: swap two corners so
+    // that the inside is the front.
+    for (const auto &tri : f) {
+        s.indices.push_back(uint32_t(tri[0]));
+        s.indices.push_back(uint32_t(tri[2]));
+        s.indices.push_back(uint32_t(tri[1]));
+        s.triangleMaterial.push_back(0);
+        s.triangleSmooth.push_back(0);
+    }
     FinishScene(&s);
     return s;
 }

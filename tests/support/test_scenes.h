@@ -16,6 +16,11 @@ Scene MakeClosedBox(float halfSize, const Rgb &albedo, const Rgb &emission = Rgb
 uint32_t AddQuad(Scene *scene, const Vec3 &center, const Vec3 &u, const Vec3 &v,
                  const Rgb &albedo, const Rgb &emission, bool emissiveDoubleSided = false);
 
+// The inside of a sphere of the given radius about the origin: an icosahedron subdivided
+// `subdivisions` times (20·4^s triangles, vertices on the sphere, flat shading), every triangle
+// counter-clockwise seen from the centre, one material of the given albedo, no emission.
+Scene MakeSphereInterior(float radius, int subdivisions, const Rgb &albedo);
+
 // Recomputes bounds and the emissive-triangle list after edits.
 void FinishScene(Scene *scene);
 

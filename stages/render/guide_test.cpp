@@ -1,0 +1,312 @@
+// Whole-image tests of guided gathering (gather_guide.h, ALGORITHM.md §3): a closed-form
+// sphere with a light off its centre, a uniform closed box, the footprints' coverage and the
+// estimator's weights through a lookup that records what it is asked, and thread-count
+// independence. Tolerances are multiples of standard errors measured in the tests, plus the
+// bias bounds derived beside them.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "stages/core/math.h"
+#include "stages/render/gather_guide.h"
+#include "stages/render/integrator.h"
+#include "tests/support/render_rig.h"
+#include "tests/support/test_chain.h"
+#include "tests/support/test_scenes.h"
+
+namespace mg {
+namespace {
+
+using testing::BuildChain;
+using Rig = testing::RenderRig;
+
+struct MeanSe {
+    double mean = 0, se = 0;
+};
+// Mean and standard error over the pixels of R + G + B of one output.
+MeanSe PixelStats(const std::vector<float> &rgb) {
+    const size_t n = rgb.size() / 3;
+    double sum = 0, sum2 = 0;
+    for (size_t i = 0; i < n; ++i) sum += rgb[3 * i] + rgb[3 * i + 1] + rgb[3 * i + 2];
+    const double mean = sum / n;
+    for (size_t i = 0; i < n; ++i) {
+        const double d = rgb[3 * i] + rgb[3 * i + 1] + rgb[3 * i + 2] - mean;
+        sum2 += d * d;
+    }
+    return {mean, std::sqrt(sum2 / (n - 1) / n)};
+}
+// The same for the per-pixel difference a − b (paired renders: same camera samples).
+MeanSe DifferenceStats(const std::vector<float> &a, const std::vector<float> &b) {
+    std::vector<float> d(a.size());
+    for (size_t i = 0; i < a.size(); ++i) d[i] = a[i] - b[i];
+    return PixelStats(d);
+}
+
+Camera LookAlong(const Vec3 &position, const Vec3 &forward, const Vec3 &upHint, float yfov) {
+    Camera c;
+    c.position = position;
+    c.forward = Normalize(forward);
+    c.right = Normalize(Cross(c.forward, upHint));
+    c.up = Cross(c.right, c.forward);
+    c.yfov = yfov;
+    c.aspect = 0;
+    return c;
+}
+
+RenderOptions Options(int size, int M, uint64_t seed = 1) {
+    RenderOptions o;
+    o.width = o.height = size;
+    o.gatherSamples = M;
+    o.seed = seed;
+    o.threads = 1;
+    return o;
+}
+
+// A guide over the rig's layers with mg-render's defaults.
+std::unique_ptr<GatherGuide> MakeGuide(const Rig &rig, float mix = GuideOptions().mix) {
+    GuideOptions go;
+    go.mix = mix;
+    return std::make_unique<GatherGuide>(rig.scene, rig.tracer, *rig.layers, go);
+}
+
+// Closed Form: The Inside Of A Sphere
+// A point light of intensity I at distance c from the centre of a sphere of radius R, albedo ρ.
+// Between two points x, y of a sphere cos θ_x cos θ_y / |x − y|² = 1 / (4R²): the form factor
+// from any point to a patch of area A is A / (4πR²), wherever the point is. So all of the
+// power Φ = 4πI lands on the sphere, each bounce spreads ρ times its power evenly over it, and
+// the indirect irradiance is the same everywhere:
+//   E_ind = ρ Φ / (4π R²) · (1 + ρ + ρ² + …) = ρ I / (R² (1 − ρ)).
+// The direct light is not uniform (I cos θ / d², 9× brighter on the near side than on the far
+// side with c = R/2), so neither is the guide: the test exercises directions that follow it.
+// The layers are nearly exact here too: the sphere's area within distance r of one of its
+// points is exactly π r² (Archimedes), so a disc estimate loses nothing to curvature, and
+// there are no edges. What remains is the blur of the non-uniform direct part by the
+// footprints, second order in R_footprint / R (derived bound below), the tessellation (level 4:
+// 5120 facets, sagitta 0.1 % of R) and the photon noise of the map.
+constexpr float kSphereR = 1, kLightOffset = 0.5f;
+const Rgb kSphereRho(0.6f, 0.5f, 0.3f), kSphereI(1.0f, 1.5f, 2.0f);
+
+double SphereIndirectRadiance() {  // R + G + B of ρ/π · E_ind
+    double sum = 0;
+    for (int c = 0; c < 3; ++c)
+        sum += kSphereRho[c] / kPiD * kSphereRho[c] * kSphereI[c] /
+               (double(kSphereR) * kSphereR * (1 - kSphereRho[c]));
+    return sum;
+}
+
+class SphereTest : public ::testing::Test {
+   protected:
+    static void SetUpTestSuite() {
+        Scene s = testing::MakeSphereInterior(kSphereR, 4, kSphereRho);
+        PunctualLight light;
+        light.type = LightType::kPoint;
+        light.position = {0, 0, kLightOffset};
+        light.intensity = kSphereI;
+        s.lights.push_back(light);
+        s.camera = LookAlong({0, 0, 0}, {0, 0, 1}, {0, 1, 0}, 0.8f);
+        rig_ = new Rig(s);
+        rig_->Attach(BuildChain(rig_->scene, 200000, 7, "sphere"));
+    }
+    static void TearDownTestSuite() {
+        delete rig_;
+        rig_ = nullptr;
+    }
+    static Rig *rig_;
+};
+Rig *SphereTest::rig_ = nullptr;
+
+// Measured (200k photons, 24×24, M = 64; path 32×32): footprint −0.17 % / −0.12 % (cosine /
+// guided) front, +0.28 % / +0.46 % back; nearest +0.33 % / +0.09 % front, +0.08 % / +0.15 %
+// back; path (no map: exact in expectation) within 1.5 se. The bound: 1 % for the map modes,
+// with 4 se under 0.5 % so that the test can see a 1 % error; path within 4 se.
+TEST_F(SphereTest, GuidedKeepsTheClosedFormFrontAndBack) {
+    const double truth = SphereIndirectRadiance();
+    auto guide = MakeGuide(*rig_);
+    const Camera saved = rig_->scene.camera;
+    for (int view = 0; view < 2; ++view) {
+        // Front: the camera at the centre looks at the lit near side; back: at the far side.
+        rig_->scene.camera =
+            LookAlong({0, 0, 0}, {0, 0, view == 0 ? 1.0f : -1.0f}, {0, 1, 0}, 0.8f);
+        for (GatherMode mode : {GatherMode::kFootprint, GatherMode::kNearest, GatherMode::kPath}) {
+            for (bool guided : {false, true}) {
+                RenderOptions o = Options(mode == GatherMode::kPath ? 32 : 24, 64);
+                o.guide = guided ? guide.get() : nullptr;
+                RenderResult r = rig_->Run(mode, o);
+                ASSERT_EQ(r.nonFinite, 0u);
+                const MeanSe s = PixelStats(r.indirect);
+                const char *name = view == 0 ? "front" : "back";
+                std::printf("sphere %s %-9s %-6s: indirect %.5f (closed form %.5f): %+.2f%%, se %.2f%%\n",
+                            name, GatherModeName(mode), guided ? "guided" : "cosine", s.mean,
+                            truth, 100 * (s.mean / truth - 1), 100 * s.se / truth);
+                if (guided) {
+                    EXPECT_EQ(r.unguidedPoints, 0u) << name;  // every wall point has an anchor
+                    EXPECT_EQ(r.guidedPoints, r.cameraRays) << name;
+                }
+                if (mode == GatherMode::kPath) {
+                    EXPECT_NEAR(s.mean, truth, 4 * s.se) << name << " " << guided;
+                    EXPECT_LT(4 * s.se, 0.015 * truth);
+                } else {
+                    EXPECT_NEAR(s.mean, truth, 0.01 * truth) << name << " "
+                                                             << GatherModeName(mode) << " "
+                                                             << guided;
+                    EXPECT_LT(4 * s.se, 0.005 * truth);
+                }
+            }
+        }
+    }
+    rig_->scene.camera = saved;
+}
+
+// Footprints And Weights Seen By The Lookup
+// A lookup that answers a constant irradiance E0 = 1 and records the solid angle π β² that
+// each gather ray's initial differentials (sized as the real lookups size them, from the
+// GatherHit) stand for. On the sphere every gather ray hits, and the shading point is known
+// from the hit (x = y − t d, normal −x/R), so per camera hit:
+//   - the footprints of the rays within θ ≤ 78.5° (cos θ ≥ 0.2) cover that cap:
+//     E[Σ_j π β_j² 1{cos θ_j ≥ 0.2}] = 2π (1 − 0.2), guided or not (the footprint of a ray of
+//     density p is 1/(M p), an importance-sampling estimate of the cap's solid angle; the
+//     horizon is left out because there 1/p has a heavy tail and the clamp on c acts);
+//   - the indirect radiance is ρ/π · ρ E0 exactly in expectation (the weights cos/(π p)
+//     average to 1 over the hemisphere).
+// The guide there is far from cosine (the light's near side is 9× brighter), so footprints
+// sized by cos θ instead of the density, or weights left at 1, would show.
+class RecordingLookup : public IrradianceLookup {
+   public:
+    explicit RecordingLookup(int M) : M_(M) {}
+    Rgb Irradiance(const GatherHit &hit, LookupCounters *c) const override {
+        ++c->lookups;
+        const RayDifferential rd = InitialGatherDifferential(FootprintFormula::kSolidAngle, M_,
+                                                             hit.direction, hit.cosTheta);
+        const Vec3 x = hit.p - hit.direction * hit.t;
+        const float cosTheta = -Dot(hit.direction, Normalize(x));
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!(Length(x - last_) < 1e-6f)) Flush();  // a new shading point
+        last_ = x;
+        if (cosTheta >= 0.2f) current_ += kPiD * Length(Cross(Vec3d(rd.dDdu), Vec3d(rd.dDdv)));
+        return Rgb(1, 1, 1);
+    }
+    // Mean and standard error over the shading points of their cap coverage.
+    MeanSe Coverage() const {
+        Flush();
+        const double mean = sum_ / n_;
+        return {mean, std::sqrt((sum2_ / n_ - mean * mean) / (n_ - 1))};
+    }
+
+   private:
+    void Flush() const {
+        if (current_ > 0) {
+            sum_ += current_;
+            sum2_ += current_ * current_;
+            ++n_;
+        }
+        current_ = 0;
+    }
+    int M_;
+    mutable std::mutex mutex_;
+    mutable Vec3 last_;
+    mutable double current_ = 0, sum_ = 0, sum2_ = 0;
+    mutable uint64_t n_ = 0;
+};
+
+TEST_F(SphereTest, FootprintsCoverTheHemisphereAndWeightsAverageToOne) {
+    auto guide = MakeGuide(*rig_);
+    const int M = 32;
+    const double cap = 2 * kPiD * (1 - 0.2);
+    for (int view = 0; view < 2; ++view) {
+        rig_->scene.camera =
+            LookAlong({0, 0, 0}, {0, 0, view == 0 ? 1.0f : -1.0f}, {0, 1, 0}, 0.8f);
+        for (bool guided : {false, true}) {
+            RenderOptions o = Options(32, M);
+            o.mode = GatherMode::kFootprint;
+            o.guide = guided ? guide.get() : nullptr;
+            RecordingLookup lookup(M);
+            RenderResult r = Render(rig_->scene, rig_->tracer, rig_->lights, &lookup, o);
+            ASSERT_EQ(r.cameraRays, uint64_t(32 * 32));
+            const MeanSe cover = lookup.Coverage();
+            double truth = 0;  // ρ/π · ρ · E0 per channel, summed
+            for (int c = 0; c < 3; ++c) truth += kSphereRho[c] * kSphereRho[c] / kPiD;
+            const MeanSe s = PixelStats(r.indirect);
+            std::printf(
+                "%s %s: footprints cover %.4f of the cap per camera hit (se %.4f); indirect "
+                "%.5f (exact %.5f, %+.3f%%, se %.3f%%)\n",
+                view == 0 ? "front" : "back", guided ? "guided" : "cosine", cover.mean / cap,
+                cover.se / cap, s.mean, truth, 100 * (s.mean / truth - 1), 100 * s.se / truth);
+            EXPECT_NEAR(s.mean, truth, 4 * s.se + 1e-5 * truth) << guided;
+            EXPECT_LT(4 * s.se, 0.01 * truth);
+            EXPECT_NEAR(cover.mean, cap, 4 * cover.se) << guided;
+            EXPECT_LT(4 * cover.se, 0.02 * cap);
+        }
+    }
+    rig_->scene.camera = LookAlong({0, 0, 0}, {0, 0, 1}, {0, 1, 0}, 0.8f);
+}
+
+// Determinism
+// Guide records are built on first use from the anchor's own stream: the same bytes for one
+// and two threads, in every mode that takes a guide. A mixture weight of 0 is cosine sampling,
+// bit for bit.
+TEST_F(SphereTest, GuidedSameBytesForOneAndTwoThreadsAndMixZeroIsCosine) {
+    for (GatherMode m : {GatherMode::kFootprint, GatherMode::kPhotons, GatherMode::kPath}) {
+        auto guide1 = MakeGuide(*rig_), guide2 = MakeGuide(*rig_);
+        RenderOptions o = Options(16, 16, 5);
+        o.spp = 2;
+        o.guide = guide1.get();
+        RenderResult one = rig_->Run(m, o);
+        o.threads = 2;
+        o.guide = guide2.get();
+        RenderResult two = rig_->Run(m, o);
+        EXPECT_GT(PixelStats(one.indirect).mean, 0);
+        EXPECT_TRUE(one.rgb == two.rgb) << GatherModeName(m);
+        EXPECT_TRUE(one.indirect == two.indirect) << GatherModeName(m);
+        EXPECT_TRUE(one.estimates == two.estimates) << GatherModeName(m);
+        EXPECT_EQ(one.gatherRays, two.gatherRays) << GatherModeName(m);
+        EXPECT_EQ(guide1->probeRays(), guide2->probeRays()) << GatherModeName(m);
+    }
+    auto zero = MakeGuide(*rig_, 0.0f);
+    RenderOptions o = Options(16, 16, 5);
+    o.spp = 2;
+    RenderResult cosine = rig_->Run(GatherMode::kFootprint, o);
+    o.guide = zero.get();
+    RenderResult mixZero = rig_->Run(GatherMode::kFootprint, o);
+    EXPECT_TRUE(cosine.rgb == mixZero.rgb);
+    EXPECT_TRUE(cosine.layer == mixZero.layer);
+}
+
+// Uniform Closed Box
+// Every wall emits L_e and reflects ρ: L = L_e / (1 − ρ) everywhere, and the guide has nothing
+// to prefer (its records all carry the same radiance). Cosine and guided sampling must give the
+// same mean (paired renders, same camera samples and shadow rays: the difference's se comes
+// from the per-pixel differences), and the direct parts must be identical.
+TEST(UniformBox, GuidedAndCosineGiveTheSameMean) {
+    const Rgb rho(0.6f, 0.5f, 0.3f), le(1.0f, 0.8f, 0.5f);
+    Scene box = testing::MakeClosedBox(1, rho, le);
+    box.camera = LookAlong({0, 0, 0.5f}, {0, 0, -1}, {0, 1, 0}, 0.5f);
+    Rig rig(box);
+    rig.Attach(BuildChain(rig.scene, 100000, 3, "guide_box"));
+    auto guide = MakeGuide(rig);
+    double truth = 0;  // R + G + B of ρ/π · E_ind with E_ind = π ρ L
+    for (int c = 0; c < 3; ++c) truth += rho[c] * rho[c] * le[c] / (1 - rho[c]);
+    for (GatherMode m : {GatherMode::kFootprint, GatherMode::kNearest, GatherMode::kPhotons}) {
+        RenderOptions o = Options(24, 32);
+        o.lightSamples = 16;
+        RenderResult cosine = rig.Run(m, o);
+        o.guide = guide.get();
+        RenderResult guided = rig.Run(m, o);
+        EXPECT_TRUE(cosine.direct == guided.direct) << GatherModeName(m);
+        const MeanSe c = PixelStats(cosine.indirect), g = PixelStats(guided.indirect);
+        const MeanSe d = DifferenceStats(guided.indirect, cosine.indirect);
+        std::printf("box %-9s: indirect cosine %.5f, guided %.5f (closed form %.5f): guided − "
+                    "cosine %+.3f%% (se %.3f%%)\n",
+                    GatherModeName(m), c.mean, g.mean, truth, 100 * d.mean / truth,
+                    100 * d.se / truth);
+        EXPECT_NEAR(d.mean, 0, 4 * d.se) << GatherModeName(m);
+        EXPECT_LT(4 * d.se, 0.01 * truth);
+    }
+}
+
+}  // namespace
+}  // namespace mg
