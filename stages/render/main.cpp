@@ -22,6 +22,8 @@
 //   --no-verify-layers (skip estimate checksums at open), --memory SIZE (default half of
 //   physical memory; photons mode refuses a map that does not fit; layer pages are dropped
 //   when the mapped layers could push the RSS over it), --stats FILE.json, --quiet
+#include <sys/resource.h>
+
 #include <atomic>
 #include <cstdio>
 #include <mutex>
@@ -36,6 +38,14 @@
 #include "stages/render/integrator.h"
 
 namespace {
+
+// User plus system CPU time of the whole process (every thread) so far.
+double ProcessCpuSeconds() {
+    rusage u {};
+    getrusage(RUSAGE_SELF, &u);
+    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 const char kHelp[] =
     "usage: mg-render SCENE -o OUT.exr --gather MODE [options]\n"
@@ -257,9 +267,11 @@ int main(int argc, char **argv) {
         }
         mg::Progress progress(
             "render", uint64_t(opt.crop[3] > 0 ? opt.crop[3] - opt.crop[1] : height), quiet);
+        const double cpuBeforeRender = ProcessCpuSeconds();
         mg::RenderResult result = mg::Render(scene, tracer, lights, lookup.get(), opt,
                                              [&](uint64_t rows) { progress.Add(rows); });
         progress.Finish();
+        const double renderCpuSeconds = ProcessCpuSeconds() - cpuBeforeRender;
 
         // Output image: colour, the two halves, and the lookup diagnostics.
         mg::Image image(width, height);
@@ -355,6 +367,7 @@ int main(int argc, char **argv) {
                 .Set("unguided_points", result.unguidedPoints);
             times.Set("setup_s", setupSeconds)
                 .Set("render_s", result.seconds)
+                .Set("render_cpu_s", renderCpuSeconds)
                 .Set("guide_build_thread_s", guided ? guide->buildSeconds() : 0.0)
                 .Set("total_s", total)
                 .Set("gather_rays_per_s", result.gatherRays / std::max(result.seconds, 1e-9));

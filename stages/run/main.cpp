@@ -12,6 +12,7 @@
 //   --max-levels N     at most N layers (default 16)
 //   --gather MODE      the render mode (default footprint)
 //   --fg-samples M, --spp S, --width W, --height H (default 320), --footprint F,
+//   --gather-sampling S (cosine | guided: passed to mg-render, with the layers for photons mode),
 //   --light-samples N (mg-render), --memory SIZE (every stage), --edge-correction
 //   (mg-layer level 0),
 //   --seed S, --threads T, --keep-photons, --quiet
@@ -41,6 +42,8 @@ const char kHelp[] =
     "  --width W          image width (default: height x camera aspect)\n"
     "  --height H         image height (default 320)\n"
     "  --footprint F      paper|solid-angle (default: mg-render's)\n"
+    "  --gather-sampling S  cosine|guided (default: mg-render's: guided when it gets the\n"
+    "                     layers, i.e. in the layer modes and photons mode)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
     "  --memory SIZE      memory budget of each stage (default: each stage's)\n"
     "  --edge-correction  mg-layer's layer-0 edge correction (off: the paper's estimate)\n"
@@ -65,7 +68,7 @@ int main(int argc, char **argv) {
         std::vector<std::string> positional;
         std::string outDir, gather = "footprint", footprint, radius, width, spp = "1",
                             fgSamples = "200", height = "320", photons = "1000000", seed = "1",
-                            threads = "0", lightSamples, memory;
+                            threads = "0", lightSamples, memory, gatherSampling;
         int maxLevels = 16;
         bool keepPhotons = false, quiet = false, edgeCorrection = false;
         mg::ArgParser args("mg-run", kHelp);
@@ -80,6 +83,7 @@ int main(int argc, char **argv) {
         args.AddOption("--width", &width);
         args.AddOption("--height", &height);
         args.AddOption("--footprint", &footprint);
+        args.AddOption("--gather-sampling", &gatherSampling);
         args.AddOption("--light-samples", &lightSamples);
         args.AddOption("--memory", &memory);
         args.AddOption("--seed", &seed);
@@ -144,8 +148,16 @@ int main(int argc, char **argv) {
         if (!width.empty()) render.insert(render.end(), {"--width", width});
         if (!footprint.empty()) render.insert(render.end(), {"--footprint", footprint});
         if (!lightSamples.empty()) render.insert(render.end(), {"--light-samples", lightSamples});
+        if (!gatherSampling.empty())
+            render.insert(render.end(), {"--gather-sampling", gatherSampling});
         if (rendersPhotons) render.insert(render.end(), {"--photons", photonFile});
-        else if (gather != "path" && gather != "rays-only") {
+        // The layer modes read the layers; photons mode takes them for the guide unless cosine
+        // is asked for (so it draws the layer modes' directions), path and rays-only only when
+        // guided is asked for (path stays the plain reference by default).
+        const bool layerMode = !rendersPhotons && gather != "path" && gather != "rays-only";
+        const bool forGuide = gatherSampling == "guided" ||
+                              (rendersPhotons && gatherSampling.empty());
+        if (layerMode || forGuide) {
             render.push_back("--layers");
             render.insert(render.end(), layers.begin(), layers.end());
         }

@@ -81,4 +81,53 @@ echo "ok: exit status $rc, output matches /$regex/"
            COMMAND ${CMAKE_COMMAND} -E sha256sum ${MG_RENDER_DIR}/foreign.exr)
   set_tests_properties(render_cli_foreign_layer_wrote_nothing PROPERTIES
                        DEPENDS render_cli_foreign_layer WILL_FAIL TRUE LABELS cli)
+
+  # Gather sampling (issue 13): the choice is validated, guided needs layers (photons and path
+  # take them for the guide alone), the default is guided exactly when layers are given, and
+  # the stats record the guide.
+  mg_render_cli_test(gather_sampling_unknown fail "--gather-sampling must be cosine or guided"
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/x.exr --gather path --gather-sampling bogus
+                     ${MG_TINY})
+  mg_render_cli_test(guided_needs_layers fail "--gather-sampling guided needs --layers"
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/x.exr --gather path --gather-sampling guided
+                     ${MG_TINY})
+  mg_render_cli_test(cosine_path_refuses_layers fail "--layers is unused in --gather path"
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/x.exr --gather path --gather-sampling cosine
+                     --layers ${MG_RENDER_DIR}/area0.mglayer ${MG_TINY})
+  mg_render_cli_test(guide_mix_range fail "--guide-mix must be >= 0 and < 1"
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/x.exr --gather footprint --guide-mix 1
+                     --layers ${MG_RENDER_DIR}/area0.mglayer ${MG_TINY})
+  mg_render_cli_test(guide_level_absent fail "--guide-level 3: the chain has 1 layers"
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/x.exr --gather footprint --guide-level 3
+                     --layers ${MG_RENDER_DIR}/area0.mglayer ${MG_TINY})
+  mg_render_cli_test(guided_photons ok "^"
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/guided_ph.exr --gather photons
+                     --photons ${MG_RENDER_DIR}/area.mgph --layers ${MG_RENDER_DIR}/area0.mglayer
+                     --stats ${MG_RENDER_DIR}/guided_ph.json ${MG_TINY})
+  mg_render_cli_test(default_footprint ok "^"
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/default_fp.exr --gather footprint
+                     --layers ${MG_RENDER_DIR}/area0.mglayer
+                     --stats ${MG_RENDER_DIR}/default_fp.json ${MG_TINY})
+  mg_render_cli_test(default_path ok "^"
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/default_path.exr --gather path
+                     --stats ${MG_RENDER_DIR}/default_path.json ${MG_TINY})
+  set_tests_properties(render_cli_cosine_path_refuses_layers render_cli_guide_mix_range
+                       render_cli_guide_level_absent render_cli_default_footprint
+                       PROPERTIES FIXTURES_REQUIRED render_cli_inputs)
+  set_tests_properties(render_cli_guided_photons PROPERTIES
+                       FIXTURES_REQUIRED "render_cli_inputs;render_cli_photons")
+  foreach(check "guided_ph.json:\"gather_sampling\": \"guided\""
+                "guided_ph.json:\"guide_anchors_built\": [1-9]"
+                "guided_ph.json:\"guide_build_thread_s\": "
+                "default_fp.json:\"gather_sampling\": \"guided\""
+                "default_fp.json:\"guided_points\": [1-9]"
+                "default_path.json:\"gather_sampling\": \"cosine\"")
+    string(REGEX MATCH "^[^:]+" file "${check}")
+    string(REGEX REPLACE "^[^:]+:" "" pattern "${check}")
+    string(MAKE_C_IDENTIFIER "${check}" id)
+    add_test(NAME render_cli_stats_${id}
+             COMMAND bash -c "grep -Eq -- '${pattern}' '${MG_RENDER_DIR}/${file}'")
+    set_tests_properties(render_cli_stats_${id} PROPERTIES LABELS cli DEPENDS
+                         "render_cli_guided_photons;render_cli_default_footprint;render_cli_default_path")
+  endforeach()
 endif()

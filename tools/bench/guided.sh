@@ -10,7 +10,7 @@
 #   relMSE = (relMSE(x, A) + relMSE(x, B)) / 2 − relMSE(A, B) / 2
 # (E[relMSE(x, A)] = e(x) + σ²_ref and E[relMSE(A, B)] = 2 σ²_ref, independent noise).
 # Equal time: each curve (M = $MS, one render each) is interpolated log-log in relMSE against
-# render seconds at the guided render's time for M = $M_EQUAL.
+# render CPU-seconds (times.render_cpu_s) at the guided render's time for M = $M_EQUAL.
 # Environment: PHOTONS (1e6), SPP (4), MS ("32 64 128 256"), M_EQUAL (64), REF_M (2048),
 # THREADS (2), GUIDED_ARGS (extra mg-render options for the guided renders), SHARED
 # (/work/shared/scenes or ../shared/scenes: the living room and the modern hall).
@@ -49,7 +49,7 @@ print(d)' "$1" "$2"
 }
 
 CSV="$OUT/guided.csv"
-[ -f "$CSV" ] || echo "scene,sampling,M,render_s,relmse,guide_build_thread_s,guide_anchors_built,guide_probe_rays,guide_bytes,guide_mix,guide_level,unguided_points" >"$CSV"
+[ -f "$CSV" ] || echo "scene,sampling,M,render_cpu_s,relmse,guide_build_thread_s,guide_anchors_built,guide_probe_rays,guide_bytes,guide_mix,guide_level,unguided_points" >"$CSV"
 while IFS='|' read -r name scene w h; do
     if [ $# -gt 0 ] && [[ " $* " != *" $name "* ]]; then continue; fi
     if [ ! -f "$scene" ]; then echo "guided.sh: $name: $scene not found, skipped" >&2; continue; fi
@@ -80,7 +80,7 @@ while IFS='|' read -r name scene w h; do
             e=$(python3 -c "import sys; a,b,n=map(float,sys.argv[1:]); print((a+b)/2-n/2)" \
                 "$(relmse "$img" "$dir/refA.exr")" "$(relmse "$img" "$dir/refB.exr")" "$refnoise")
             j="$dir/$sampling-$M.json"
-            echo "$name,$sampling,$M,$(stat "$j" times.render_s),$e,$(stat "$j" times.guide_build_thread_s),$(stat "$j" counts.guide_anchors_built),$(stat "$j" counts.guide_probe_rays),$(stat "$j" counts.guide_bytes),$(stat "$j" parameters.guide_mix),$(stat "$j" parameters.guide_level),$(stat "$j" counts.unguided_points)" >>"$CSV"
+            echo "$name,$sampling,$M,$(stat "$j" times.render_cpu_s),$e,$(stat "$j" times.guide_build_thread_s),$(stat "$j" counts.guide_anchors_built),$(stat "$j" counts.guide_probe_rays),$(stat "$j" counts.guide_bytes),$(stat "$j" parameters.guide_mix),$(stat "$j" parameters.guide_level),$(stat "$j" counts.unguided_points)" >>"$CSV"
         done
     done
     echo "$name: reference noise relMSE(A, B)/2 = $(python3 -c "print($refnoise/2)")" >>"$OUT/reference_noise.txt"
@@ -92,7 +92,7 @@ import csv, math, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
 m_eq = int(sys.argv[2])
 def curve(scene, s):
-    pts = sorted((float(r["render_s"]), float(r["relmse"]), int(r["M"])) for r in rows
+    pts = sorted((float(r["render_cpu_s"]), float(r["relmse"]), int(r["M"])) for r in rows
                  if r["scene"] == scene and r["sampling"] == s)
     return pts
 def at_time(pts, t):  # log-log interpolation (linear extrapolation at the ends)
@@ -104,7 +104,7 @@ def at_time(pts, t):  # log-log interpolation (linear extrapolation at the ends)
     y0, y1 = math.log(max(lo[1], 1e-12)), math.log(max(hi[1], 1e-12))
     f = (math.log(t) - x0) / (x1 - x0) if x1 != x0 else 0
     return math.exp(y0 + f * (y1 - y0))
-print("| scene | cosine relMSE (M=%d) | guided | ratio at equal M | guided render s | cosine at that time | ratio at equal time | guide build (thread-s) | anchors built | probe rays | guide MiB |" % m_eq)
+print("| scene | cosine relMSE (M=%d) | guided | ratio at equal M | guided render CPU-s | cosine at that time | ratio at equal time | guide build (thread-s) | anchors built | probe rays | guide MiB |" % m_eq)
 print("|---|---|---|---|---|---|---|---|---|---|---|")
 for scene in dict.fromkeys(r["scene"] for r in rows):
     c, g = curve(scene, "cosine"), curve(scene, "guided")
