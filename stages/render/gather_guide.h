@@ -39,10 +39,17 @@ struct GuideOptions {
     float mix = 0.5f;        // α: the share of gather rays drawn from the guide
     int level = -1;          // anchor layer; −1: the finest layer with at most maxAnchors
     int maxAnchors = 512;    // (auto level)
-    int probesPerBin = 16;   // probe rays per anchor = probesPerBin × kGuideBins (≥ 2 per bin)
+    // Probe rays per anchor: probeShare × the gather rays its shading points will send (as
+    // Plan estimates them), within [kMinProbes, kMaxProbes]; an anchor Plan did not see gets
+    // unplannedProbes when first used.
+    float probeShare = 0.25f;
+    int unplannedProbes = 1024;
     uint64_t maxBytes = 64ull << 20;  // the records of every anchor of the chosen layer
     uint64_t seed = 1;
+    int threads = 0;  // Plan's build (0: all cores)
 };
+constexpr int kMinProbes = 2 * kGuideBins;   // pass 1 alone
+constexpr int kMaxProbes = 32 * kGuideBins;
 
 // One probe that found light: its hit point (internal frame) and w = L · A cos θ_y, the
 // radiance it saw times the projected area it stands for (A cos θ_y = Ω d² from the anchor).
@@ -75,13 +82,20 @@ class GatherGuide {
     int64_t Anchor(const Vec3 &p, const Vec3 &n) const;
     bool Table(int64_t anchor, const Vec3 &p, const Vec3 &n, LocalGuide *out) const;
 
+    // Plans and builds the records of the anchors a render will use, in parallel: usage[a] is
+    // the number of gather rays expected from anchor a's shading points (from a camera
+    // pre-pass, PlanGuide in integrator.h); anchor a gets probeShare × usage[a] probes, within
+    // [kMinProbes, kMaxProbes]. Anchors with zero usage are left to be built on first use.
+    // Deterministic: each anchor's records depend on its probe count and its own stream only.
+    void Plan(const std::vector<double> &usage);
+
     float mix() const { return options_.mix; }
     int anchorLevel() const { return level_; }
     int probeLevel() const { return probeLevel_; }
     uint64_t anchors() const { return count_; }
-    int probesPerAnchor() const { return kGuideBins * probes_; }
+    const GuideOptions &options() const { return options_; }
     // Records and tables so far: anchors built, their records, bytes held (records plus the
-    // per-anchor index), probe rays cast, thread-seconds spent building.
+    // per-anchor index), probe rays cast, thread CPU seconds spent building (Plan and lazy).
     uint64_t built() const { return built_.load(); }
     uint64_t records() const { return records_.load(); }
     uint64_t bytes() const;
@@ -94,13 +108,13 @@ class GatherGuide {
     const std::vector<GuideRecord> &AnchorRecords(uint64_t anchor) const;
 
    private:
-    void Build(uint64_t anchor) const;
+    void Build(uint64_t anchor, int probes) const;
 
     const Scene &scene_;
     const RayTracer &tracer_;
     const LayerStack &layers_;
     GuideOptions options_;
-    int level_ = 0, probeLevel_ = 0, probes_ = 4;
+    int level_ = 0, probeLevel_ = 0;
     uint64_t count_ = 0;
     mutable std::unique_ptr<std::vector<GuideRecord>[]> anchorRecords_;
     mutable std::unique_ptr<std::once_flag[]> once_;

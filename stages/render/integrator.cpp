@@ -98,6 +98,50 @@ struct PixelSample {
 
 }  // namespace
 
+uint64_t PlanGuide(const Scene &scene, const RayTracer &tracer, GatherGuide *guide,
+                   const RenderOptions &o) {
+    const int w = o.width, h = o.height;
+    int x0 = 0, y0 = 0, x1 = w, y1 = h;
+    if (o.crop[2] > o.crop[0] && o.crop[3] > o.crop[1]) {
+        x0 = std::max(0, o.crop[0]);
+        y0 = std::max(0, o.crop[1]);
+        x1 = std::min(w, o.crop[2]);
+        y1 = std::min(h, o.crop[3]);
+    }
+    const Camera &cam = scene.camera;
+    const float tanY = std::tan(0.5f * cam.yfov), aspect = float(w) / float(h);
+    const double perHit = double(std::max(1, o.spp)) * std::max(1, o.gatherSamples);
+    std::vector<double> usage(guide->anchors(), 0.0);
+    std::mutex merge;
+    tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
+    arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<int>(y0, y1, 8), [&](const tbb::blocked_range<int> &rows) {
+            EnableFlushToZero();
+            std::vector<std::pair<int64_t, double>> found;
+            for (int y = rows.begin(); y != rows.end(); ++y)
+                for (int x = x0; x < x1; ++x) {
+                    const float ndcX = (2 * (x + 0.5f) / w - 1) * tanY * aspect;
+                    const float ndcY = (1 - 2 * (y + 0.5f) / h) * tanY;
+                    const Vec3 dir = Normalize(cam.forward + cam.right * ndcX + cam.up * ndcY);
+                    RayHit hit;
+                    if (!tracer.Intersect(cam.position, dir, 0.0f, INFINITY, &hit)) continue;
+                    const SurfacePoint sp = MakeSurfacePoint(scene, hit.triangle, hit.u, hit.v, dir,
+                                                             cam.position + dir * hit.t);
+                    if (MaxComponent(sp.albedo) <= 0) continue;
+                    const int64_t a = guide->Anchor(sp.p, sp.ns);
+                    if (a >= 0) found.push_back({a, perHit});
+                }
+            // Sums of whole numbers of rays: exact in double, so the order does not matter.
+            std::lock_guard<std::mutex> lock(merge);
+            for (const auto &f : found) usage[size_t(f.first)] += f.second;
+        });
+    });
+    guide->Plan(usage);
+    uint64_t planned = 0;
+    for (double u : usage) planned += u > 0;
+    return planned;
+}
+
 RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
                     const IrradianceLookup *lookup, const RenderOptions &o,
                     const std::function<void(uint64_t)> &progressRows) {

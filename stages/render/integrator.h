@@ -56,6 +56,13 @@ Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDis
                      const Vec3 &p, const Vec3 &ng, const Vec3 &ns, Rng &rng, int lightSamples,
                      uint64_t *shadowRays);
 
+// The camera pre-pass of guided gathering: one ray through each pixel's centre (of the crop
+// window when set), and for each hit the anchor it will use, credited with spp × M gather rays;
+// then GatherGuide::Plan builds those anchors' records, in parallel. Deterministic (no random
+// numbers). Returns the number of anchors planned.
+uint64_t PlanGuide(const Scene &scene, const RayTracer &tracer, GatherGuide *guide,
+                   const RenderOptions &options);
+
 RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
                     const IrradianceLookup *lookup, const RenderOptions &options,
                     const std::function<void(uint64_t)> &progressRows = {});

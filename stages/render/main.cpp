@@ -63,7 +63,8 @@ const char kHelp[] =
     "  --guide-mix A        share of guided gather rays, 0 <= A < 1 (default 0.5)\n"
     "  --guide-level K      the layer whose estimates anchor the guide (default: the finest\n"
     "                       with at most 512 estimates)\n"
-    "  --guide-probes N     probe rays per anchor / 128 (default 16), at least 2\n"
+    "  --guide-probe-share F  probe rays per guide anchor as a share of the gather rays\n"
+    "                       its pixels send, within 256..4096 (default 0.25)\n"
     "  --light-samples N    emissive-area shadow rays per shading point (default 4)\n"
     "  --knn K              photons mode: photons per estimate (default 50)\n"
     "  --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)\n"
@@ -96,7 +97,8 @@ int main(int argc, char **argv) {
         std::string memoryText, sampling;
         uint64_t cameraSeed = ~0ull;  // not given: --seed
         double guideMix = 0.5;
-        int guideLevel = -1, guideProbes = mg::GuideOptions().probesPerBin;
+        int guideLevel = -1;
+        double guideShare = mg::GuideOptions().probeShare;
         mg::ArgParser args("mg-render", kHelp);
         args.AddFlag("--no-verify-layers", &noVerify);
         args.AddOption("--memory", &memoryText);
@@ -113,7 +115,7 @@ int main(int argc, char **argv) {
         args.AddOption("--gather-sampling", &sampling);
         args.AddOption("--guide-mix", &guideMix);
         args.AddOption("--guide-level", &guideLevel);
-        args.AddOption("--guide-probes", &guideProbes);
+        args.AddOption("--guide-probe-share", &guideShare);
         args.AddOption("--light-samples", &opt.lightSamples);
         args.AddOption("--knn", &knn);
         args.AddOption("--knn-radius", &knnRadius);
@@ -160,8 +162,9 @@ int main(int argc, char **argv) {
         opt.cameraSeed = cameraSeed != ~0ull ? cameraSeed : opt.seed;
         if (!(guideMix >= 0 && guideMix < 1))
             throw mg::UsageError("--guide-mix must be >= 0 and < 1");
-        if (guideLevel < -1 || guideProbes < 2 || guideProbes > 1024)
-            throw mg::UsageError("--guide-level must be >= 0 and --guide-probes 2..1024");
+        if (guideLevel < -1) throw mg::UsageError("--guide-level must be >= 0");
+        if (!(guideShare >= 0 && guideShare <= 100))
+            throw mg::UsageError("--guide-probe-share must be in [0, 100]");
         if (opt.mode != mg::GatherMode::kPhotons && !photonPath.empty())
             throw mg::UsageError("--photons is used only by --gather photons");
 
@@ -227,12 +230,14 @@ int main(int argc, char **argv) {
             mg::GuideOptions go;
             go.mix = float(guideMix);
             go.level = guideLevel;
-            go.probesPerBin = guideProbes;
+            go.probeShare = float(guideShare);
+            go.threads = opt.threads;
             go.maxBytes = budget / 4;
             go.seed = opt.seed;
             guide = std::make_unique<mg::GatherGuide>(scene, tracer, *layers, go);
             opt.guide = guide.get();
         }
+
         double setupSeconds = mg::NowSeconds() - t0;
         auto lookup = mg::MakeLookup(opt.mode, lookupOptions, layers.get(), photons.get());
 
@@ -268,6 +273,15 @@ int main(int argc, char **argv) {
         mg::Progress progress(
             "render", uint64_t(opt.crop[3] > 0 ? opt.crop[3] - opt.crop[1] : height), quiet);
         const double cpuBeforeRender = ProcessCpuSeconds();
+        // The guide's camera pre-pass and the records of the anchors it found (the others are
+        // built on first use): counted in render_cpu_s, timed alone in guide_plan_s.
+        double guidePlanSeconds = 0;
+        uint64_t guidePlanned = 0;
+        if (guide) {
+            const double tp = mg::NowSeconds();
+            guidePlanned = mg::PlanGuide(scene, tracer, guide.get(), opt);
+            guidePlanSeconds = mg::NowSeconds() - tp;
+        }
         mg::RenderResult result = mg::Render(scene, tracer, lights, lookup.get(), opt,
                                              [&](uint64_t rows) { progress.Add(rows); });
         progress.Finish();
@@ -327,7 +341,7 @@ int main(int argc, char **argv) {
                 .Set("guide_mix", guided ? guideMix : 0.0)
                 .Set("guide_level", guided ? guide->anchorLevel() : -1)
                 .Set("guide_probe_level", guided ? guide->probeLevel() : -1)
-                .Set("guide_probes_per_anchor", guided ? guide->probesPerAnchor() : 0)
+                .Set("guide_probe_share", guided ? guideShare : 0.0)
                 .Set("fg_samples", opt.gatherSamples)
                 .Set("spp", opt.spp)
                 .Set("width", width)
@@ -358,6 +372,7 @@ int main(int argc, char **argv) {
                 .Set("layer_page_guard", guardPages)
                 .Set("layer_page_releases", pageReleases.load())
                 .Set("guide_anchors", guided ? guide->anchors() : uint64_t(0))
+                .Set("guide_anchors_planned", guidePlanned)
                 .Set("guide_anchors_built", guided ? guide->built() : uint64_t(0))
                 .Set("guide_records", guided ? guide->records() : uint64_t(0))
                 .Set("guide_probe_rays", guided ? guide->probeRays() : uint64_t(0))
@@ -368,6 +383,7 @@ int main(int argc, char **argv) {
             times.Set("setup_s", setupSeconds)
                 .Set("render_s", result.seconds)
                 .Set("render_cpu_s", renderCpuSeconds)
+                .Set("guide_plan_s", guidePlanSeconds)
                 .Set("guide_build_thread_s", guided ? guide->buildSeconds() : 0.0)
                 .Set("total_s", total)
                 .Set("gather_rays_per_s", result.gatherRays / std::max(result.seconds, 1e-9));

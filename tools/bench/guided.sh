@@ -9,6 +9,9 @@
 # the same in every render, is then not counted, and the reference's own noise is removed:
 #   relMSE = (relMSE(x, A) + relMSE(x, B)) / 2 − relMSE(A, B) / 2
 # (E[relMSE(x, A)] = e(x) + σ²_ref and E[relMSE(A, B)] = 2 σ²_ref, independent noise).
+# The noise part at M_EQUAL: relMSE between two renders with different gather seeds, halved
+# (noise.csv); the rest of the relMSE is the map's bias, the same for both samplings but for
+# the footprints' sizes.
 # Equal time: each curve (M = $MS, one render each) is interpolated log-log in relMSE against
 # render CPU-seconds (times.render_cpu_s) at the guided render's time for M = $M_EQUAL.
 # Environment: PHOTONS (1e6), SPP (4), MS ("32 64 128 256"), M_EQUAL (64), REF_M (2048),
@@ -80,6 +83,15 @@ while IFS='|' read -r name scene w h; do
             e=$(python3 -c "import sys; a,b,n=map(float,sys.argv[1:]); print((a+b)/2-n/2)" \
                 "$(relmse "$img" "$dir/refA.exr")" "$(relmse "$img" "$dir/refB.exr")" "$refnoise")
             j="$dir/$sampling-$M.json"
+            # The noise alone at M_EQUAL: a second render with another gather seed (the same
+            # camera samples): variance = relMSE(x7, x8) / 2.
+            if [ "$M" = "$M_EQUAL" ]; then
+                "$B/mg-render" "$scene" -o "$dir/$sampling-$M-s8.exr" --gather footprint \
+                    --layers "${layers[@]}" --gather-sampling $sampling --fg-samples "$M" --seed 8 \
+                    "${common[@]}" "${extra[@]}"
+                echo "$name,$sampling,$M,$(python3 -c "import sys; print(float(sys.argv[1])/2)" \
+                    "$(relmse "$img" "$dir/$sampling-$M-s8.exr")")" >>"$OUT/noise.csv"
+            fi
             echo "$name,$sampling,$M,$(stat "$j" times.render_cpu_s),$e,$(stat "$j" times.guide_build_thread_s),$(stat "$j" counts.guide_anchors_built),$(stat "$j" counts.guide_probe_rays),$(stat "$j" counts.guide_bytes),$(stat "$j" parameters.guide_mix),$(stat "$j" parameters.guide_level),$(stat "$j" counts.unguided_points)" >>"$CSV"
         done
     done
@@ -87,10 +99,14 @@ while IFS='|' read -r name scene w h; do
 done <<<"$ALL"
 
 # The table: equal M and equal time (log-log interpolation along each curve).
-python3 - "$CSV" "$M_EQUAL" <<'EOF' | tee "$OUT/guided.md"
+python3 - "$CSV" "$M_EQUAL" "$OUT/noise.csv" <<'EOF' | tee "$OUT/guided.md"
 import csv, math, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
 m_eq = int(sys.argv[2])
+noise = {}
+for line in open(sys.argv[3]):
+    f = line.strip().split(",")
+    if len(f) == 4: noise[(f[0], f[1])] = float(f[3])
 def curve(scene, s):
     pts = sorted((float(r["render_cpu_s"]), float(r["relmse"]), int(r["M"])) for r in rows
                  if r["scene"] == scene and r["sampling"] == s)
@@ -104,8 +120,8 @@ def at_time(pts, t):  # log-log interpolation (linear extrapolation at the ends)
     y0, y1 = math.log(max(lo[1], 1e-12)), math.log(max(hi[1], 1e-12))
     f = (math.log(t) - x0) / (x1 - x0) if x1 != x0 else 0
     return math.exp(y0 + f * (y1 - y0))
-print("| scene | cosine relMSE (M=%d) | guided | ratio at equal M | guided render CPU-s | cosine at that time | ratio at equal time | guide build (thread-s) | anchors built | probe rays | guide MiB |" % m_eq)
-print("|---|---|---|---|---|---|---|---|---|---|---|")
+print("| scene | cosine relMSE (M=%d) | guided | ratio at equal M | guided render CPU-s | cosine at that time | ratio at equal time | noise: cosine | guided | ratio at equal M | at equal time | guide build (thread-s) | anchors built | probe rays | guide MiB |" % m_eq)
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for scene in dict.fromkeys(r["scene"] for r in rows):
     c, g = curve(scene, "cosine"), curve(scene, "guided")
     ce = [p for p in c if p[2] == m_eq]; ge = [p for p in g if p[2] == m_eq]
@@ -113,8 +129,11 @@ for scene in dict.fromkeys(r["scene"] for r in rows):
     gr = [r for r in rows if r["scene"] == scene and r["sampling"] == "guided" and int(r["M"]) == m_eq][0]
     t = ge[0][0]
     ct = at_time(c, t)
-    print("| %s | %.3g | %.3g | **%.2f** | %.2f | %.3g | **%.2f** | %.2f | %s | %s | %.2f |" % (
+    nc, ng = noise.get((scene, "cosine"), float("nan")), noise.get((scene, "guided"), float("nan"))
+    # Noise at equal time: variance x CPU time is constant along a curve (variance ~ 1/M).
+    print("| %s | %.3g | %.3g | **%.2f** | %.2f | %.3g | **%.2f** | %.3g | %.3g | %.2f | %.2f | %.2f | %s | %s | %.2f |" % (
         scene, ce[0][1], ge[0][1], ce[0][1] / ge[0][1], t, ct, ct / ge[0][1],
+        nc, ng, nc / ng, nc * ce[0][0] / (ng * t),
         float(gr["guide_build_thread_s"]), gr["guide_anchors_built"], gr["guide_probe_rays"],
         int(gr["guide_bytes"]) / 2**20))
 EOF
