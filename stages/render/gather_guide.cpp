@@ -28,27 +28,6 @@ double ThreadCpuSeconds() {
     return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
-// The table bin of the direction of (x, y, z) in a frame (z > 0, any length): row from
-// s = sin²θ = (x² + y²) / (x² + y² + z²), column from φ without atan2: the octant from the signs
-// and |x| against |y|, then one comparison with tan 22.5° splits it at the column edge (the
-// columns are 22.5° wide). Exact up to rounding at the edges, which only moves mass between
-// neighbouring bins of a table that is a proposal anyway.
-static_assert(kGuideCols == 16, "BinOf splits octants in two");
-int BinOf(float x, float y, float z) {
-    const float r2 = x * x + y * y;
-    const int row = std::min(int(r2 / (r2 + z * z) * kGuideRows), kGuideRows - 1);
-    const float ax = std::fabs(x), ay = std::fabs(y);
-    constexpr float kTan = 0.41421356f;  // tan 22.5°
-    // Angle in [0°, 90°) of the quadrant, in 22.5° steps: 0..3.
-    int q = ax >= ay ? (ay < kTan * ax ? 0 : 1) : (ax < kTan * ay ? 3 : 2);
-    int col;
-    if (x >= 0 && y >= 0) col = q;           // [0°, 90°)
-    else if (x < 0 && y >= 0) col = 7 - q;   // (90°, 180°]
-    else if (x < 0) col = 8 + q;             // [180°, 270°)
-    else col = 15 - q;                       // (270°, 360°)
-    return row * kGuideCols + col;
-}
-
 }  // namespace
 
 GatherGuide::GatherGuide(const Scene &scene, const RayTracer &tracer, const LayerStack &layers,
@@ -236,7 +215,7 @@ bool GatherGuide::Table(int64_t anchor, const Vec3 &p, const Vec3 &n, LocalGuide
         if (!(z > 0)) continue;
         const float d2 = Dot(v, v), d = std::sqrt(d2);
         // cos θ_p / d_p² = z / d³, with d_p² floored.
-        mass[BinOf(Dot(v, t1), Dot(v, t2), z)] += rec.w * (z / d) / std::max(d2, minD2);
+        mass[GuideBinOf(Dot(v, t1), Dot(v, t2), z)] += rec.w * (z / d) / std::max(d2, minD2);
     }
     // Each bin keeps 40 % of its mass and takes 60 % of its 8 neighbours' mean (φ wraps; rows
     // beyond the pole and the horizon do not exist): the probes leave gaps and spikes that a

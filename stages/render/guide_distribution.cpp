@@ -73,16 +73,32 @@ float GuideDistribution::BinDensity(int row, int col) const {
     return (cdf_[row + 1] - cdf_[row]) * (c[col + 1] - c[col]) * float(kGuideBins);
 }
 
+static_assert(kGuideCols == 16, "GuideBinOf splits octants in two");
+int GuideBinOf(float x, float y, float z) {
+    const float r2 = x * x + y * y;
+    const int row = std::min(int(r2 / (r2 + z * z) * kGuideRows), kGuideRows - 1);
+    const float ax = std::fabs(x), ay = std::fabs(y);
+    constexpr float kTan = 0.41421356f;  // tan 22.5°
+    // The 22.5° step of the angle inside its quadrant, 0..3, measured from the x axis.
+    const int q = ax >= ay ? (ay < kTan * ax ? 0 : 1) : (ax < kTan * ay ? 3 : 2);
+    int col;
+    if (x >= 0 && y >= 0) {
+        col = q;  // [0°, 90°)
+    } else if (x < 0 && y >= 0) {
+        col = 7 - q;  // [90°, 180°)
+    } else if (x < 0) {
+        col = 8 + q;  // [180°, 270°)
+    } else {
+        col = 15 - q;  // [270°, 360°)
+    }
+    return row * kGuideCols + col;
+}
+
 float GuideDistribution::Pdf(const Vec3 &w) const {
     const float cosTheta = Dot(w, n_);
     if (!(cosTheta > 0)) return 0;
-    const float x = Dot(w, t1_), y = Dot(w, t2_);
-    const float s = x * x + y * y;  // sin²θ, accurate near the pole
-    float phi = std::atan2(y, x);
-    if (phi < 0) phi += 2 * kPi;
-    const int row = std::min(int(s * kGuideRows), kGuideRows - 1);
-    const int col = std::clamp(int(phi * (kGuideCols / (2 * kPi))), 0, kGuideCols - 1);
-    return BinDensity(row, col) * cosTheta * (1 / kPi);
+    const int bin = GuideBinOf(Dot(w, t1_), Dot(w, t2_), cosTheta);
+    return BinDensity(bin / kGuideCols, bin % kGuideCols) * cosTheta * (1 / kPi);
 }
 
 }  // namespace mg

@@ -18,6 +18,11 @@ constexpr int kGuideCdfFloats = kGuideRows + 1 + kGuideRows * (kGuideCols + 1);
 // Returns false, leaving cdf unspecified, when they do not sum to a positive finite number.
 bool BuildGuideCdf(const float *values, float *cdf);
 
+// The bin (row · kGuideCols + column) of the direction (x, y, z) in a frame, z > 0, any
+// length: the row from s = sin²θ = (x² + y²) / (x² + y² + z²), the column of φ without atan2
+// (the octant from the signs and |x| against |y|, then one comparison with tan 22.5°).
+int GuideBinOf(float x, float y, float z);
+
 // The density p(ω) = q(bin(ω)) · cos θ / π over the hemisphere of the unit normal n, q the
 // table normalised to mean 1 (so ∫ p dω = 1), θ measured from n. A view of a CDF it does not own.
 class GuideDistribution {

@@ -110,6 +110,29 @@ TEST(GuideDistribution, EmptyAndInvalidTablesAreRefused) {
     EXPECT_EQ(g.BinDensity(0, 0), 0.0f);
 }
 
+// GuideBinOf against atan2 and sin²θ computed in double, away from the bin edges (where
+// either answer is right).
+TEST(GuideDistribution, BinOfMatchesTheAngles) {
+    Rng rng(37, 0);
+    int checked = 0;
+    for (int i = 0; i < 200000; ++i) {
+        Vec3 w = RandomUnit(rng);
+        if (!(w.z > 1e-3f)) continue;
+        const float len = 0.01f + 10 * rng.Uniform();  // any length
+        const double x = w.x, y = w.y, z = w.z;
+        double phi = std::atan2(y, x);
+        if (phi < 0) phi += 2 * kPiD;
+        const double s = (x * x + y * y) / (x * x + y * y + z * z);
+        const double fc = phi / (2 * kPiD) * kGuideCols, fr = s * kGuideRows;
+        if (std::fabs(fc - std::round(fc)) < 1e-4 || std::fabs(fr - std::round(fr)) < 1e-4)
+            continue;
+        const int want = std::min(int(fr), kGuideRows - 1) * kGuideCols + int(fc) % kGuideCols;
+        ASSERT_EQ(GuideBinOf(w.x * len, w.y * len, w.z * len), want) << x << " " << y << " " << z;
+        ++checked;
+    }
+    EXPECT_GT(checked, 95000);  // the upper half of 200000, less the edges
+}
+
 // The guide's pdf and the mixture's integrate to 1 (numerically, on random guides): the
 // quadrature grid is the world's, so bin edges cut its cells; 1200 × 2400 cells keep that
 // error under 1e-3 (measured: at most 2e-4).
