@@ -266,6 +266,22 @@ TEST_F(SphereTest, GuidedSameBytesForOneAndTwoThreadsAndMixZeroIsCosine) {
         EXPECT_EQ(one.gatherRays, two.gatherRays) << GatherModeName(m);
         EXPECT_EQ(guide1->probeRays(), guide2->probeRays()) << GatherModeName(m);
     }
+    // Planned records (the camera pre-pass, built in parallel) too.
+    {
+        auto guide1 = MakeGuide(*rig_), guide2 = MakeGuide(*rig_);
+        RenderOptions o = Options(16, 16, 5);
+        o.spp = 2;
+        EXPECT_GT(PlanGuide(rig_->scene, rig_->tracer, guide1.get(), o), 0u);
+        o.guide = guide1.get();
+        RenderResult one = rig_->Run(GatherMode::kFootprint, o);
+        o.threads = 2;
+        PlanGuide(rig_->scene, rig_->tracer, guide2.get(), o);
+        o.guide = guide2.get();
+        RenderResult two = rig_->Run(GatherMode::kFootprint, o);
+        EXPECT_TRUE(one.rgb == two.rgb);
+        EXPECT_EQ(guide1->records(), guide2->records());
+        EXPECT_EQ(guide1->probeRays(), guide2->probeRays());
+    }
     auto zero = MakeGuide(*rig_, 0.0f);
     RenderOptions o = Options(16, 16, 5);
     o.spp = 2;
