@@ -15,7 +15,9 @@
 # Equal time: each curve (M = $MS, one render each) is interpolated log-log in relMSE against
 # render CPU-seconds (times.render_cpu_s) at the guided render's time for M = $M_EQUAL.
 # Environment: PHOTONS (1e6), SPP (4), MS ("32 64 128 256"), M_EQUAL (64), REF_M (2048),
-# THREADS (2), GUIDED_ARGS (extra mg-render options for the guided renders), SHARED
+# THREADS (2), GUIDED_ARGS (extra mg-render options for the guided renders), TAG (guided: the
+# name of the guided variant in the files and the table, so that variants share OUT_DIR; renders
+# already in OUT_DIR are reused), SHARED
 # (/work/shared/scenes or ../shared/scenes: the living room and the modern hall).
 set -euo pipefail
 BUILD=${1:?usage: guided.sh BUILD_DIR OUT_DIR [SCENE ...]}
@@ -31,6 +33,7 @@ M_EQUAL=${M_EQUAL:-64}
 REF_M=${REF_M:-2048}
 THREADS=${THREADS:-2}
 GUIDED_ARGS=${GUIDED_ARGS:-}
+TAG=${TAG:-guided}
 mkdir -p "$OUT"
 
 # name|scene|width|height
@@ -72,37 +75,41 @@ while IFS='|' read -r name scene w h; do
             --stats "$dir/ref$s.json"
     done
     refnoise=$(relmse "$dir/refA.exr" "$dir/refB.exr")
-    for sampling in cosine guided; do
+    for tag in cosine "$TAG"; do
+        sampling=$([ "$tag" = cosine ] && echo cosine || echo guided)
         for M in $MS; do
-            img="$dir/$sampling-$M.exr"
+            img="$dir/$tag-$M.exr"
+            j="$dir/$tag-$M.json"
             extra=()
             [ $sampling = guided ] && extra=($GUIDED_ARGS)
+            grep -q "^$name,$tag,$M," "$CSV" && continue
             "$B/mg-render" "$scene" -o "$img" --gather footprint --layers "${layers[@]}" \
                 --gather-sampling $sampling --fg-samples "$M" --seed 7 "${common[@]}" \
-                --stats "$dir/$sampling-$M.json" "${extra[@]}"
+                --stats "$j" "${extra[@]}"
             e=$(python3 -c "import sys; a,b,n=map(float,sys.argv[1:]); print((a+b)/2-n/2)" \
                 "$(relmse "$img" "$dir/refA.exr")" "$(relmse "$img" "$dir/refB.exr")" "$refnoise")
-            j="$dir/$sampling-$M.json"
             # The noise alone at M_EQUAL: a second render with another gather seed (the same
             # camera samples): variance = relMSE(x7, x8) / 2.
             if [ "$M" = "$M_EQUAL" ]; then
-                "$B/mg-render" "$scene" -o "$dir/$sampling-$M-s8.exr" --gather footprint \
+                "$B/mg-render" "$scene" -o "$dir/$tag-$M-s8.exr" --gather footprint \
                     --layers "${layers[@]}" --gather-sampling $sampling --fg-samples "$M" --seed 8 \
                     "${common[@]}" "${extra[@]}"
-                echo "$name,$sampling,$M,$(python3 -c "import sys; print(float(sys.argv[1])/2)" \
-                    "$(relmse "$img" "$dir/$sampling-$M-s8.exr")")" >>"$OUT/noise.csv"
+                echo "$name,$tag,$M,$(python3 -c "import sys; print(float(sys.argv[1])/2)" \
+                    "$(relmse "$img" "$dir/$tag-$M-s8.exr")")" >>"$OUT/noise.csv"
             fi
-            echo "$name,$sampling,$M,$(stat "$j" times.render_cpu_s),$e,$(stat "$j" times.guide_build_thread_s),$(stat "$j" counts.guide_anchors_built),$(stat "$j" counts.guide_probe_rays),$(stat "$j" counts.guide_bytes),$(stat "$j" parameters.guide_mix),$(stat "$j" parameters.guide_level),$(stat "$j" counts.unguided_points)" >>"$CSV"
+            echo "$name,$tag,$M,$(stat "$j" times.render_cpu_s),$e,$(stat "$j" times.guide_build_thread_s),$(stat "$j" counts.guide_anchors_built),$(stat "$j" counts.guide_probe_rays),$(stat "$j" counts.guide_bytes),$(stat "$j" parameters.guide_mix),$(stat "$j" parameters.guide_level),$(stat "$j" counts.unguided_points)" >>"$CSV"
         done
     done
-    echo "$name: reference noise relMSE(A, B)/2 = $(python3 -c "print($refnoise/2)")" >>"$OUT/reference_noise.txt"
+    grep -q "^$name:" "$OUT/reference_noise.txt" 2>/dev/null ||
+        echo "$name: reference noise relMSE(A, B)/2 = $(python3 -c "print($refnoise/2)")" >>"$OUT/reference_noise.txt"
 done <<<"$ALL"
 
 # The table: equal M and equal time (log-log interpolation along each curve).
-python3 - "$CSV" "$M_EQUAL" "$OUT/noise.csv" <<'EOF' | tee "$OUT/guided.md"
+python3 - "$CSV" "$M_EQUAL" "$OUT/noise.csv" "$TAG" <<'EOF' | tee "$OUT/$TAG.md"
 import csv, math, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
 m_eq = int(sys.argv[2])
+tag = sys.argv[4]
 noise = {}
 for line in open(sys.argv[3]):
     f = line.strip().split(",")
@@ -123,13 +130,13 @@ def at_time(pts, t):  # log-log interpolation (linear extrapolation at the ends)
 print("| scene | cosine relMSE (M=%d) | guided | ratio at equal M | guided render CPU-s | cosine at that time | ratio at equal time | noise: cosine | guided | ratio at equal M | at equal time | guide build (thread-s) | anchors built | probe rays | guide MiB |" % m_eq)
 print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for scene in dict.fromkeys(r["scene"] for r in rows):
-    c, g = curve(scene, "cosine"), curve(scene, "guided")
+    c, g = curve(scene, "cosine"), curve(scene, tag)
     ce = [p for p in c if p[2] == m_eq]; ge = [p for p in g if p[2] == m_eq]
     if not ce or not ge or len(c) < 2: continue
-    gr = [r for r in rows if r["scene"] == scene and r["sampling"] == "guided" and int(r["M"]) == m_eq][0]
+    gr = [r for r in rows if r["scene"] == scene and r["sampling"] == tag and int(r["M"]) == m_eq][0]
     t = ge[0][0]
     ct = at_time(c, t)
-    nc, ng = noise.get((scene, "cosine"), float("nan")), noise.get((scene, "guided"), float("nan"))
+    nc, ng = noise.get((scene, "cosine"), float("nan")), noise.get((scene, tag), float("nan"))
     # Noise at equal time: variance x CPU time is constant along a curve (variance ~ 1/M).
     print("| %s | %.3g | %.3g | **%.2f** | %.2f | %.3g | **%.2f** | %.3g | %.3g | %.2f | %.2f | %.2f | %s | %s | %.2f |" % (
         scene, ce[0][1], ge[0][1], ce[0][1] / ge[0][1], t, ct, ct / ge[0][1],
