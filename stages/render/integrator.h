@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "stages/lights/light_distribution.h"
+#include "stages/render/gather_guide.h"
 #include "stages/render/irradiance_lookup.h"
 #include "stages/scene/ray_tracer.h"
 
@@ -16,9 +17,16 @@ struct RenderOptions {
     int width = 256, height = 256;
     int spp = 1;              // camera samples per pixel (stratified, box filter)
     int gatherSamples = 200;  // M final-gather rays per camera hit
+    // Guided gather directions (gather_guide.h) when set, in every mode: the mixture of the
+    // guide and the cosine, with weight guide->mix(). Cosine-weighted when null.
+    const GatherGuide *guide = nullptr;
     int lightSamples = 4;     // emissive-area shadow rays per shading point
     int maxDepth = 64;        // path mode: a safety cap; Russian roulette ends paths first
     uint64_t seed = 1;
+    // The camera samples' positions in each pixel come from their own stream, seeded by this
+    // (mg-render: --camera-seed, default --seed): renders that share it share those positions
+    // whatever their M, mode or gather sampling.
+    uint64_t cameraSeed = 1;
     int threads = 0;
     int crop[4] = {0, 0, 0, 0};  // x0, y0, x1, y1 (exclusive); all zero = whole image
     // Called by the rendering thread after each irradiance lookup when set (mg-render's
@@ -36,6 +44,9 @@ struct RenderResult {
     LookupCounters counters;
     uint64_t cameraRays = 0, gatherRays = 0, shadowRays = 0, pathRays = 0;
     uint64_t nonFinite = 0;  // samples that were not finite (replaced by zero)
+    // Camera hits that gathered with a guide / without one (no related anchor, or its table is
+    // empty: cosine sampling alone). Both zero without a guide.
+    uint64_t guidedPoints = 0, unguidedPoints = 0;
     double seconds = 0;
 };
 
@@ -44,6 +55,13 @@ struct RenderResult {
 Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
                      const Vec3 &p, const Vec3 &ng, const Vec3 &ns, Rng &rng, int lightSamples,
                      uint64_t *shadowRays);
+
+// The camera pre-pass of guided gathering: one ray through each pixel's centre (of the crop
+// window when set), and for each hit the anchor it will use, credited with spp × M gather rays;
+// then GatherGuide::Plan builds those anchors' records, in parallel. Deterministic (no random
+// numbers). Returns the number of anchors planned.
+uint64_t PlanGuide(const Scene &scene, const RayTracer &tracer, GatherGuide *guide,
+                   const RenderOptions &options);
 
 RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
                     const IrradianceLookup *lookup, const RenderOptions &options,
