@@ -88,6 +88,8 @@ Rgb PathRadiance(const Scene &scene, const RayTracer &tracer, const LightDistrib
     return radiance;
 }
 
+constexpr uint64_t kCameraStream = 0x63616d6572617321ull;
+
 struct PixelSample {
     Rgb total, direct, indirect;
     double layerSum = 0;
@@ -95,6 +97,50 @@ struct PixelSample {
 };
 
 }  // namespace
+
+uint64_t PlanGuide(const Scene &scene, const RayTracer &tracer, GatherGuide *guide,
+                   const RenderOptions &o) {
+    const int w = o.width, h = o.height;
+    int x0 = 0, y0 = 0, x1 = w, y1 = h;
+    if (o.crop[2] > o.crop[0] && o.crop[3] > o.crop[1]) {
+        x0 = std::max(0, o.crop[0]);
+        y0 = std::max(0, o.crop[1]);
+        x1 = std::min(w, o.crop[2]);
+        y1 = std::min(h, o.crop[3]);
+    }
+    const Camera &cam = scene.camera;
+    const float tanY = std::tan(0.5f * cam.yfov), aspect = float(w) / float(h);
+    const double perHit = double(std::max(1, o.spp)) * std::max(1, o.gatherSamples);
+    std::vector<double> usage(guide->anchors(), 0.0);
+    std::mutex merge;
+    tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
+    arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<int>(y0, y1, 8), [&](const tbb::blocked_range<int> &rows) {
+            EnableFlushToZero();
+            std::vector<std::pair<int64_t, double>> found;
+            for (int y = rows.begin(); y != rows.end(); ++y)
+                for (int x = x0; x < x1; ++x) {
+                    const float ndcX = (2 * (x + 0.5f) / w - 1) * tanY * aspect;
+                    const float ndcY = (1 - 2 * (y + 0.5f) / h) * tanY;
+                    const Vec3 dir = Normalize(cam.forward + cam.right * ndcX + cam.up * ndcY);
+                    RayHit hit;
+                    if (!tracer.Intersect(cam.position, dir, 0.0f, INFINITY, &hit)) continue;
+                    const SurfacePoint sp = MakeSurfacePoint(scene, hit.triangle, hit.u, hit.v, dir,
+                                                             cam.position + dir * hit.t);
+                    if (MaxComponent(sp.albedo) <= 0) continue;
+                    const int64_t a = guide->Anchor(sp.p, sp.ns);
+                    if (a >= 0) found.push_back({a, perHit});
+                }
+            // Sums of whole numbers of rays: exact in double, so the order does not matter.
+            std::lock_guard<std::mutex> lock(merge);
+            for (const auto &f : found) usage[size_t(f.first)] += f.second;
+        });
+    });
+    guide->Plan(usage);
+    uint64_t planned = 0;
+    for (double u : usage) planned += u > 0;
+    return planned;
+}
 
 RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
                     const IrradianceLookup *lookup, const RenderOptions &o,
@@ -120,8 +166,8 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
     const Camera &cam = scene.camera;
     const float tanY = std::tan(0.5f * cam.yfov), aspect = float(w) / float(h);
     const float eps = scene.RayEpsilon();
-    const int strata = std::max(1, int(std::sqrt(float(o.spp))));
-    const bool square = strata * strata == o.spp;
+    const std::vector<int> pixelStrata = GatherStrataColumns(o.spp);
+    const int M = std::max(1, o.gatherSamples);
     std::mutex merge;
     tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
     arena.execute([&] {
@@ -130,18 +176,25 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                 EnableFlushToZero();
                 LookupCounters counters;
                 uint64_t cameraRays = 0, gatherRays = 0, shadowRays = 0, pathRays = 0,
-                         nonFinite = 0;
-                std::vector<Vec3> dirs;
-                std::vector<float> cosines;
+                         nonFinite = 0, guidedPoints = 0, unguidedPoints = 0;
+                PixelGatherStrata strata(M, o.spp);
+                std::vector<float> square(2 * size_t(M));
+                GatherRays rays;
+                LocalGuide local;
                 for (int y = rows.begin(); y != rows.end(); ++y) {
                     for (int x = x0; x < x1; ++x) {
                         const size_t pixel = size_t(y) * w + x;
-                        Rng rng(o.seed, pixel);
+                        // The camera samples' positions come from their own stream, so that
+                        // renders differing only in M, mode or gather sampling share them.
+                        Rng rng(o.seed, pixel), cameraRng(MixBits(o.cameraSeed ^ kCameraStream), pixel);
+                        strata.Shuffle(rng);
                         PixelSample acc;
+                        int64_t localAnchor = -2;
+                        Vec3 localNormal;
+                        bool localValid = false;
                         for (int s = 0; s < o.spp; ++s) {
-                            float jx = rng.Uniform(), jy = rng.Uniform();
-                            float sx = square ? (s % strata + jx) / strata : jx;
-                            float sy = square ? (s / strata + jy) / strata : jy;
+                            float jx = cameraRng.Uniform(), jy = cameraRng.Uniform(), sx, sy;
+                            PixelSamplePosition(o.spp, pixelStrata, s, jx, jy, &sx, &sy);
                             float ndcX = (2 * (x + sx) / w - 1) * tanY * aspect;
                             float ndcY = (1 - 2 * (y + sy) / h) * tanY;
                             Vec3 dir = Normalize(cam.forward + cam.right * ndcX + cam.up * ndcY);
@@ -158,12 +211,31 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                             }
                             Rgb eDirect = DirectIrradiance(scene, tracer, lights, sp.p, sp.ng,
                                                            sp.ns, rng, o.lightSamples, &shadowRays);
-                            // Final gathering: E = pi/M * sum L_j over cosine-weighted rays.
-                            GatherDirections(sp.ns, o.gatherSamples, rng, &dirs, &cosines);
+                            // Final gathering: E = 1/M * sum L_j cos_j / p_j = pi/M * sum L_j w_j
+                            // with w_j = cos_j / (pi p_j), 1 for cosine-weighted rays.
+                            strata.Points(s, rng, square.data());
+                            // One table serves a pixel's camera samples that find the same
+                            // anchor with the same normal (it is built at the first one's point).
+                            bool guided = false;
+                            if (o.guide) {
+                                const int64_t anchor = o.guide->Anchor(sp.p, sp.ns);
+                                if (anchor != localAnchor || !(Dot(sp.ns, localNormal) > 0.999f)) {
+                                    localValid = o.guide->Table(anchor, sp.p, sp.ns, &local);
+                                    localAnchor = anchor;
+                                    localNormal = sp.ns;
+                                }
+                                guided = localValid;
+                            }
+                            if (o.guide) ++(guided ? guidedPoints : unguidedPoints);
+                            MapGatherDirections(sp.ns, guided ? &local.dist : nullptr,
+                                                guided ? o.guide->mix() : 0.0f, square.data(), M,
+                                                &rays);
+                            const std::vector<Vec3> &dirs = rays.dirs;
                             Vec3d sumL;
                             const Vec3 org = sp.p + sp.ng * eps;
-                            for (int j = 0; j < o.gatherSamples; ++j) {
-                                if (Dot(dirs[j], sp.ng) <= 0) continue;  // below the true surface
+                            for (int j = 0; j < M; ++j) {
+                                // Below the true surface, or outside the shading hemisphere.
+                                if (Dot(dirs[j], sp.ng) <= 0 || !(rays.weight[j] > 0)) continue;
                                 RayHit g;
                                 ++gatherRays;
                                 if (!tracer.Intersect(org, dirs[j], 0.0f, INFINITY, &g)) continue;
@@ -179,7 +251,9 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                     uint64_t before = counters.estimatesAveraged,
                                              fb = counters.fallbacks;
                                     double layerBefore = counters.layerSum;
-                                    GatherHit gh{ys.p, ys.ng, dirs[j], g.t, cosines[j]};
+                                    // The footprint follows the density: cosTheta carries pi p.
+                                    GatherHit gh{ys.p, ys.ng, dirs[j], g.t,
+                                                 rays.equivalentCos[j]};
                                     l = ys.albedo * lookup->Irradiance(gh, &counters) / kPi;
                                     if (o.afterLookup) o.afterLookup();
                                     acc.estimates += counters.estimatesAveraged - before;
@@ -191,9 +265,12 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                     ++nonFinite;
                                     continue;
                                 }
-                                sumL += Vec3d(l);
+                                if (guided)
+                                    sumL += Vec3d(l) * double(rays.weight[j]);
+                                else
+                                    sumL += Vec3d(l);
                             }
-                            Rgb eIndirect = Rgb(sumL * (kPiD / std::max(1, o.gatherSamples)));
+                            Rgb eIndirect = Rgb(sumL * (kPiD / M));
                             Rgb direct = sp.albedo * eDirect / kPi,
                                 indirect = sp.albedo * eIndirect / kPi;
                             if (!IsFinite(direct) || !IsFinite(indirect) || !IsFinite(le)) {
@@ -224,6 +301,8 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                 out.shadowRays += shadowRays;
                 out.pathRays += pathRays;
                 out.nonFinite += nonFinite;
+                out.guidedPoints += guidedPoints;
+                out.unguidedPoints += unguidedPoints;
             });
     });
     out.seconds = NowSeconds() - start;

@@ -15,6 +15,8 @@
 //   --spp S              camera samples per pixel (default 1)
 //   --width W, --height H  image size (default 256 high, width from the camera's aspect)
 //   --footprint F        paper | solid-angle initial differentials (default solid-angle)
+//   --gather-sampling S  cosine | guided gather directions (default guided when --layers are
+//                        given, else cosine); --guide-mix A, --guide-level K, --guide-probes N
 //   --light-samples N    emissive-area shadow rays per shading point (default 4)
 //   --knn K              photons mode: photons per estimate (default 50)
 //   --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)
@@ -22,7 +24,12 @@
 //   --seed S, --threads T, --crop X0,Y0,X1,Y1, --png OUT.png, --exposure E (0 = auto),
 //   --no-verify-layers (skip estimate checksums at open), --memory SIZE (default half of
 //   physical memory; photons mode refuses a map that does not fit; layer pages are dropped
-//   when the mapped layers could push the RSS over it), --stats FILE.json, --quiet
+//   when the mapped layers could push the RSS over it; decoded textures must fit it),
+//   --stats FILE.json, --quiet, --allow-missing-textures (a texture file that cannot be read
+//   renders as its factor alone, with a note; default: an error), --no-scene-notes (skip the
+//   list of unmodelled features on stderr; mg-run passes it, mg-emit printed them)
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -41,6 +48,14 @@
 
 namespace {
 
+// User plus system CPU time of the whole process (every thread) so far.
+double ProcessCpuSeconds() {
+    rusage u {};
+    getrusage(RUSAGE_SELF, &u);
+    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 const char kHelp[] =
     "usage: mg-render SCENE -o OUT.exr --gather MODE [options]\n"
     "  -o OUT               .exr (every channel and parameter) or .png (the preview only);\n"
@@ -53,11 +68,21 @@ const char kHelp[] =
     "  --width W            image width (default: height x camera aspect)\n"
     "  --height H           image height (default 256)\n"
     "  --footprint F        paper|solid-angle initial differentials (default solid-angle)\n"
+    "  --gather-sampling S  cosine|guided gather directions (default: guided when --layers\n"
+    "                       are given, else cosine); guided in photons or path mode needs\n"
+    "                       --layers too (the guide is built from them)\n"
+    "  --guide-mix A        share of guided gather rays, 0 <= A < 1 (default 0.5)\n"
+    "  --guide-level K      the layer whose estimates anchor the guide (default: the finest\n"
+    "                       with at most 512 estimates)\n"
+    "  --guide-probe-share F  probe rays per guide anchor as a share of the gather rays\n"
+    "                       its pixels send, within 256..4096 (default 0.25)\n"
     "  --light-samples N    emissive-area shadow rays per shading point (default 4)\n"
     "  --knn K              photons mode: photons per estimate (default 50)\n"
     "  --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)\n"
     "  --max-depth D        path mode: path length cap (default 64)\n"
     "  --seed S             random seed (default 1)\n"
+    "  --camera-seed C      seed of the camera samples' positions in the pixels (default: S);\n"
+    "                       renders sharing it share them whatever M, mode or sampling\n"
     "  --threads T          worker threads (default: all cores)\n"
     "  --crop X0,Y0,X1,Y1   render only this window (the rest stays black)\n"
     "  --png OUT.png        tone-mapped sRGB preview\n"
@@ -67,6 +92,8 @@ const char kHelp[] =
     "                       refuses a photon map that does not fit; layer pages are\n"
     "                       dropped as the RSS nears it; recorded in --stats\n"
     "  --stats FILE         write a JSON summary\n"
+    "  --allow-missing-textures  render a texture that cannot be read as its factor alone\n"
+    "  --no-scene-notes     do not list the scene's unmodelled features (mg-run: mg-emit did)\n"
     "  --quiet              no progress output\n";
 
 // The extension of a file name, lower case; "" when it has none ("-", /dev/null, a FIFO).
@@ -88,8 +115,12 @@ int main(int argc, char **argv) {
         mg::RenderOptions opt;
         int height = 0, width = 0, knn = 50;
         double knnRadius = 0, exposure = 0;
-        bool quiet = false, noVerify = false;
-        std::string memoryText;
+        bool quiet = false, noVerify = false, allowMissingTextures = false, noSceneNotes = false;
+        std::string memoryText, sampling;
+        uint64_t cameraSeed = ~0ull;  // not given: --seed
+        double guideMix = 0.5;
+        int guideLevel = -1;
+        double guideShare = mg::GuideOptions().probeShare;
         mg::ArgParser args("mg-render", kHelp);
         args.AddFlag("--no-verify-layers", &noVerify);
         args.AddOption("--memory", &memoryText);
@@ -103,17 +134,24 @@ int main(int argc, char **argv) {
         args.AddOption("--width", &width);
         args.AddOption("--height", &height);
         args.AddOption("--footprint", &footprint);
+        args.AddOption("--gather-sampling", &sampling);
+        args.AddOption("--guide-mix", &guideMix);
+        args.AddOption("--guide-level", &guideLevel);
+        args.AddOption("--guide-probe-share", &guideShare);
         args.AddOption("--light-samples", &opt.lightSamples);
         args.AddOption("--knn", &knn);
         args.AddOption("--knn-radius", &knnRadius);
         args.AddOption("--max-depth", &opt.maxDepth);
         args.AddOption("--seed", &opt.seed);
+        args.AddOption("--camera-seed", &cameraSeed);
         args.AddOption("--threads", &opt.threads);
         args.AddOption("--crop", &crop);
         args.AddOption("--png", &png);
         args.AddOption("--exposure", &exposure);
         args.AddOption("--stats", &statsPath);
         args.AddFlag("--quiet", &quiet);
+        args.AddFlag("--allow-missing-textures", &allowMissingTextures);
+        args.AddFlag("--no-scene-notes", &noSceneNotes);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o OUT.exr is required");
         mg::RefuseStdin(positional[0], "the scene", "a glTF names its buffers and images by path");
@@ -146,8 +184,24 @@ int main(int argc, char **argv) {
             throw mg::UsageError("--gather " + gather + " needs --layers");
         if (opt.mode == mg::GatherMode::kPhotons && photonPath.empty())
             throw mg::UsageError("--gather photons needs --photons");
-        if (!needLayers && !layerPaths.empty())
-            throw mg::UsageError("--layers is unused in --gather " + gather);
+        // Guided gathering: every mode draws the same directions from a guide built from the
+        // layers, so photons, path and rays-only take --layers for the guide alone.
+        if (sampling.empty()) sampling = layerPaths.empty() ? "cosine" : "guided";
+        if (sampling != "cosine" && sampling != "guided")
+            throw mg::UsageError("--gather-sampling must be cosine or guided");
+        const bool guided = sampling == "guided";
+        if (guided && layerPaths.empty())
+            throw mg::UsageError("--gather-sampling guided needs --layers (the guide is built "
+                                 "from them)");
+        if (!needLayers && !guided && !layerPaths.empty())
+            throw mg::UsageError("--layers is unused in --gather " + gather +
+                                 " with --gather-sampling cosine");
+        opt.cameraSeed = cameraSeed != ~0ull ? cameraSeed : opt.seed;
+        if (!(guideMix >= 0 && guideMix < 1))
+            throw mg::UsageError("--guide-mix must be >= 0 and < 1");
+        if (guideLevel < -1) throw mg::UsageError("--guide-level must be >= 0");
+        if (!(guideShare >= 0 && guideShare <= 100))
+            throw mg::UsageError("--guide-probe-share must be in [0, 100]");
         if (opt.mode != mg::GatherMode::kPhotons && !photonPath.empty())
             throw mg::UsageError("--photons is used only by --gather photons");
 
@@ -155,7 +209,10 @@ int main(int argc, char **argv) {
             memoryText.empty() ? mg::PhysicalMemoryBytes() / 2 : mg::ParseSize(memoryText);
         double t0 = mg::NowSeconds();
         mg::LoadOptions loadOptions;
-        loadOptions.quiet = quiet;
+        loadOptions.quiet = quiet || noSceneNotes;
+        loadOptions.allowMissingTextures = allowMissingTextures;
+        loadOptions.memoryBudget = budget;
+        loadOptions.program = "mg-render";
         mg::Scene scene = mg::LoadScene(positional[0], loadOptions);
         float aspect = scene.camera.aspect > 0 ? scene.camera.aspect : 1.0f;
         if (height == 0 && width == 0) height = 256;
@@ -184,7 +241,8 @@ int main(int argc, char **argv) {
         lookupOptions.knn = knn;
         lookupOptions.knnRadius =
             knnRadius > 0 ? float(knnRadius) : mg::kDefaultRadiusFraction * scene.Diagonal();
-        if (needLayers) layers = std::make_unique<mg::LayerStack>(layerPaths, scene, !noVerify);
+        if (!layerPaths.empty())
+            layers = std::make_unique<mg::LayerStack>(layerPaths, scene, !noVerify);
         if (opt.mode == mg::GatherMode::kPhotons) {
             mg::PhotonHeader ph;
             mg::PhotonTrailer pt = mg::PeekPhotonTrailer(photonPath, &ph);
@@ -205,6 +263,21 @@ int main(int argc, char **argv) {
             photons =
                 std::make_unique<mg::PhotonKnn>(std::move(all), lookupOptions.normalThreshold);
         }
+        // The guide's records (built on first use during the render) get a quarter of the
+        // budget at most; the anchor layer is chosen to fit it.
+        std::unique_ptr<mg::GatherGuide> guide;
+        if (guided) {
+            mg::GuideOptions go;
+            go.mix = float(guideMix);
+            go.level = guideLevel;
+            go.probeShare = float(guideShare);
+            go.threads = opt.threads;
+            go.maxBytes = budget / 4;
+            go.seed = opt.seed;
+            guide = std::make_unique<mg::GatherGuide>(scene, tracer, *layers, go);
+            opt.guide = guide.get();
+        }
+
         double setupSeconds = mg::NowSeconds() - t0;
         auto lookup = mg::MakeLookup(opt.mode, lookupOptions, layers.get(), photons.get());
 
@@ -239,9 +312,20 @@ int main(int argc, char **argv) {
         }
         mg::Progress progress(
             "render", uint64_t(opt.crop[3] > 0 ? opt.crop[3] - opt.crop[1] : height), quiet);
+        const double cpuBeforeRender = ProcessCpuSeconds();
+        // The guide's camera pre-pass and the records of the anchors it found (the others are
+        // built on first use): counted in render_cpu_s, timed alone in guide_plan_s.
+        double guidePlanSeconds = 0;
+        uint64_t guidePlanned = 0;
+        if (guide) {
+            const double tp = mg::NowSeconds();
+            guidePlanned = mg::PlanGuide(scene, tracer, guide.get(), opt);
+            guidePlanSeconds = mg::NowSeconds() - tp;
+        }
         mg::RenderResult result = mg::Render(scene, tracer, lights, lookup.get(), opt,
                                              [&](uint64_t rows) { progress.Add(rows); });
         progress.Finish();
+        const double renderCpuSeconds = ProcessCpuSeconds() - cpuBeforeRender;
 
         // Output image: colour, the two halves, and the lookup diagnostics.
         mg::Image image(width, height);
@@ -261,10 +345,14 @@ int main(int argc, char **argv) {
         };
         attr("gather", gather);
         attr("footprint", footprint);
+        attr("gather_sampling", sampling);
+        attr("guide_mix", guided ? std::to_string(guideMix) : "none");
+        attr("guide_level", guided ? std::to_string(guide->anchorLevel()) : "none");
         attr("fg_samples", std::to_string(opt.gatherSamples));
         attr("spp", std::to_string(opt.spp));
         attr("light_samples", std::to_string(opt.lightSamples));
         attr("seed", std::to_string(opt.seed));
+        attr("camera_seed", std::to_string(opt.cameraSeed));
         attr("knn", std::to_string(knn));
         attr("knn_radius", std::to_string(lookupOptions.knnRadius));
         attr("max_depth", std::to_string(opt.maxDepth));
@@ -290,12 +378,18 @@ int main(int argc, char **argv) {
             params.Set("scene", positional[0])
                 .Set("gather", gather)
                 .Set("footprint", footprint)
+                .Set("gather_sampling", sampling)
+                .Set("guide_mix", guided ? guideMix : 0.0)
+                .Set("guide_level", guided ? guide->anchorLevel() : -1)
+                .Set("guide_probe_level", guided ? guide->probeLevel() : -1)
+                .Set("guide_probe_share", guided ? guideShare : 0.0)
                 .Set("fg_samples", opt.gatherSamples)
                 .Set("spp", opt.spp)
                 .Set("width", width)
                 .Set("height", height)
                 .Set("light_samples", opt.lightSamples)
                 .Set("seed", opt.seed)
+                .Set("camera_seed", opt.cameraSeed)
                 .Set("threads", opt.threads)
                 .Set("knn", knn)
                 .Set("knn_radius", double(lookupOptions.knnRadius))
@@ -317,9 +411,21 @@ int main(int argc, char **argv) {
                 .Set("layer_bytes", layers ? layers->TotalBytes() : uint64_t(0))
                 .Set("rss_before_render_bytes", rssBeforeRender)
                 .Set("layer_page_guard", guardPages)
-                .Set("layer_page_releases", pageReleases.load());
+                .Set("layer_page_releases", pageReleases.load())
+                .Set("guide_anchors", guided ? guide->anchors() : uint64_t(0))
+                .Set("guide_anchors_planned", guidePlanned)
+                .Set("guide_anchors_built", guided ? guide->built() : uint64_t(0))
+                .Set("guide_records", guided ? guide->records() : uint64_t(0))
+                .Set("guide_probe_rays", guided ? guide->probeRays() : uint64_t(0))
+                .Set("guide_bytes", guided ? guide->bytes() : uint64_t(0))
+                .Set("guide_max_bytes", guided ? guide->maxBytes() : uint64_t(0))
+                .Set("guided_points", result.guidedPoints)
+                .Set("unguided_points", result.unguidedPoints);
             times.Set("setup_s", setupSeconds)
                 .Set("render_s", result.seconds)
+                .Set("render_cpu_s", renderCpuSeconds)
+                .Set("guide_plan_s", guidePlanSeconds)
+                .Set("guide_build_thread_s", guided ? guide->buildSeconds() : 0.0)
                 .Set("total_s", total)
                 .Set("gather_rays_per_s", result.gatherRays / std::max(result.seconds, 1e-9));
             mg::JsonObject root;

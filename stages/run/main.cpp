@@ -19,9 +19,11 @@
 //   --max-levels N     at most N layers (default 16)
 //   --gather MODE      the render mode (default footprint)
 //   --fg-samples M, --spp S, --width W, --height H (default 320), --footprint F,
+//   --gather-sampling S (cosine | guided: passed to mg-render, with the layers for photons mode),
 //   --light-samples N (mg-render), --memory SIZE (every stage), --edge-correction
 //   (mg-layer level 0),
-//   --seed S, --threads T, --keep-photons, --quiet
+//   --seed S, --threads T, --keep-photons, --quiet, --allow-missing-textures (mg-emit and
+//   mg-render). The scene's notes (unmodelled features) come from mg-emit only.
 //   --force            redo every step, even those steps.json shows finished
 #include <sys/stat.h>
 
@@ -53,12 +55,15 @@ const char kHelp[] =
     "  --width W          image width (default: height x camera aspect)\n"
     "  --height H         image height (default 320)\n"
     "  --footprint F      paper|solid-angle (default: mg-render's)\n"
+    "  --gather-sampling S  cosine|guided (default: mg-render's: guided when it gets the\n"
+    "                     layers, i.e. in the layer modes and photons mode)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
     "  --memory SIZE      memory budget of each stage (default: each stage's)\n"
     "  --edge-correction  mg-layer's layer-0 edge correction (off: the paper's estimate)\n"
     "  --seed S           random seed (default 1)\n"
     "  --threads T        worker threads per stage (default: all cores)\n"
     "  --keep-photons     keep OUTDIR/photons.mgph\n"
+    "  --allow-missing-textures  render a texture that cannot be read as its factor alone\n"
     "  --force            redo every step (default: reuse the finished ones that verify)\n"
     "  --quiet            no progress output\n";
 
@@ -78,9 +83,10 @@ int main(int argc, char **argv) {
         std::vector<std::string> positional;
         std::string outDir, gather = "footprint", footprint, radius, width, spp = "1",
                             fgSamples = "200", height = "320", photons = "1000000", seed = "1",
-                            threads = "0", lightSamples, memory;
+                            threads = "0", lightSamples, memory, gatherSampling;
         int maxLevels = 16;
-        bool keepPhotons = false, quiet = false, edgeCorrection = false, force = false;
+        bool keepPhotons = false, quiet = false, edgeCorrection = false, force = false,
+             allowMissingTextures = false;
         mg::ArgParser args("mg-run", kHelp);
         args.AddPositional(&positional, 0, 1);
         args.AddOption("-o", &outDir);
@@ -93,6 +99,7 @@ int main(int argc, char **argv) {
         args.AddOption("--width", &width);
         args.AddOption("--height", &height);
         args.AddOption("--footprint", &footprint);
+        args.AddOption("--gather-sampling", &gatherSampling);
         args.AddOption("--light-samples", &lightSamples);
         args.AddOption("--memory", &memory);
         args.AddOption("--seed", &seed);
@@ -101,6 +108,7 @@ int main(int argc, char **argv) {
         args.AddFlag("--edge-correction", &edgeCorrection);
         args.AddFlag("--force", &force);
         args.AddFlag("--quiet", &quiet);
+        args.AddFlag("--allow-missing-textures", &allowMissingTextures);
         if (!args.Parse(argc, argv)) return 0;
         if (outDir.empty()) throw mg::UsageError("-o OUTDIR is required");
         if (outDir == "-") throw mg::UsageError("-o -: mg-run writes a directory, not a stream");
@@ -176,10 +184,11 @@ int main(int argc, char **argv) {
         // 1. Photons. The photon file is deleted once the layers exist: a finished emission
         // whose file is gone counts as done when layer 0, made from it, is reused below.
         const std::string photonFile = outDir + "/photons.mgph";
-        const std::vector<std::string> emitCmd =
-            with({bin + "/mg-emit", scene, "-o", photonFile, "--photons", photons, "--seed", seed,
-                  "--stats", outDir + "/emit.json"},
-                 true);
+        std::vector<std::string> emitArgs = {bin + "/mg-emit", scene, "-o", photonFile,
+                                             "--photons", photons, "--seed", seed, "--stats",
+                                             outDir + "/emit.json"};
+        if (allowMissingTextures) emitArgs.push_back("--allow-missing-textures");
+        const std::vector<std::string> emitCmd = with(emitArgs, true);
         mg::StepRecord emitStep = want("mg-emit", emitCmd, {{"scene", sceneHash}});
         double emitSeconds = 0;
         auto runEmit = [&] {
@@ -259,12 +268,21 @@ int main(int argc, char **argv) {
                                            "--gather", gather, "--fg-samples", fgSamples, "--spp",
                                            spp, "--height", height, "--seed", seed, "--png",
                                            outDir + "/image.png", "--stats",
-                                           outDir + "/render.json"};
+                                           outDir + "/render.json", "--no-scene-notes"};
+        if (allowMissingTextures) render.push_back("--allow-missing-textures");
         if (!width.empty()) render.insert(render.end(), {"--width", width});
         if (!footprint.empty()) render.insert(render.end(), {"--footprint", footprint});
         if (!lightSamples.empty()) render.insert(render.end(), {"--light-samples", lightSamples});
+        if (!gatherSampling.empty())
+            render.insert(render.end(), {"--gather-sampling", gatherSampling});
         if (rendersPhotons) render.insert(render.end(), {"--photons", photonFile});
-        else if (gather != "path" && gather != "rays-only") {
+        // The layer modes read the layers; photons mode takes them for the guide unless cosine
+        // is asked for (so it draws the layer modes' directions), path and rays-only only when
+        // guided is asked for (path stays the plain reference by default).
+        const bool layerMode = !rendersPhotons && gather != "path" && gather != "rays-only";
+        const bool forGuide = gatherSampling == "guided" ||
+                              (rendersPhotons && gatherSampling.empty());
+        if (layerMode || forGuide) {
             render.push_back("--layers");
             render.insert(render.end(), layers.begin(), layers.end());
         }
