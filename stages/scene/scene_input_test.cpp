@@ -4,7 +4,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <filesystem>
 
 #include "formats/common/format_error.h"
 #include "stages/scene/scene.h"
@@ -191,6 +194,20 @@ TEST(SceneInput, ImageBufferViewOutsideItsBufferIsAnError) {
     json.replace(json.find(from), from.size(), "\"byteLength\":100000}");
     test::WriteText(path, json);
     EXPECT_THAT(LoadError(path), HasSubstr("lie outside buffers[0]"));
+}
+
+TEST(SceneInput, UrisNamingFifosOrDirectoriesAreRefusedWithoutBlocking) {
+    // A FIFO nobody writes to would block a reader forever; a directory is no file.
+    const std::string dir = TestDir();
+    ASSERT_EQ(mkfifo((dir + "/tex.png").c_str(), 0600), 0);
+    EXPECT_THAT(LoadError(Quads(dir, kTexturedMaterial)),
+                HasSubstr("images[0] 'tex.png': cannot read the file"));
+    TestGltf g;
+    g.Floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, 3);
+    std::string path = g.Write(dir, "dir", test::OneMesh(0), true);  // writes dir/dir.bin
+    std::filesystem::remove(dir + "/dir.bin");
+    std::filesystem::create_directory(dir + "/dir.bin");
+    EXPECT_THAT(LoadError(path), HasSubstr("File not found : dir.bin"));
 }
 
 // ---- albedo ----

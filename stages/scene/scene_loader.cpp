@@ -1,6 +1,8 @@
 // LoadScene: glTF 2.0 (.gltf/.glb) through tinygltf into the recentred internal frame.
 // tinygltf parses; everything it does not check (indices into arrays, accessor ranges,
 // node cycles, non-finite numbers) is checked here before use.
+#include <sys/stat.h>
+
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -505,9 +507,22 @@ bool KeepImageBytes(tinygltf::Image *image, const int index, std::string *, std:
     return true;
 }
 
-// tinygltf reads buffers and images through this, so every file a scene uses is hashed.
+// tinygltf's existence check opens the file, which blocks on a FIFO: stat instead.
+bool RegularFileExists(const std::string &path, void *) {
+    struct stat st {};
+    return stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+// tinygltf reads buffers and images through this, so every file a scene uses is hashed. Only
+// regular files up to 4 GiB: a URI naming a FIFO or a device would block or never end.
 bool HashingReadWholeFile(std::vector<unsigned char> *out, std::string *err,
                           const std::string &path, void *user) {
+    struct stat st {};
+    if (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode) ||
+        uint64_t(st.st_size) >= (uint64_t(1) << 32)) {
+        if (err) *err += Printable(path) + ": not a regular file of at most 4 GiB\n";
+        return false;
+    }
     if (!tinygltf::ReadWholeFile(out, err, path, nullptr)) return false;
     auto *hasher = static_cast<ContentHasher *>(user);
     hasher->UpdateU64(out->size());
@@ -580,7 +595,7 @@ Scene LoadScene(const std::string &path, const LoadOptions &options) {
     hasher.Update(bytes.data(), bytes.size());
 
     tinygltf::TinyGLTF gltf;
-    tinygltf::FsCallbacks fs{&tinygltf::FileExists, &tinygltf::ExpandFilePath,
+    tinygltf::FsCallbacks fs{&RegularFileExists, &tinygltf::ExpandFilePath,
                              &HashingReadWholeFile, &tinygltf::WriteWholeFile, &hasher};
     gltf.SetFsCallbacks(fs);
     EncodedImages images;
