@@ -1,4 +1,4 @@
-// Photon file v1 against damaged input: truncation at every boundary and at random offsets,
+// Photon file v2 against damaged input: truncation at every boundary and at random offsets,
 // single-bit flips, versions and flags, and fields that are wrong but correctly checksummed.
 #include <cstring>
 
@@ -12,7 +12,8 @@ namespace {
 using namespace testing_util;
 using Bytes = std::vector<unsigned char>;
 
-constexpr size_t kHeaderEnd = 120, kChunkHeader = 40, kRecord = 24, kTrailer = 80;
+constexpr size_t kHeaderEnd = 136, kChunkHeader = 40, kRecord = 24, kTrailer = 96;
+constexpr size_t kSampleHeader = 32, kSampleRecord = 16;
 
 template <typename T>
 void Poke(Bytes &b, size_t offset, T v) {
@@ -25,11 +26,13 @@ T Peek(const Bytes &b, size_t offset) {
     return v;
 }
 
-// A file of three chunks (5, 0 and 7 photons) and where each of its chunks starts.
+// A file of three photon chunks (5, 0 and 7 photons) and two surface-sample chunks (4 and 6
+// samples), and where each of its chunks starts.
 struct Sample {
     Bytes bytes;
-    std::vector<size_t> chunkOffsets;
+    std::vector<size_t> chunkOffsets, sampleChunkOffsets;
     std::vector<size_t> chunkPhotons = {5, 0, 7};
+    std::vector<size_t> chunkSamples = {4, 6};
 };
 
 const Sample &SampleFile() {
@@ -44,7 +47,13 @@ const Sample &SampleFile() {
             s.chunkOffsets.push_back(offset);
             offset += kChunkHeader + kRecord * s.chunkPhotons[i];
         }
-        WritePhotonFile(path, h, chunks);
+        std::vector<std::vector<SurfaceSample>> samples;
+        for (size_t i = 0; i < s.chunkSamples.size(); ++i) {
+            samples.push_back(RandomSamples(s.chunkSamples[i], i));
+            s.sampleChunkOffsets.push_back(offset);
+            offset += kSampleHeader + kSampleRecord * s.chunkSamples[i];
+        }
+        WritePhotonFile(path, h, chunks, samples);
         s.bytes = ReadFileBytes(path);
         EXPECT_EQ(s.bytes.size(), offset + kTrailer);
         return s;
@@ -67,6 +76,11 @@ void Reseal(Bytes &b, size_t shift = 0) {
         Poke(b, at + 32, Crc32c(b.data() + at + kChunkHeader, payload));
         Poke(b, at + 36, Crc32c(b.data() + at, 36));
     }
+    for (size_t i = 0; i < s.sampleChunkOffsets.size(); ++i) {
+        size_t at = s.sampleChunkOffsets[i] + shift, payload = s.chunkSamples[i] * kSampleRecord;
+        Poke(b, at + 24, Crc32c(b.data() + at + kSampleHeader, payload));
+        Poke(b, at + 28, Crc32c(b.data() + at, 28));
+    }
     size_t trailerAt = b.size() - kTrailer;
     Poke(b, trailerAt + 56, HashBytes(b.data(), trailerAt));
     Poke(b, trailerAt + 64, uint64_t(b.size()));
@@ -87,6 +101,10 @@ TEST(PhotonCorruption, TruncationAtEveryBoundaryNamesWhereTheFileEnds) {
     for (size_t c : s.chunkOffsets)
         for (size_t d : {size_t(0), size_t(4), size_t(20), kChunkHeader - 1, kChunkHeader,
                          kChunkHeader + kRecord})
+            cuts.push_back(c + d);
+    for (size_t c : s.sampleChunkOffsets)
+        for (size_t d : {size_t(0), size_t(4), size_t(16), kSampleHeader - 1, kSampleHeader,
+                         kSampleHeader + kSampleRecord})
             cuts.push_back(c + d);
     const size_t trailerAt = s.bytes.size() - kTrailer;
     for (size_t d : {size_t(0), size_t(4), size_t(8), size_t(40), kTrailer - 4, kTrailer - 1})
@@ -160,17 +178,31 @@ TEST(PhotonCorruption, EveryBitOfChunkHeadersAndASampleOfPayloadIsChecked) {
     }
 }
 
+TEST(PhotonCorruption, EveryBitOfSampleChunksIsChecked) {
+    const Sample &s = SampleFile();
+    for (size_t k = 0; k < s.sampleChunkOffsets.size(); ++k) {
+        const size_t c = s.sampleChunkOffsets[k];
+        for (size_t i = c; i < c + kSampleHeader + s.chunkSamples[k] * kSampleRecord; ++i)
+            for (int bit = 0; bit < 8; ++bit) ExpectFlipDetected(s.bytes, i, bit, false);
+    }
+}
+
 // Versions And Flags
 
 TEST(PhotonCorruption, NewerMajorVersionIsRefusedByName) {
     Bytes b = SampleFile().bytes;
-    Poke<uint16_t>(b, 8, 2);
+    Poke<uint16_t>(b, 8, 3);
     Poke<uint16_t>(b, 10, 0);
     Reseal(b);
-    FormatError e = ReadBroken(b, "major 2");
+    FormatError e = ReadBroken(b, "major 3");
     EXPECT_EQ(e.offset(), 8u);
-    EXPECT_NE(e.detail().find("version 2.0 is newer than this reader (1.x)"), std::string::npos)
+    EXPECT_NE(e.detail().find("version 3.0 is newer than this reader (2.x)"), std::string::npos)
         << e.what();
+    Poke<uint16_t>(b, 8, 1);
+    Reseal(b);
+    e = ReadBroken(b, "major 1");
+    EXPECT_EQ(e.offset(), 8u);
+    EXPECT_NE(e.detail().find("emit the photons again"), std::string::npos) << e.what();
     Poke<uint16_t>(b, 8, 0);
     Reseal(b);
     EXPECT_NE(ReadBroken(b, "major 0").detail().find("version 0.0"), std::string::npos);
@@ -180,8 +212,8 @@ TEST(PhotonCorruption, NewerMinorVersionWithALongerHeaderIsRead) {
     const Sample &s = SampleFile();
     Bytes b = s.bytes;
     Poke<uint16_t>(b, 10, 7);
-    Poke<uint32_t>(b, 16, 96 + 16);
-    b.insert(b.begin() + kHeaderEnd, 16, 0xAB);  // fields a 1.7 writer appended
+    Poke<uint32_t>(b, 16, 112 + 16);
+    b.insert(b.begin() + kHeaderEnd, 16, 0xAB);  // fields a 2.7 writer appended
     Reseal(b, 16);
     const std::string path = TempPath("minor7.mgph");
     WriteFileBytes(path, b);
@@ -191,6 +223,10 @@ TEST(PhotonCorruption, NewerMinorVersionWithALongerHeaderIsRead) {
     size_t n = 0;
     while (reader.NextChunk(&chunk)) n += chunk.size();
     EXPECT_EQ(n, 12u);
+    std::vector<SurfaceSample> samples;
+    n = 0;
+    while (reader.NextSampleChunk(&samples)) n += samples.size();
+    EXPECT_EQ(n, 10u);
     EXPECT_EQ(reader.trailer().fileSize, s.bytes.size() + 16);
 }
 
@@ -213,6 +249,7 @@ TEST(PhotonCorruption, UnknownRequiredFlagIsRefusedOptionalIgnored) {
 TEST(PhotonCorruption, CheckedFieldsBehindValidChecksums) {
     const Sample &s = SampleFile();
     const size_t trailerAt = s.bytes.size() - kTrailer, c0 = s.chunkOffsets[0];
+    const size_t s0 = s.sampleChunkOffsets[0], s1 = s.sampleChunkOffsets[1];
     struct Case {
         const char *name;
         size_t offset;  // where the error must point
@@ -231,6 +268,18 @@ TEST(PhotonCorruption, CheckedFieldsBehindValidChecksums) {
         {"stored power", trailerAt + 40,
          [=](Bytes &b) { Poke(b, trailerAt + 40, Peek<double>(b, trailerAt + 40) * 1.0000001); }},
         {"emitted count", trailerAt + 24, [](Bytes &b) { Poke<uint64_t>(b, 24 + 8, 61); }},
+        {"NaN sample position", s0 + kSampleHeader + 2 * kSampleRecord,
+         [=](Bytes &b) { Poke(b, s0 + kSampleHeader + 2 * kSampleRecord + 8, NAN); }},
+        {"sample payload length", s0 + 16,
+         [=](Bytes &b) { Poke<uint64_t>(b, s0 + 16, 4 * 16 + 1); }},
+        {"sample gap", s1 + 8, [=](Bytes &b) { Poke<uint64_t>(b, s1 + 8, 5); }},
+        {"samples without area", s0, [](Bytes &b) { Poke(b, 24 + 104, 0.0); }},
+        {"negative surface area", 24 + 96, [](Bytes &b) { Poke(b, 24 + 96, -1.0); }},
+        {"sample count", trailerAt + 72,
+         [=](Bytes &b) { Poke<uint64_t>(b, trailerAt + 72, 11); }},
+        {"sample chunk count", trailerAt + 80,
+         [=](Bytes &b) { Poke<uint64_t>(b, trailerAt + 80, 1); }},
+        {"a photon chunk after the samples", s1, [=](Bytes &b) { std::memcpy(&b[s1], "PCHK", 4); }},
     };
     for (const auto &c : cases) {
         Bytes b = s.bytes;

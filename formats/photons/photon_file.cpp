@@ -1,4 +1,4 @@
-// Photon file v1: the RGB9E5 codec and the streaming writer (the reader is photon_reader.cpp).
+// Photon file v2: the RGB9E5 codec and the streaming writer (the reader is photon_reader.cpp).
 #include "formats/photons/photon_file.h"
 
 #include <algorithm>
@@ -93,6 +93,7 @@ struct PhotonWriter::Impl {
     pl::TrailerFields totals;
     PhotonTrailer trailer;
     bool closed = false;
+    bool inSamples = false;  // a sample chunk was written: no more photon chunks
 };
 
 PhotonWriter::PhotonWriter(const std::string &path, const PhotonHeader &header) {
@@ -103,9 +104,9 @@ PhotonWriter::PhotonWriter(const std::string &path, const PhotonHeader &header) 
     impl_->header = h;
     impl_->maxPower = pl::kRgb9e5Max * double(h.powerScale);
 
-    unsigned char pre[pl::kFirstChunkOffsetV1];
+    unsigned char pre[pl::kFirstChunkOffsetV2];
     std::memcpy(pre + pl::kMagicOffset, kPhotonMagic, 8);
-    uint32_t flags = 0, bodyBytes = pl::kHeaderBodyBytesV1;
+    uint32_t flags = 0, bodyBytes = pl::kHeaderBodyBytesV2;
     std::memcpy(pre + pl::kMajorOffset, &kPhotonVersionMajor, 2);
     std::memcpy(pre + pl::kMinorOffset, &kPhotonVersionMinor, 2);
     std::memcpy(pre + pl::kFlagsOffset, &flags, 4);
@@ -162,6 +163,7 @@ void PhotonWriter::WriteChunk(const Photon *photons, size_t count, uint64_t firs
                               uint64_t pathCount) {
     Impl &w = *impl_;
     if (w.closed) throw std::logic_error("PhotonWriter::WriteChunk after Close");
+    if (w.inSamples) throw std::logic_error("PhotonWriter::WriteChunk after WriteSampleChunk");
     const uint64_t chunkOffset = w.out.Offset();
     pl::TrailerFields &t = w.totals;
     if (firstPath != t.pathCount)
@@ -200,6 +202,49 @@ void PhotonWriter::WriteChunk(const Photon *photons, size_t count, uint64_t firs
     t.pathCount += pathCount;
 }
 
+void PhotonWriter::WriteSampleChunk(const SurfaceSample *samples, size_t count) {
+    Impl &w = *impl_;
+    if (w.closed) throw std::logic_error("PhotonWriter::WriteSampleChunk after Close");
+    w.inSamples = true;
+    const uint64_t chunkOffset = w.out.Offset();
+    pl::TrailerFields &t = w.totals;
+    if (!(w.header.sampleArea > 0))
+        w.Fail(chunkOffset, "surface samples need a header sample area > 0");
+    if (count > kMaxSampleChunk)
+        w.Fail(chunkOffset, std::to_string(count) + " surface samples in one chunk exceed the "
+                                "limit of " + std::to_string(kMaxSampleChunk));
+    const size_t payloadBytes = count * pl::kSampleRecordBytes;
+    w.buffer.resize(pl::kSampleChunkHeaderBytes + payloadBytes);
+    unsigned char *head = w.buffer.data(), *payload = head + pl::kSampleChunkHeaderBytes;
+    for (size_t i = 0; i < count; ++i) {
+        const SurfaceSample &s = samples[i];
+        const uint64_t at = chunkOffset + pl::kSampleChunkHeaderBytes + i * pl::kSampleRecordBytes;
+        const std::string which = "surface sample " + std::to_string(i) + " of the chunk: ";
+        if (!IsFinite(s.position)) w.Fail(at, which + "position is not finite");
+        if (!IsFinite(s.normal)) w.Fail(at + 12, which + "normal is not finite");
+        unsigned char *r = payload + i * pl::kSampleRecordBytes;
+        std::memcpy(r, &s.position.x, 4);
+        std::memcpy(r + 4, &s.position.y, 4);
+        std::memcpy(r + 8, &s.position.z, 4);
+        int16_t oct[2];
+        EncodeOct16(s.normal, oct);
+        std::memcpy(r + 12, oct, 4);
+    }
+    const uint32_t n = uint32_t(count);
+    const uint64_t first = t.sampleCount, payloadLength = payloadBytes;
+    const uint32_t payloadCrc = Crc32c(payload, payloadBytes);
+    std::memcpy(head, pl::kSampleChunkTag, 4);
+    std::memcpy(head + pl::kSampleChunkCountField, &n, 4);
+    std::memcpy(head + pl::kSampleChunkFirstField, &first, 8);
+    std::memcpy(head + pl::kSampleChunkPayloadLengthField, &payloadLength, 8);
+    std::memcpy(head + pl::kSampleChunkPayloadCrcField, &payloadCrc, 4);
+    const uint32_t headCrc = Crc32c(head, pl::kSampleChunkHeaderCrcField);
+    std::memcpy(head + pl::kSampleChunkHeaderCrcField, &headCrc, 4);
+    w.Emit(w.buffer.data(), w.buffer.size());
+    t.sampleCount += count;
+    t.sampleChunkCount += 1;
+}
+
 PhotonTrailer PhotonWriter::Close() {
     Impl &w = *impl_;
     if (w.closed) return w.trailer;
@@ -208,8 +253,8 @@ PhotonTrailer PhotonWriter::Close() {
         w.Fail(w.out.Offset(), "the chunks cover " + std::to_string(t.pathCount) + " of the " +
                                    std::to_string(w.header.emittedCount) + " emitted paths");
     t.contentHash = w.hasher.Digest();
-    t.fileSize = w.out.Offset() + pl::kTrailerBytesV1;
-    unsigned char bytes[pl::kTrailerBytesV1];
+    t.fileSize = w.out.Offset() + pl::kTrailerBytesV2;
+    unsigned char bytes[pl::kTrailerBytesV2];
     pl::SerializeTrailer(t, bytes);
     w.out.Write(bytes, sizeof bytes);  // not part of the content hash
     w.out.Commit();
@@ -221,6 +266,8 @@ PhotonTrailer PhotonWriter::Close() {
     w.trailer.contentHash = t.contentHash;
     w.trailer.pathCount = t.pathCount;
     w.trailer.fileSize = t.fileSize;
+    w.trailer.sampleCount = t.sampleCount;
+    w.trailer.sampleChunkCount = t.sampleChunkCount;
     return w.trailer;
 }
 

@@ -1,6 +1,7 @@
 #pragma once
-// Photon file format v1: a streamed, chunked list of stored photons (layout: README.md here).
-// Written by mg-emit, read once by mg-layer to build layer 0 (and by mg-render --gather photons).
+// Photon file format v2: a streamed, chunked list of stored photons followed by zero-power
+// surface samples (layout: README.md here). Written by mg-emit, read once by mg-layer to build
+// layer 0 (and by mg-render --gather photons).
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -13,8 +14,10 @@
 namespace mg {
 
 constexpr char kPhotonMagic[8] = {'M', 'G', 'P', 'H', 'O', 'T', '\r', '\n'};
-constexpr uint16_t kPhotonVersionMajor = 1;
+constexpr uint16_t kPhotonVersionMajor = 2;
 constexpr uint16_t kPhotonVersionMinor = 0;
+// The last major without surface samples: its files are refused with what to do instead.
+constexpr uint16_t kPhotonVersionWithoutSamples = 1;
 
 // A decoded photon. On disk it is 24 bytes: position float32x3, normal and direction as
 // octahedral int16x2 each, power as RGB9E5 (shared exponent); precisions in README.md.
@@ -23,6 +26,16 @@ struct Photon {
     Vec3 normal;     // unit, the side the photon arrived on (Dot(direction, normal) < 0)
     Vec3 direction;  // unit travel direction
     Rgb power;       // W
+};
+
+// A zero-power surface sample: a point of a surface side that photons can reach, spread
+// uniformly over the scene's triangles (each record stands for PhotonHeader::sampleArea of
+// surface). Its normal is the one a photon stored there would carry: the triangle's geometric
+// normal, facing the side the sample stands for (a surface reached on both sides has one record
+// per side). On disk 16 bytes: position float32x3, normal octahedral int16x2.
+struct SurfaceSample {
+    Vec3 position;  // internal frame
+    Vec3 normal;    // unit
 };
 
 // Everything known before the first photon is written.
@@ -40,6 +53,10 @@ struct PhotonHeader {
     // powerScale, with powerScale = (max(totalPower) / emittedCount) / 256, so that a photon
     // carrying exactly the nominal power is stored exactly (README.md, "Power range").
     float powerScale = 1;
+    // Surface samples (2.0): the one-sided area of the scene's triangles they were drawn from,
+    // and the area each sample record stands for (0 when the file has none).
+    double surfaceArea = 0;
+    double sampleArea = 0;
 };
 
 // Known only at the end; the trailer.
@@ -50,6 +67,8 @@ struct PhotonTrailer {
     uint64_t contentHash = 0;  // ContentHasher over every byte before the trailer
     uint64_t pathCount = 0;    // emitted paths the chunks cover (= PhotonHeader::emittedCount)
     uint64_t fileSize = 0;     // bytes, the trailer included
+    uint64_t sampleCount = 0;       // surface samples (records) after the photon chunks
+    uint64_t sampleChunkCount = 0;  // their chunks
 };
 
 // The preamble's version and flags word as read (a writer always writes its own).
@@ -70,6 +89,10 @@ class PhotonWriter {
     void WriteChunk(const Photon *photons, size_t count);
     // The same with the covered path range given: firstPath must continue the previous chunk.
     void WriteChunk(const Photon *photons, size_t count, uint64_t firstPath, uint64_t pathCount);
+    // Surface samples, after every photon chunk (a photon chunk after them is an error); chunks
+    // of at most kMaxSampleChunk. Throws FormatError on non-finite positions or normals, or
+    // when the header's sampleArea is not > 0.
+    void WriteSampleChunk(const SurfaceSample *samples, size_t count);
     // Writes the trailer and renames into place. Returns the trailer. Throws FormatError when
     // the chunks do not cover exactly header.emittedCount paths.
     PhotonTrailer Close();
@@ -90,16 +113,25 @@ struct PhotonChunkInfo {
     uint32_t photonCount = 0;
 };
 
-// Streams a photon file chunk by chunk (memory = one chunk), checking every checksum.
+// Surface samples per chunk the writer makes and the reader accepts.
+constexpr uint32_t kMaxSampleChunk = 1u << 16;
+
+// Streams a photon file chunk by chunk (memory = one chunk), checking every checksum. The
+// photon chunks come first, then the surface-sample chunks, then the trailer.
 class PhotonReader {
   public:
     explicit PhotonReader(const std::string &path);  // "-" reads stdin
     ~PhotonReader();
     const PhotonHeader &header() const;
-    // Appends the next chunk's photons to *out (clearing it first); false at the trailer,
-    // which is then validated (counts, content hash). Throws FormatError with the offset.
+    // Puts the next photon chunk's photons in *out (clearing it first); false once the photon
+    // chunks end (at the surface samples or the trailer). Throws FormatError with the offset.
     bool NextChunk(std::vector<Photon> *out);
-    // Valid after NextChunk returned false.
+    // After NextChunk returned false: the next chunk of surface samples; false at the trailer,
+    // which is then validated (counts, content hash).
+    bool NextSampleChunk(std::vector<SurfaceSample> *out);
+    // The validated trailer. Reads (and checks) whatever of the file has not been read yet, so
+    // a caller that wants only the photons calls NextChunk until false, then this. Throws
+    // FormatError like the readers above.
     const PhotonTrailer &trailer() const;
     const std::string &path() const;
     const PhotonChunkInfo &chunkInfo() const;
@@ -110,9 +142,11 @@ class PhotonReader {
     std::unique_ptr<Impl> impl_;
 };
 
-// Reads every photon (the photons gather mode and tests); returns the trailer too.
+// Reads every photon (the photons gather mode and tests); returns the trailer too, and the
+// surface samples when `samples` is given.
 std::vector<Photon> ReadAllPhotons(const std::string &path, PhotonHeader *header = nullptr,
-                                   PhotonTrailer *trailer = nullptr);
+                                   PhotonTrailer *trailer = nullptr,
+                                   std::vector<SurfaceSample> *samples = nullptr);
 
 // Reads the header and, by seeking to the end, the trailer of a regular file without reading
 // the chunks: checks the header, the trailer's CRC and its file size, but not the counts or the

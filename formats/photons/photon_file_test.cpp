@@ -1,4 +1,4 @@
-// Photon file v1: codecs, round trips, writer validation, pipes, the committed golden file.
+// Photon file v2: codecs, round trips, writer validation, pipes, the committed golden file.
 // Corruption (truncation, bit flips, versions) is in photon_corruption_test.cpp.
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -98,9 +98,13 @@ TEST(PhotonFile, RoundTripPreservesValuesWithinStatedPrecision) {
     PhotonHeader h = TestHeader(1000, 300);  // chunks of 300, 300, 300, 100 paths
     std::vector<std::vector<Photon>> chunks = {
         RandomPhotons(500, h, 1), {}, RandomPhotons(7, h, 2), RandomPhotons(1200, h, 3)};
-    PhotonTrailer written = WritePhotonFile(path, h, chunks);
+    std::vector<std::vector<SurfaceSample>> samples = {RandomSamples(300, 1), {},
+                                                       RandomSamples(45, 2)};
+    PhotonTrailer written = WritePhotonFile(path, h, chunks, samples);
     EXPECT_EQ(written.storedCount, 1707u);
     EXPECT_EQ(written.chunkCount, 4u);
+    EXPECT_EQ(written.sampleCount, 345u);
+    EXPECT_EQ(written.sampleChunkCount, 3u);
 
     PhotonReader reader(path);
     const PhotonHeader &r = reader.header();
@@ -114,6 +118,8 @@ TEST(PhotonFile, RoundTripPreservesValuesWithinStatedPrecision) {
     EXPECT_EQ(r.maxBounces, h.maxBounces);
     EXPECT_EQ(r.chunkPhotons, h.chunkPhotons);
     EXPECT_EQ(r.powerScale, 0.03f / 256);  // nominal 30 W / 1000 photons, over 256
+    EXPECT_EQ(r.surfaceArea, h.surfaceArea);
+    EXPECT_EQ(r.sampleArea, h.sampleArea);
 
     std::vector<Photon> got;
     double sum[3] = {0, 0, 0};
@@ -136,14 +142,38 @@ TEST(PhotonFile, RoundTripPreservesValuesWithinStatedPrecision) {
     }
     EXPECT_FALSE(reader.NextChunk(&got));
     EXPECT_TRUE(got.empty());
-    EXPECT_FALSE(reader.NextChunk(&got));  // stays at the end
+    EXPECT_FALSE(reader.NextChunk(&got));  // stays at the end of the photons
+    std::vector<SurfaceSample> gotSamples;
+    for (size_t c = 0; c < samples.size(); ++c) {
+        ASSERT_TRUE(reader.NextSampleChunk(&gotSamples));
+        ASSERT_EQ(gotSamples.size(), samples[c].size());
+        for (size_t i = 0; i < gotSamples.size(); ++i) {
+            EXPECT_EQ(gotSamples[i].position, samples[c][i].position);
+            EXPECT_LT(AngleDegrees(gotSamples[i].normal, samples[c][i].normal), 0.006);
+        }
+    }
+    EXPECT_FALSE(reader.NextSampleChunk(&gotSamples));
+    EXPECT_TRUE(gotSamples.empty());
+    EXPECT_FALSE(reader.NextChunk(&got));
     const PhotonTrailer &t = reader.trailer();
     EXPECT_EQ(t.storedCount, 1707u);
     EXPECT_EQ(t.chunkCount, 4u);
+    EXPECT_EQ(t.sampleCount, 345u);
+    EXPECT_EQ(t.sampleChunkCount, 3u);
     EXPECT_EQ(t.contentHash, written.contentHash);
     EXPECT_EQ(t.storedPower, written.storedPower);
     EXPECT_EQ(t.storedPower, Rgb(float(sum[0]), float(sum[1]), float(sum[2])));
     EXPECT_EQ(PeekPhotonTrailer(path).contentHash, written.contentHash);
+    EXPECT_EQ(PeekPhotonTrailer(path).sampleCount, 345u);
+    // The whole-file helper, with and without the samples; and a reader that never asks for
+    // the samples still checks them on its way to the trailer.
+    std::vector<SurfaceSample> all;
+    EXPECT_EQ(ReadAllPhotons(path, nullptr, nullptr, &all).size(), 1707u);
+    EXPECT_EQ(all.size(), 345u);
+    PhotonReader photonsOnly(path);
+    while (photonsOnly.NextChunk(&got)) {
+    }
+    EXPECT_EQ(photonsOnly.trailer().contentHash, written.contentHash);
 }
 
 TEST(PhotonFile, ZeroPhotonsAndZeroPaths) {
@@ -156,7 +186,7 @@ TEST(PhotonFile, ZeroPhotonsAndZeroPaths) {
     EXPECT_TRUE(ReadAllPhotons(path, &r, &rt).empty());
     EXPECT_TRUE(r.sceneBounds.Empty());
     EXPECT_EQ(rt.storedPower, Rgb(0, 0, 0));
-    EXPECT_EQ(ReadFileBytes(path).size(), 200u);  // 120 header + 80 trailer
+    EXPECT_EQ(ReadFileBytes(path).size(), 232u);  // 136 header + 96 trailer
 }
 
 TEST(PhotonFile, UnchunkedHeaderLetsTheFirstChunkCoverAllPaths) {
@@ -202,7 +232,7 @@ TEST(PhotonWriter, RejectsBadPhotonsAndLeavesNoFile) {
             },
             c.name);
         EXPECT_NE(e.detail().find("photon 2"), std::string::npos) << c.name << ": " << e.what();
-        EXPECT_GE(e.offset(), 120u + 40 + 2 * 24) << c.name;
+        EXPECT_GE(e.offset(), 136u + 40 + 2 * 24) << c.name;
         EXPECT_FALSE(FileExists(path)) << c.name;
     }
     // Just inside the range is fine.
@@ -210,6 +240,41 @@ TEST(PhotonWriter, RejectsBadPhotonsAndLeavesNoFile) {
     photons[0].power = Rgb(nominal * 100, 0, 0);
     WritePhotonFile(path, h, {photons});
     EXPECT_NEAR(ReadAllPhotons(path)[0].power.x, nominal * 100, nominal * 100 / 512);
+}
+
+TEST(PhotonWriter, RejectsBadSamplesAndOutOfOrderChunks) {
+    const std::string path = TempPath("bad_samples.mgph");
+    std::remove(path.c_str());
+    PhotonHeader h = TestHeader(10, 10);
+    std::vector<Photon> photons = RandomPhotons(4, h, 1);
+    std::vector<SurfaceSample> samples = RandomSamples(5, 1);
+    samples[3].position.y = NAN;
+    FormatError e = ExpectFormatError(
+        [&] {
+            PhotonWriter writer(path, h);
+            writer.WriteChunk(photons.data(), photons.size());
+            writer.WriteSampleChunk(samples.data(), samples.size());
+            writer.Close();
+        },
+        "NaN sample");
+    EXPECT_NE(e.detail().find("surface sample 3"), std::string::npos) << e.what();
+    EXPECT_EQ(e.offset(), 136u + 40 + 4 * 24 + 32 + 3 * 16);
+    EXPECT_FALSE(FileExists(path));
+    // Samples need an area; photon chunks may not follow them.
+    samples = RandomSamples(5, 1);
+    h.sampleArea = 0;
+    ExpectFormatError(
+        [&] {
+            PhotonWriter writer(path, h);
+            writer.WriteChunk(photons.data(), photons.size());
+            writer.WriteSampleChunk(samples.data(), samples.size());
+        },
+        "no sample area");
+    h = TestHeader(20, 10);
+    PhotonWriter writer(path, h);
+    writer.WriteChunk(photons.data(), photons.size());
+    writer.WriteSampleChunk(samples.data(), samples.size());
+    EXPECT_THROW(writer.WriteChunk(photons.data(), photons.size()), std::logic_error);
 }
 
 TEST(PhotonWriter, RejectsBadHeaderFields) {
@@ -223,6 +288,10 @@ TEST(PhotonWriter, RejectsBadHeaderFields) {
     h = TestHeader(10, 10);
     h.origin.z = INFINITY;
     ExpectFormatError([&] { PhotonWriter w(TempPath("badh.mgph"), h); }, "origin");
+    h = TestHeader(10, 10);
+    h.sampleArea = -1;
+    e = ExpectFormatError([&] { PhotonWriter w(TempPath("badh.mgph"), h); }, "sample area");
+    EXPECT_EQ(e.offset(), 24u + 104);
 }
 
 TEST(PhotonWriter, CloseRequiresEveryEmittedPathCovered) {
@@ -248,7 +317,8 @@ TEST(PhotonWriter, CloseRequiresEveryEmittedPathCovered) {
 TEST(PhotonFile, StreamsThroughAPipe) {
     const std::string path = TempPath("source.mgph"), fifo = TempPath("fifo");
     PhotonHeader h = TestHeader(40, 10);
-    WritePhotonFile(path, h, {RandomPhotons(3, h, 1), RandomPhotons(9, h, 2), {}, {}});
+    WritePhotonFile(path, h, {RandomPhotons(3, h, 1), RandomPhotons(9, h, 2), {}, {}},
+                    {RandomSamples(7, 1)});
     std::vector<unsigned char> bytes = ReadFileBytes(path);
     std::remove(fifo.c_str());
     ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
@@ -273,14 +343,15 @@ TEST(PhotonFile, DashWritesStdoutWithTheSameBytes) {
     const std::string path = TempPath("file.mgph"), captured = TempPath("stdout.mgph");
     PhotonHeader h = TestHeader(20, 10);
     std::vector<std::vector<Photon>> chunks = {RandomPhotons(4, h, 1), RandomPhotons(2, h, 2)};
-    WritePhotonFile(path, h, chunks);
+    std::vector<std::vector<SurfaceSample>> samples = {RandomSamples(3, 1)};
+    WritePhotonFile(path, h, chunks, samples);
     std::fflush(stdout);
     int saved = dup(1);
     int fd = open(captured.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
     ASSERT_GE(fd, 0);
     dup2(fd, 1);
     close(fd);
-    WritePhotonFile("-", h, chunks);
+    WritePhotonFile("-", h, chunks, samples);
     std::fflush(stdout);
     dup2(saved, 1);
     close(saved);

@@ -47,7 +47,7 @@ std::string Vec3Text(const Vec3d &v) {
 }  // namespace
 
 void SerializeHeaderBody(const PhotonHeader &h, unsigned char *out) {
-    std::memset(out, 0, kHeaderBodyBytesV1);
+    std::memset(out, 0, kHeaderBodyBytesV2);
     Put(out, kSceneHashField, h.sceneHash);
     Put(out, kEmittedCountField, h.emittedCount);
     Put(out, kSeedField, h.seed);
@@ -60,6 +60,8 @@ void SerializeHeaderBody(const PhotonHeader &h, unsigned char *out) {
     Put(out, kMaxBouncesField, h.maxBounces);
     Put(out, kChunkPhotonsField, h.chunkPhotons);
     Put(out, kPowerScaleField, h.powerScale);
+    Put(out, kSurfaceAreaField, h.surfaceArea);
+    Put(out, kSampleAreaField, h.sampleArea);
 }
 
 PhotonHeader ParseHeaderBody(const unsigned char *in) {
@@ -75,6 +77,8 @@ PhotonHeader ParseHeaderBody(const unsigned char *in) {
     h.maxBounces = Get<uint32_t>(in, kMaxBouncesField);
     h.chunkPhotons = Get<uint32_t>(in, kChunkPhotonsField);
     h.powerScale = Get<float>(in, kPowerScaleField);
+    h.surfaceArea = Get<double>(in, kSurfaceAreaField);
+    h.sampleArea = Get<double>(in, kSampleAreaField);
     return h;
 }
 
@@ -104,6 +108,12 @@ void CheckHeaderFields(const PhotonHeader &h, const std::string &path) {
     if (!(h.powerScale >= kMinPowerScale && h.powerScale <= kMaxPowerScale))
         FieldError(path, kPowerScaleField,
                    "power scale " + std::to_string(h.powerScale) + " is outside [2^-100, 2^100]");
+    if (!(std::isfinite(h.surfaceArea) && h.surfaceArea >= 0))
+        FieldError(path, kSurfaceAreaField,
+                   "surface area " + std::to_string(h.surfaceArea) + " is not finite and >= 0");
+    if (!(std::isfinite(h.sampleArea) && h.sampleArea >= 0))
+        FieldError(path, kSampleAreaField,
+                   "sample area " + std::to_string(h.sampleArea) + " is not finite and >= 0");
 }
 
 float ChoosePowerScale(const PhotonHeader &h) {
@@ -115,17 +125,19 @@ float ChoosePowerScale(const PhotonHeader &h) {
     return std::clamp(scale, kMinPowerScale, kMaxPowerScale);
 }
 
-void SerializeTrailer(const TrailerFields &t, unsigned char out[kTrailerBytesV1]) {
+void SerializeTrailer(const TrailerFields &t, unsigned char out[kTrailerBytesV2]) {
     std::memcpy(out, kTrailerTag, 4);
-    Put(out, kTrailerLengthField, kTrailerBytesV1);
+    Put(out, kTrailerLengthField, kTrailerBytesV2);
     Put(out, kTrailerStoredCountField, t.storedCount);
     Put(out, kTrailerChunkCountField, t.chunkCount);
     Put(out, kTrailerPathCountField, t.pathCount);
     for (int c = 0; c < 3; ++c) Put(out, kTrailerStoredPowerField + 8 * c, t.storedPower[c]);
     Put(out, kTrailerContentHashField, t.contentHash);
     Put(out, kTrailerFileSizeField, t.fileSize);
-    Put(out, kTrailerBytesV1 - 8, kTrailerBytesV1);
-    Put(out, kTrailerBytesV1 - 4, Crc32c(out, kTrailerBytesV1 - 4));
+    Put(out, kTrailerSampleCountField, t.sampleCount);
+    Put(out, kTrailerSampleChunkCountField, t.sampleChunkCount);
+    Put(out, kTrailerBytesV2 - 8, kTrailerBytesV2);
+    Put(out, kTrailerBytesV2 - 4, Crc32c(out, kTrailerBytesV2 - 4));
 }
 
 TrailerFields ParseTrailer(const unsigned char *in, uint32_t length, uint64_t base,
@@ -151,6 +163,8 @@ TrailerFields ParseTrailer(const unsigned char *in, uint32_t length, uint64_t ba
         t.storedPower[c] = Get<double>(in, kTrailerStoredPowerField + 8 * c);
     t.contentHash = Get<uint64_t>(in, kTrailerContentHashField);
     t.fileSize = Get<uint64_t>(in, kTrailerFileSizeField);
+    t.sampleCount = Get<uint64_t>(in, kTrailerSampleCountField);
+    t.sampleChunkCount = Get<uint64_t>(in, kTrailerSampleChunkCountField);
     if (t.fileSize != base + length)
         throw FormatError(path, base + kTrailerFileSizeField,
                           "trailer says the file is " + std::to_string(t.fileSize) +

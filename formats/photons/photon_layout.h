@@ -1,5 +1,5 @@
 #pragma once
-// Photon file v1 byte layout, shared by the writer, the reader and the trailer peek (internal to
+// Photon file v2 byte layout, shared by the writer, the reader and the trailer peek (internal to
 // formats/photons; README.md here is the normative description, these constants mirror it).
 #include <cstddef>
 #include <cstdint>
@@ -18,9 +18,9 @@ constexpr size_t kFlagsOffset = 12;
 constexpr size_t kHeaderLengthOffset = 16;
 constexpr size_t kHeaderCrcOffset = 20;
 constexpr size_t kHeaderBodyOffset = 24;
-constexpr uint32_t kHeaderBodyBytesV1 = 96;  // what 1.0 writes; later 1.x may append fields
+constexpr uint32_t kHeaderBodyBytesV2 = 112;  // what 2.0 writes; later 2.x may append fields
 constexpr uint32_t kHeaderBodyMaxBytes = 4096;
-constexpr size_t kFirstChunkOffsetV1 = kHeaderBodyOffset + kHeaderBodyBytesV1;  // 120
+constexpr size_t kFirstChunkOffsetV2 = kHeaderBodyOffset + kHeaderBodyBytesV2;  // 136
 
 // Field offsets inside the header body (add kHeaderBodyOffset for the file offset).
 constexpr size_t kSceneHashField = 0;
@@ -33,9 +33,11 @@ constexpr size_t kBoundsUpperField = 72;  // f32 x3
 constexpr size_t kMaxBouncesField = 84;
 constexpr size_t kChunkPhotonsField = 88;
 constexpr size_t kPowerScaleField = 92;  // f32
+constexpr size_t kSurfaceAreaField = 96;  // f64 (2.0)
+constexpr size_t kSampleAreaField = 104;  // f64 (2.0)
 
 // Flags: the low 16 bits are required (a reader refuses bits it does not know), the high 16
-// are optional (a reader may ignore them). Version 1.0 defines none of either.
+// are optional (a reader may ignore them). Version 2.0 defines none of either.
 constexpr uint32_t kRequiredFlagsMask = 0x0000FFFFu;
 constexpr uint32_t kKnownRequiredFlags = 0;
 
@@ -52,9 +54,19 @@ constexpr size_t kRecordBytes = 24;
 // Caps what a corrupt or hostile chunk header can make a reader allocate (1.5 GiB).
 constexpr uint32_t kMaxChunkPhotons = 1u << 26;
 
+// Surface-sample chunks (2.0), after the photon chunks.
+constexpr char kSampleChunkTag[4] = {'S', 'C', 'H', 'K'};
+constexpr size_t kSampleChunkHeaderBytes = 32;
+constexpr size_t kSampleChunkCountField = 4;
+constexpr size_t kSampleChunkFirstField = 8;
+constexpr size_t kSampleChunkPayloadLengthField = 16;
+constexpr size_t kSampleChunkPayloadCrcField = 24;
+constexpr size_t kSampleChunkHeaderCrcField = 28;
+constexpr size_t kSampleRecordBytes = 16;
+
 // Trailer.
 constexpr char kTrailerTag[4] = {'P', 'E', 'N', 'D'};
-constexpr uint32_t kTrailerBytesV1 = 80;
+constexpr uint32_t kTrailerBytesV2 = 96;
 constexpr uint32_t kTrailerMaxBytes = 4096;
 constexpr size_t kTrailerLengthField = 4;
 constexpr size_t kTrailerStoredCountField = 8;
@@ -63,6 +75,8 @@ constexpr size_t kTrailerPathCountField = 24;
 constexpr size_t kTrailerStoredPowerField = 32;  // f64 x3
 constexpr size_t kTrailerContentHashField = 56;
 constexpr size_t kTrailerFileSizeField = 64;
+constexpr size_t kTrailerSampleCountField = 72;       // 2.0
+constexpr size_t kTrailerSampleChunkCountField = 80;  // 2.0
 // The last 8 bytes of every trailer, whatever its length: u32 length copy, u32 CRC32C.
 constexpr size_t kTrailerTailBytes = 8;
 
@@ -71,9 +85,9 @@ constexpr float kMinPowerScale = 0x1p-100f;
 constexpr float kMaxPowerScale = 0x1p100f;
 constexpr double kRgb9e5Max = 511.0 / 512.0 * 65536.0;  // 65408
 
-// The header body as written by this version (kHeaderBodyBytesV1 bytes).
+// The header body as written by this version (kHeaderBodyBytesV2 bytes).
 void SerializeHeaderBody(const PhotonHeader &h, unsigned char *out);
-// Parses the first kHeaderBodyBytesV1 bytes of a body; no validation.
+// Parses the first kHeaderBodyBytesV2 bytes of a body; no validation.
 PhotonHeader ParseHeaderBody(const unsigned char *body);
 // Throws FormatError(path, offset of the offending field, ...) for values no reader accepts.
 void CheckHeaderFields(const PhotonHeader &h, const std::string &path);
@@ -84,15 +98,17 @@ float ChoosePowerScale(const PhotonHeader &h);
 
 // The trailer's fields as stored (the double power sum is kept exactly for comparison).
 struct TrailerFields {
-    uint32_t length = kTrailerBytesV1;
+    uint32_t length = kTrailerBytesV2;
     uint64_t storedCount = 0;
     uint64_t chunkCount = 0;
     uint64_t pathCount = 0;
     double storedPower[3] = {0, 0, 0};
     uint64_t contentHash = 0;
     uint64_t fileSize = 0;
+    uint64_t sampleCount = 0;
+    uint64_t sampleChunkCount = 0;
 };
-void SerializeTrailer(const TrailerFields &t, unsigned char out[kTrailerBytesV1]);
+void SerializeTrailer(const TrailerFields &t, unsigned char out[kTrailerBytesV2]);
 // Checks the tag, both lengths and the CRC of `length` bytes at file offset `base`; parses.
 TrailerFields ParseTrailer(const unsigned char *bytes, uint32_t length, uint64_t base,
                            const std::string &path);

@@ -1,4 +1,4 @@
-// Photon file v1: the streaming reader, which checks every field and checksum as it goes, and
+// Photon file v2: the streaming reader, which checks every field and checksum as it goes, and
 // the trailer peek that mg-info uses on regular files.
 #include <cmath>
 #include <cstdio>
@@ -55,6 +55,11 @@ PhotonHeader ReadHeaderSection(FileReader &in, ContentHasher *hasher, PhotonFile
     if (major > kPhotonVersionMajor)
         throw FormatError(path, pl::kMajorOffset,
                           "version " + versionText + " is newer than this reader (" + ours + ")");
+    if (major == kPhotonVersionWithoutSamples)
+        throw FormatError(path, pl::kMajorOffset,
+                          "version " + versionText +
+                              " has no surface samples, which layer 0 and this reader (" + ours +
+                              ") need: emit the photons again with this mg-emit");
     if (major < kPhotonVersionMajor)
         throw FormatError(
             path, pl::kMajorOffset,
@@ -66,10 +71,10 @@ PhotonHeader ReadHeaderSection(FileReader &in, ContentHasher *hasher, PhotonFile
             path, pl::kFlagsOffset,
             "unknown required flags " + pl::HexU32(unknown) + " (version " + versionText + ")");
     const uint32_t bodyBytes = Get<uint32_t>(pre, pl::kHeaderLengthOffset);
-    if (bodyBytes < pl::kHeaderBodyBytesV1 || bodyBytes > pl::kHeaderBodyMaxBytes)
+    if (bodyBytes < pl::kHeaderBodyBytesV2 || bodyBytes > pl::kHeaderBodyMaxBytes)
         throw FormatError(path, pl::kHeaderLengthOffset,
                           "header length " + std::to_string(bodyBytes) + " is outside [" +
-                              std::to_string(pl::kHeaderBodyBytesV1) + ", " +
+                              std::to_string(pl::kHeaderBodyBytesV2) + ", " +
                               std::to_string(pl::kHeaderBodyMaxBytes) + "]");
     std::vector<unsigned char> body(bodyBytes);
     ReadExact(in, body.data(), bodyBytes, "the header");
@@ -99,6 +104,8 @@ PhotonTrailer ToPublic(const pl::TrailerFields &t) {
     p.contentHash = t.contentHash;
     p.pathCount = t.pathCount;
     p.fileSize = t.fileSize;
+    p.sampleCount = t.sampleCount;
+    p.sampleChunkCount = t.sampleChunkCount;
     return p;
 }
 
@@ -116,7 +123,11 @@ struct PhotonReader::Impl {
         throw FormatError(in.path(), offset, what);
     }
     void ReadChunk(uint64_t at, std::vector<Photon> *out);
+    void ReadSampleChunk(uint64_t at, std::vector<SurfaceSample> *out);
     void ReadTrailer(uint64_t at);
+    bool NextPhotons(std::vector<Photon> *out);
+    bool NextSamples(std::vector<SurfaceSample> *out);
+    void ReadToEnd();  // the rest of the file, checked (samples not yet read are discarded)
 
     FileReader in;
     ContentHasher hasher;
@@ -126,7 +137,11 @@ struct PhotonReader::Impl {
     PhotonFileVersion version;
     pl::TrailerFields totals;  // running sums over the chunks read so far
     std::vector<unsigned char> buffer;
-    bool done = false;
+    // Where the stream is: photon chunks, then sample chunks (the first one's tag may have
+    // been read already, at sampleTagAt), then done (the trailer was read and checked).
+    enum class Section { kPhotons, kSamples, kDone } section = Section::kPhotons;
+    bool sampleTagRead = false;
+    uint64_t sampleTagAt = 0;
 };
 
 PhotonReader::PhotonReader(const std::string &path) : impl_(std::make_unique<Impl>(path)) {
@@ -135,28 +150,130 @@ PhotonReader::PhotonReader(const std::string &path) : impl_(std::make_unique<Imp
 
 PhotonReader::~PhotonReader() = default;
 const PhotonHeader &PhotonReader::header() const { return impl_->header; }
-const PhotonTrailer &PhotonReader::trailer() const { return impl_->trailer; }
+const PhotonTrailer &PhotonReader::trailer() const {
+    impl_->ReadToEnd();
+    return impl_->trailer;
+}
 const std::string &PhotonReader::path() const { return impl_->in.path(); }
 const PhotonChunkInfo &PhotonReader::chunkInfo() const { return impl_->info; }
 const PhotonFileVersion &PhotonReader::version() const { return impl_->version; }
 
-bool PhotonReader::NextChunk(std::vector<Photon> *out) {
-    Impl &r = *impl_;
+bool PhotonReader::NextChunk(std::vector<Photon> *out) { return impl_->NextPhotons(out); }
+
+bool PhotonReader::NextSampleChunk(std::vector<SurfaceSample> *out) {
+    return impl_->NextSamples(out);
+}
+
+bool PhotonReader::Impl::NextPhotons(std::vector<Photon> *out) {
     out->clear();
-    if (r.done) return false;
-    const uint64_t at = r.in.Offset();
+    if (section != Section::kPhotons) return false;
+    const uint64_t at = in.Offset();
     unsigned char tag[4];
-    ReadExact(r.in, tag, 4, "the tag of a chunk or the trailer");
+    ReadExact(in, tag, 4, "the tag of a chunk or the trailer");
     if (std::memcmp(tag, pl::kChunkTag, 4) == 0) {
-        r.hasher.Update(tag, 4);
-        r.ReadChunk(at, out);
+        hasher.Update(tag, 4);
+        ReadChunk(at, out);
+        return true;
+    }
+    if (std::memcmp(tag, pl::kSampleChunkTag, 4) == 0) {
+        hasher.Update(tag, 4);
+        section = Section::kSamples;
+        sampleTagRead = true;
+        sampleTagAt = at;
+        return false;
+    }
+    if (std::memcmp(tag, pl::kTrailerTag, 4) == 0) {
+        ReadTrailer(at);
+        return false;
+    }
+    Fail(at, "expected a photon chunk ('PCHK'), a surface-sample chunk ('SCHK') or the trailer "
+             "('PEND'), found " + PrintableBytes(tag, 4));
+}
+
+bool PhotonReader::Impl::NextSamples(std::vector<SurfaceSample> *out) {
+    out->clear();
+    std::vector<Photon> skipped;
+    while (NextPhotons(&skipped)) {
+    }
+    if (section == Section::kDone) return false;
+    if (sampleTagRead) {
+        sampleTagRead = false;
+        ReadSampleChunk(sampleTagAt, out);
+        return true;
+    }
+    const uint64_t at = in.Offset();
+    unsigned char tag[4];
+    ReadExact(in, tag, 4, "the tag of a surface-sample chunk or the trailer");
+    if (std::memcmp(tag, pl::kSampleChunkTag, 4) == 0) {
+        hasher.Update(tag, 4);
+        ReadSampleChunk(at, out);
         return true;
     }
     if (std::memcmp(tag, pl::kTrailerTag, 4) == 0) {
-        r.ReadTrailer(at);
+        ReadTrailer(at);
         return false;
     }
-    r.Fail(at, "expected a chunk ('PCHK') or the trailer ('PEND'), found " + PrintableBytes(tag, 4));
+    Fail(at, "expected a surface-sample chunk ('SCHK') or the trailer ('PEND') after the "
+             "surface samples began, found " + PrintableBytes(tag, 4));
+}
+
+void PhotonReader::Impl::ReadToEnd() {
+    std::vector<SurfaceSample> samples;
+    while (NextSamples(&samples)) {
+    }
+}
+
+void PhotonReader::Impl::ReadSampleChunk(uint64_t at, std::vector<SurfaceSample> *out) {
+    const std::string name = "surface-sample chunk " + std::to_string(totals.sampleChunkCount);
+    unsigned char head[pl::kSampleChunkHeaderBytes];
+    std::memcpy(head, pl::kSampleChunkTag, 4);
+    Read(head + 4, sizeof head - 4, "the header of " + name);
+    if (Get<uint32_t>(head, pl::kSampleChunkHeaderCrcField) !=
+        Crc32c(head, pl::kSampleChunkHeaderCrcField))
+        Fail(at + pl::kSampleChunkHeaderCrcField, name + ": chunk header CRC32C mismatch");
+    const uint32_t count = Get<uint32_t>(head, pl::kSampleChunkCountField);
+    const uint64_t first = Get<uint64_t>(head, pl::kSampleChunkFirstField);
+    const uint64_t payloadLength = Get<uint64_t>(head, pl::kSampleChunkPayloadLengthField);
+    if (!(header.sampleArea > 0))
+        Fail(at, name + ": surface samples in a file whose header sample area is 0");
+    if (count > kMaxSampleChunk)
+        Fail(at + pl::kSampleChunkCountField, name + ": " + std::to_string(count) +
+                                                  " samples exceed the limit of " +
+                                                  std::to_string(kMaxSampleChunk));
+    if (payloadLength != uint64_t(count) * pl::kSampleRecordBytes)
+        Fail(at + pl::kSampleChunkPayloadLengthField,
+             name + ": payload length " + std::to_string(payloadLength) + " is not " +
+                 std::to_string(count) + " records of " + std::to_string(pl::kSampleRecordBytes));
+    if (first != totals.sampleCount)
+        Fail(at + pl::kSampleChunkFirstField, name + ": starts at sample " + std::to_string(first) +
+                                                  ", expected " +
+                                                  std::to_string(totals.sampleCount));
+    const uint64_t payloadAt = at + pl::kSampleChunkHeaderBytes;
+    if (in.FileSize() >= 0 && payloadLength > uint64_t(in.FileSize()) - payloadAt)
+        Fail(uint64_t(in.FileSize()), "truncated: the file ends inside the payload of " + name +
+                                          " (" + std::to_string(payloadLength) +
+                                          " bytes from offset " + std::to_string(payloadAt) + ")");
+    buffer.resize(payloadLength);
+    Read(buffer.data(), payloadLength, "the payload of " + name);
+    const uint32_t crc = Crc32c(buffer.data(), payloadLength);
+    const uint32_t storedCrc = Get<uint32_t>(head, pl::kSampleChunkPayloadCrcField);
+    if (crc != storedCrc)
+        Fail(payloadAt, name + ": payload CRC32C mismatch (stored " + pl::HexU32(storedCrc) +
+                            ", computed " + pl::HexU32(crc) + ")");
+    out->resize(count);
+    for (uint32_t i = 0; i < count; ++i) {
+        const unsigned char *rec = buffer.data() + size_t(i) * pl::kSampleRecordBytes;
+        SurfaceSample &sample = (*out)[i];
+        sample.position = {Get<float>(rec, 0), Get<float>(rec, 4), Get<float>(rec, 8)};
+        if (!IsFinite(sample.position))
+            Fail(payloadAt + uint64_t(i) * pl::kSampleRecordBytes,
+                 name + ": sample " + std::to_string(i) + " has a non-finite position");
+        int16_t oct[2];
+        std::memcpy(oct, rec + 12, 4);
+        sample.normal = DecodeOct16(oct);
+    }
+    totals.sampleCount += count;
+    totals.sampleChunkCount += 1;
 }
 
 void PhotonReader::Impl::ReadChunk(uint64_t at, std::vector<Photon> *out) {
@@ -226,10 +343,10 @@ void PhotonReader::Impl::ReadChunk(uint64_t at, std::vector<Photon> *out) {
 void PhotonReader::Impl::ReadTrailer(uint64_t at) {
     uint32_t length;
     ReadExact(in, &length, 4, "the trailer");
-    if (length < pl::kTrailerBytesV1 || length > pl::kTrailerMaxBytes)
+    if (length < pl::kTrailerBytesV2 || length > pl::kTrailerMaxBytes)
         Fail(at + pl::kTrailerLengthField, "trailer length " + std::to_string(length) +
                                                " is outside [" +
-                                               std::to_string(pl::kTrailerBytesV1) + ", " +
+                                               std::to_string(pl::kTrailerBytesV2) + ", " +
                                                std::to_string(pl::kTrailerMaxBytes) + "]");
     std::vector<unsigned char> bytes(length);
     std::memcpy(bytes.data(), pl::kTrailerTag, 4);
@@ -245,6 +362,9 @@ void PhotonReader::Impl::ReadTrailer(uint64_t at) {
     expect(t.chunkCount, totals.chunkCount, pl::kTrailerChunkCountField, "chunk count");
     expect(t.storedCount, totals.storedCount, pl::kTrailerStoredCountField, "stored count");
     expect(t.pathCount, totals.pathCount, pl::kTrailerPathCountField, "path count");
+    expect(t.sampleCount, totals.sampleCount, pl::kTrailerSampleCountField, "sample count");
+    expect(t.sampleChunkCount, totals.sampleChunkCount, pl::kTrailerSampleChunkCountField,
+           "sample chunk count");
     if (totals.pathCount != header.emittedCount)
         Fail(at + pl::kTrailerPathCountField,
              "the chunks cover " + std::to_string(totals.pathCount) + " of the " +
@@ -261,18 +381,24 @@ void PhotonReader::Impl::ReadTrailer(uint64_t at) {
     unsigned char extra;
     if (in.ReadSome(&extra, 1) == 1) Fail(in.Offset() - 1, "trailing bytes after the trailer");
     trailer = ToPublic(t);
-    done = true;
+    section = Section::kDone;
 }
 
 // Whole-file helpers
 
 std::vector<Photon> ReadAllPhotons(const std::string &path, PhotonHeader *header,
-                                   PhotonTrailer *trailer) {
+                                   PhotonTrailer *trailer, std::vector<SurfaceSample> *samples) {
     PhotonReader reader(path);
     std::vector<Photon> all, chunk;
     while (reader.NextChunk(&chunk)) all.insert(all.end(), chunk.begin(), chunk.end());
+    if (samples) {
+        samples->clear();
+        std::vector<SurfaceSample> part;
+        while (reader.NextSampleChunk(&part)) samples->insert(samples->end(), part.begin(), part.end());
+    }
+    const PhotonTrailer &t = reader.trailer();  // reads and checks the rest of the file
     if (header) *header = reader.header();
-    if (trailer) *trailer = reader.trailer();
+    if (trailer) *trailer = t;
     return all;
 }
 
@@ -285,7 +411,7 @@ PhotonTrailer PeekPhotonTrailer(const std::string &path, PhotonHeader *header,
         throw FormatError(path, FormatError::kNoOffset,
                           "not a regular file: cannot seek to the trailer");
     const uint64_t size = uint64_t(in.FileSize()), headerEnd = in.Offset();
-    if (size < headerEnd + pl::kTrailerBytesV1)
+    if (size < headerEnd + pl::kTrailerBytesV2)
         throw FormatError(path, size, "truncated: no room for a trailer after the header");
 
     std::unique_ptr<FILE, int (*)(FILE *)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
@@ -296,7 +422,7 @@ PhotonTrailer PeekPhotonTrailer(const std::string &path, PhotonHeader *header,
     };
     uint32_t length;
     readAt(size - pl::kTrailerTailBytes, &length, 4);
-    if (length < pl::kTrailerBytesV1 || length > pl::kTrailerMaxBytes || length > size - headerEnd)
+    if (length < pl::kTrailerBytesV2 || length > pl::kTrailerMaxBytes || length > size - headerEnd)
         throw FormatError(path, size - pl::kTrailerTailBytes,
                           "no valid trailer at the end of the file (truncated or corrupt?)");
     std::vector<unsigned char> bytes(length);

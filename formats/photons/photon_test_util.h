@@ -45,6 +45,8 @@ inline PhotonHeader TestHeader(uint64_t emitted, uint32_t chunkPhotons) {
     h.seed = 7;
     h.maxBounces = 5;
     h.chunkPhotons = chunkPhotons;
+    h.surfaceArea = 2400;  // the box's six faces
+    h.sampleArea = 0.25;
     return h;
 }
 
@@ -65,11 +67,24 @@ inline std::vector<Photon> RandomPhotons(size_t n, const PhotonHeader &h, uint64
     return out;
 }
 
-// Writes `chunks` with the default path ranges; returns the trailer.
+inline std::vector<SurfaceSample> RandomSamples(size_t n, uint64_t stream) {
+    Rng rng(98, stream);
+    std::vector<SurfaceSample> out(n);
+    for (auto &s : out) {
+        s.position =
+            Vec3(rng.Uniform() * 20 - 10, rng.Uniform() * 20 - 10, rng.Uniform() * 20 - 10);
+        s.normal = UniformSphere(rng.Uniform(), rng.Uniform());
+    }
+    return out;
+}
+
+// Writes `chunks` with the default path ranges, then the sample chunks; returns the trailer.
 inline PhotonTrailer WritePhotonFile(const std::string &path, const PhotonHeader &h,
-                                     const std::vector<std::vector<Photon>> &chunks) {
+                                     const std::vector<std::vector<Photon>> &chunks,
+                                     const std::vector<std::vector<SurfaceSample>> &samples = {}) {
     PhotonWriter writer(path, h);
     for (const auto &c : chunks) writer.WriteChunk(c.data(), c.size());
+    for (const auto &c : samples) writer.WriteSampleChunk(c.data(), c.size());
     return writer.Close();
 }
 

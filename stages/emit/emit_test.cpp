@@ -156,14 +156,169 @@ TEST(Emit, SameBytesForOneAndTwoThreads) {
         opt.photons = 30000;
         opt.chunkPaths = 1000;
         opt.threads = threads;
+        opt.surfaceSamples = 20000;
         files[threads - 1] = testing::TempPath("emit_t" + std::to_string(threads) + ".mgph");
         PhotonWriter writer(files[threads - 1], MakePhotonHeader(box, opt));
         EmitPhotons(box, opt, &writer);
         writer.Close();
     }
     std::string a = Slurp(files[0]), b = Slurp(files[1]);
-    ASSERT_GT(a.size(), 30000u * 24);
+    ASSERT_GT(a.size(), 30000u * 24 + 20000u * 16);
     EXPECT_TRUE(a == b);
+}
+
+// Surface Samples
+// A closed box (walls facing inward, albedo 0.5) lit by a point light, with a closed slab
+// 0.04 thick lying in it: photons reach the box's inner sides and the slab's outer sides only.
+struct SampledScene {
+    Scene scene;
+    std::vector<Photon> photons;
+    std::vector<SurfaceSample> samples;
+    PhotonHeader header;
+    EmitStats stats;
+};
+SampledScene EmitSampled(Scene scene, uint64_t photons, uint64_t points, const std::string &tag) {
+    SampledScene r;
+    r.scene = std::move(scene);
+    EmitOptions opt;
+    opt.photons = photons;
+    opt.surfaceSamples = points;
+    const std::string path = testing::TempPath(tag + ".mgph");
+    {
+        PhotonWriter writer(path, MakePhotonHeader(r.scene, opt));
+        r.stats = EmitPhotons(r.scene, opt, &writer);
+        writer.Close();
+    }
+    PhotonTrailer t;
+    r.photons = ReadAllPhotons(path, &r.header, &t, &r.samples);
+    EXPECT_EQ(t.sampleCount, r.samples.size());
+    EXPECT_EQ(r.stats.samples.records, r.samples.size());
+    return r;
+}
+
+Scene BoxWithSlab() {
+    Scene box = testing::MakeClosedBox(1, {0.5f, 0.5f, 0.5f});
+    testing::AddBox(&box, {0, -0.5f, 0}, {0.4f, 0.02f, 0.3f}, {0.5f, 0.5f, 0.5f});
+    testing::FinishScene(&box);
+    box.lights.push_back(Point({0.2f, 0.6f, 0.1f}, {1, 1, 1}));
+    return box;
+}
+
+TEST(SurfaceSamples, CoverEveryReachedSideWithItsArea) {
+    const uint64_t points = 100000;
+    SampledScene s = EmitSampled(BoxWithSlab(), 20000, points, "sampled_box");
+    const double boxArea = 24, slabArea = 2 * (0.8 * 0.6 + 0.8 * 0.04 + 0.6 * 0.04);
+    EXPECT_NEAR(s.header.surfaceArea, boxArea + slabArea, 1e-5);
+    EXPECT_DOUBLE_EQ(s.header.sampleArea, s.header.surfaceArea / points);
+    const double as = s.header.sampleArea;
+    // Every point placed, each with exactly one side: the box's inside, the slab's outside.
+    EXPECT_NEAR(double(s.stats.samples.points), double(points), 1.0);
+    EXPECT_EQ(s.samples.size(), s.stats.samples.points);
+    double boxRecords = 0, slabRecords = 0, slabTop = 0;
+    for (const SurfaceSample &x : s.samples) {
+        const Vec3 p = x.position, n = x.normal;
+        const bool onSlab = std::fabs(p.x) <= 0.4f + 1e-5f && std::fabs(p.z) <= 0.3f + 1e-5f &&
+                            std::fabs(p.y + 0.5f) <= 0.02f + 1e-5f;
+        if (onSlab) {
+            ++slabRecords;
+            // Outward: the normal points away from the slab's centre.
+            EXPECT_GT(Dot(n, p - Vec3(0, -0.5f, 0)), 0) << p.x << " " << p.y << " " << p.z;
+            if (n.y > 0.99f) ++slabTop;
+        } else {
+            ++boxRecords;
+            EXPECT_LT(Dot(n, p), 0) << "a box wall's inner side faces the centre";
+        }
+    }
+    // Error diffusion keeps each triangle's count within one sample of area / a_s, and a
+    // surface's consecutive triangles share the rounding.
+    EXPECT_NEAR(boxRecords * as, boxArea, 13 * as);
+    EXPECT_NEAR(slabRecords * as, slabArea, 13 * as);
+    EXPECT_NEAR(slabTop * as, 0.8 * 0.6, 3 * as);
+    // Probes found the box's outside and the slab's inside unreachable.
+    EXPECT_GT(s.stats.samples.sidesProbed, 20u);
+    std::printf("records: box %.0f (area %.4f), slab %.0f (area %.4f), slab top %.4f\n",
+                boxRecords, boxRecords * as, slabRecords, slabRecords * as, slabTop * as);
+}
+
+TEST(SurfaceSamples, CarryTheNormalAPhotonStoredThereCarries) {
+    SampledScene s = EmitSampled(BoxWithSlab(), 20000, 20000, "sampled_normals");
+    // The floor's photons and the floor's samples: the same normal, bit for bit (through the
+    // same oct16 encoding), facing the side photons arrive on.
+    Vec3 photonFloor, sampleFloor;
+    int photons = 0, samples = 0;
+    auto onFloor = [](const Vec3 &p) {
+        return p.y < -0.999f && std::fabs(p.x) < 0.99f && std::fabs(p.z) < 0.99f;
+    };
+    for (const Photon &p : s.photons)
+        if (onFloor(p.position)) {
+            if (photons++ == 0) photonFloor = p.normal;
+            EXPECT_EQ(p.normal, photonFloor);
+        }
+    for (const SurfaceSample &x : s.samples)
+        if (onFloor(x.position)) {
+            if (samples++ == 0) sampleFloor = x.normal;
+            EXPECT_EQ(x.normal, sampleFloor);
+        }
+    ASSERT_GT(photons, 100);
+    ASSERT_GT(samples, 100);
+    EXPECT_EQ(photonFloor, sampleFloor);
+    EXPECT_EQ(sampleFloor, Vec3(0, 1, 0));
+}
+
+TEST(SurfaceSamples, CountInADiscVariesFarLessThanRandomPoints) {
+    // The floor's samples in discs of radius 0.05 (~160 samples each) at random centres well
+    // inside it: independent uniform points would give a Poisson count (variance = mean); the
+    // low-discrepancy placement must give a small fraction of that.
+    SampledScene s = EmitSampled(BoxWithSlab(), 2000, 500000, "sampled_discs");
+    std::vector<Vec3> floor;
+    for (const SurfaceSample &x : s.samples)
+        if (x.position.y < -0.999f) floor.push_back(x.position);
+    ASSERT_GT(floor.size(), 50000u);
+    Rng rng(5, 6);
+    const float r = 0.05f;
+    std::vector<double> counts;
+    for (int k = 0; k < 300; ++k) {
+        const float cx = -0.9f + 1.8f * rng.Uniform(), cz = -0.9f + 1.8f * rng.Uniform();
+        int n = 0;
+        for (const Vec3 &p : floor) n += (p.x - cx) * (p.x - cx) + (p.z - cz) * (p.z - cz) <= r * r;
+        counts.push_back(n);
+    }
+    double mean = 0, var = 0;
+    for (double c : counts) mean += c / counts.size();
+    for (double c : counts) var += (c - mean) * (c - mean) / (counts.size() - 1);
+    const double expected = kPiD * r * r / s.header.sampleArea;
+    std::printf("disc counts: mean %.2f (expected %.2f), variance %.2f (Poisson %.2f)\n", mean,
+                expected, var, mean);
+    EXPECT_NEAR(mean, expected, 0.02 * expected);
+    EXPECT_LT(var, 0.1 * mean);
+}
+
+TEST(SurfaceSamples, FollowTheAlphaMaskExactly) {
+    // A quad (facing up, lit from above) whose texture's left half is opaque and right half
+    // cut away by alphaMode MASK: its samples lie on the left half only, as many as its area.
+    Scene box = testing::MakeClosedBox(1, {0.5f, 0.5f, 0.5f});
+    const uint32_t mat =
+        testing::AddQuad(&box, {0, 0, 0}, {0.5f, 0, 0}, {0, 0, -0.5f}, {0.5f, 0.5f, 0.5f}, {});
+    const float uvs[8] = {0, 0, 1, 0, 1, 1, 0, 1};  // the quad's corners c-u-v, c+u-v, ...
+    for (int k = 0; k < 8; ++k) box.uvs[box.uvs.size() - 8 + k] = uvs[k];
+    Texture tex;
+    tex.width = 2;
+    tex.height = 1;
+    tex.rgba = {1, 1, 1, 1, 1, 1, 1, 0};  // left texel alpha 1, right 0
+    box.textures.push_back(tex);
+    box.materials[mat].baseColorTexture = 0;
+    box.materials[mat].alphaMode = AlphaMode::kMask;
+    testing::FinishScene(&box);
+    box.lights.push_back(Point({0, 0.6f, 0}, {1, 1, 1}));
+    SampledScene s = EmitSampled(box, 20000, 200000, "sampled_mask");
+    double kept = 0;
+    for (const SurfaceSample &x : s.samples) {
+        if (std::fabs(x.position.y) > 1e-6f) continue;
+        EXPECT_LE(x.position.x, 1e-6f) << "a sample where the mask cuts the quad away";
+        kept += x.normal.y > 0;  // the lit top side (the bottom is lit by the floor too)
+    }
+    EXPECT_NEAR(kept * s.header.sampleArea, 0.5, 2 * s.header.sampleArea);
+    EXPECT_GT(s.stats.samples.maskedPoints, 0u);
 }
 
 }  // namespace

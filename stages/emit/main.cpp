@@ -1,13 +1,17 @@
 // mg-emit: photon emission (ALGORITHM.md §1).
 //
 // Reads:  SCENE (.gltf or .glb)
-// Writes: PHOTONS, a photon file v1 (formats/photons/README.md); "-" is stdout
+// Writes: PHOTONS, a photon file v2 (formats/photons/README.md): the photons, then zero-power
+//         surface samples; "-" is stdout
 // Options:
 //   -o PHOTONS        output file (required)
 //   --photons N       photon paths to emit (default 1000000)
 //   --seed S          random seed (default 1)
 //   --max-bounces B   cap on path length, 0 = none (default 64; Russian roulette ends paths)
 //   --chunk C         emitted paths per file chunk (default 16384)
+//   --surface-samples N  surface-sample points over all triangles, 0 = none (default: 512 per
+//                     disc of the default r_0, surface_samples.h); each reached side of a point
+//                     is one record. mg-layer's area estimate needs them
 //   --threads T       worker threads (default: all cores); output bytes do not depend on it
 //   --memory SIZE     peak-memory budget, e.g. 256M (default: half the physical memory). The
 //                     emitter holds a wave of 4 chunks per thread; threads are capped so the
@@ -38,6 +42,8 @@ const char kHelp[] =
     "  --seed S          random seed (default 1)\n"
     "  --max-bounces B   cap on path length, 0 = none (default 64)\n"
     "  --chunk C         emitted paths per file chunk (default 16384)\n"
+    "  --surface-samples N  surface-sample points, 0 = none (default: 512 per default-r0\n"
+    "                    disc; mg-layer's area estimate needs them)\n"
     "  --threads T       worker threads (default: all cores)\n"
     "  --memory SIZE     peak-memory budget, e.g. 256M (default: half the physical memory)\n"
     "  --stats FILE      write a JSON summary\n"
@@ -59,6 +65,7 @@ int main(int argc, char **argv) {
         args.AddOption("--seed", &opt.seed);
         args.AddOption("--max-bounces", &maxBounces);
         args.AddOption("--chunk", &chunk);
+        args.AddOption("--surface-samples", &opt.surfaceSamples);
         args.AddOption("--threads", &opt.threads);
         args.AddOption("--memory", &memoryText);
         args.AddOption("--stats", &statsPath);
@@ -67,6 +74,8 @@ int main(int argc, char **argv) {
         if (output.empty()) throw mg::UsageError("-o PHOTONS is required");
         if (chunk == 0 || chunk > (1u << 24)) throw mg::UsageError("--chunk must be in 1..16777216");
         if (opt.threads < 0) throw mg::UsageError("--threads must be >= 0");
+        if (args.Given("--surface-samples") && opt.surfaceSamples > (uint64_t(1) << 36))
+            throw mg::UsageError("--surface-samples must be in 0..2^36");
         opt.maxBounces = uint32_t(maxBounces);
         opt.chunkPaths = uint32_t(chunk);
 
@@ -111,11 +120,22 @@ int main(int argc, char **argv) {
             mg::JsonObject params, counts, times;
             params.Set("scene", positional[0]).Set("output", output).Set("photons", opt.photons)
                 .Set("seed", opt.seed).Set("max_bounces", uint64_t(opt.maxBounces))
-                .Set("chunk", uint64_t(opt.chunkPaths)).Set("threads", opt.threads);
+                .Set("chunk", uint64_t(opt.chunkPaths)).Set("threads", opt.threads)
+                .Set("surface_samples", mg::SurfaceSamplePoints(scene, opt));
+            const mg::SurfaceSampleStats &ss = stats.samples;
+            mg::JsonObject samples;
+            samples.Set("points", ss.points).Set("records", ss.records)
+                .Set("masked_points", ss.maskedPoints).Set("sides_hit", ss.sidesHit)
+                .Set("sides_probed", ss.sidesProbed).Set("sides_reached_by_probe", ss.sidesReachedByProbe)
+                .Set("probe_rays", ss.probeRays)
+                .Set("surface_area", writer.header().surfaceArea)
+                .Set("sample_area", writer.header().sampleArea);
             counts.Set("emitted", stats.emitted).Set("stored", stats.stored)
                 .Set("rays_cast", stats.raysCast).Set("triangles", uint64_t(scene.TriangleCount()))
                 .Set("stored_power", std::vector<double>{stats.storedPower.x, stats.storedPower.y, stats.storedPower.z});
+            counts.Set("surface_samples", samples);
             times.Set("load_s", loadSeconds).Set("emit_s", stats.seconds)
+                .Set("surface_samples_s", ss.seconds)
                 .Set("photons_per_s", stats.emitted / std::max(stats.seconds, 1e-9))
                 .Set("rays_per_s", stats.raysCast / std::max(stats.seconds, 1e-9));
             mg::JsonObject root;
@@ -128,9 +148,11 @@ int main(int argc, char **argv) {
             root.WriteFile(statsPath);
         }
         if (!quiet && output != "-")
-            std::fprintf(stderr, "mg-emit: %llu photons emitted, %llu stored in %.2fs -> %s\n",
+            std::fprintf(stderr,
+                         "mg-emit: %llu photons emitted, %llu stored, %llu surface samples in "
+                         "%.2fs -> %s\n",
                          (unsigned long long)stats.emitted, (unsigned long long)stats.stored,
-                         stats.seconds, output.c_str());
+                         (unsigned long long)stats.samples.records, stats.seconds, output.c_str());
         return 0;
     });
 }

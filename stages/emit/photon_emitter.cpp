@@ -15,7 +15,8 @@ namespace mg {
 
 uint64_t TracePhotonPaths(const Scene &scene, const RayTracer &tracer,
                           const LightDistribution &lights, const EmitOptions &options,
-                          uint64_t first, uint64_t count, std::vector<Photon> *out) {
+                          uint64_t first, uint64_t count, std::vector<Photon> *out,
+                          SideHits *hits) {
     EnableFlushToZero();
     const float eps = scene.RayEpsilon();
     uint64_t rays = 0;
@@ -33,6 +34,7 @@ uint64_t TracePhotonPaths(const Scene &scene, const RayTracer &tracer,
             Vec3 p = org + dir * hit.t;
             SurfacePoint sp = MakeSurfacePoint(scene, hit.triangle, hit.u, hit.v, dir, p);
             out->push_back({sp.p, sp.ng, dir, power});
+            if (hits) hits->Mark(hit.triangle, sp.frontFace);
             // Russian roulette: survive with max(rho), scale power by rho / max(rho).
             float survive = std::min(MaxComponent(sp.albedo), 1.0f);
             if (!(survive > 0) || rng.Uniform() >= survive) break;
@@ -46,6 +48,11 @@ uint64_t TracePhotonPaths(const Scene &scene, const RayTracer &tracer,
     return rays;
 }
 
+uint64_t SurfaceSamplePoints(const Scene &scene, const EmitOptions &options) {
+    return options.surfaceSamples == EmitOptions::kAutoSurfaceSamples ? DefaultSurfaceSamples(scene)
+                                                                     : options.surfaceSamples;
+}
+
 PhotonHeader MakePhotonHeader(const Scene &scene, const EmitOptions &options) {
     LightDistribution lights(scene);
     PhotonHeader h;
@@ -57,6 +64,9 @@ PhotonHeader MakePhotonHeader(const Scene &scene, const EmitOptions &options) {
     h.seed = options.seed;
     h.maxBounces = options.maxBounces;
     h.chunkPhotons = options.chunkPaths;
+    h.surfaceArea = SurfaceArea(scene);
+    const uint64_t points = SurfaceSamplePoints(scene, options);
+    h.sampleArea = points > 0 && h.surfaceArea > 0 ? h.surfaceArea / double(points) : 0;
     return h;
 }
 
@@ -77,6 +87,7 @@ EmitStats EmitPhotons(const Scene &scene, const EmitOptions &options, PhotonWrit
     std::vector<std::vector<Photon>> buffers(wave);
     std::vector<uint64_t> rays(wave);
     Vec3d storedPower;
+    SideHits hits(scene.TriangleCount());
     for (uint64_t w0 = 0; w0 < chunks; w0 += wave) {
         uint64_t w1 = std::min(chunks, w0 + wave);
         arena.execute([&] {
@@ -84,7 +95,8 @@ EmitStats EmitPhotons(const Scene &scene, const EmitOptions &options, PhotonWrit
                 auto &buf = buffers[c - w0];
                 buf.clear();
                 uint64_t first = c * chunk, count = std::min(chunk, n - first);
-                rays[c - w0] = TracePhotonPaths(scene, tracer, lights, options, first, count, &buf);
+                rays[c - w0] =
+                    TracePhotonPaths(scene, tracer, lights, options, first, count, &buf, &hits);
                 if (progress) progress(count);
             });
         });
@@ -96,6 +108,10 @@ EmitStats EmitPhotons(const Scene &scene, const EmitOptions &options, PhotonWrit
             for (const auto &p : buf) storedPower += Vec3d(p.power);
         }
     }
+    std::vector<std::vector<Photon>>().swap(buffers);
+    if (writer->header().sampleArea > 0)
+        stats.samples = WriteSurfaceSamples(scene, tracer, hits, SurfaceSamplePoints(scene, options),
+                                            options.seed, options.threads, writer);
     stats.storedPower = Rgb(storedPower);
     stats.emitted = n;
     stats.seconds = NowSeconds() - start;

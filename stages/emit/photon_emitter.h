@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "formats/photons/photon_file.h"
+#include "stages/emit/surface_samples.h"
 #include "stages/scene/ray_tracer.h"
 #include "stages/scene/scene.h"
 
@@ -20,22 +21,32 @@ struct EmitOptions {
     uint32_t maxBounces = 64;    // a safety cap for albedo-1 scenes; RR ends paths first
     uint32_t chunkPaths = 16384; // emitted paths per file chunk
     int threads = 0;             // 0 = all cores
+    // Surface-sample points written after the photons (surface_samples.h); kAutoSurfaceSamples:
+    // DefaultSurfaceSamples(scene); 0: none (mg-layer then offers only --estimate paper).
+    static constexpr uint64_t kAutoSurfaceSamples = ~uint64_t(0);
+    uint64_t surfaceSamples = kAutoSurfaceSamples;
 };
+
+// The point count options.surfaceSamples asks for on this scene.
+uint64_t SurfaceSamplePoints(const Scene &scene, const EmitOptions &options);
 
 struct EmitStats {
     uint64_t emitted = 0, stored = 0, raysCast = 0;
     Rgb storedPower;
-    double seconds = 0;
+    double seconds = 0;  // photons and samples
+    SurfaceSampleStats samples;
 };
 
-// Traces photon paths [first, first+count) and appends their stored photons, in path order.
-// Returns the number of rays cast.
+// Traces photon paths [first, first+count) and appends their stored photons, in path order;
+// marks in `hits` (when given) the triangle sides they were stored on. Returns the rays cast.
 uint64_t TracePhotonPaths(const Scene &scene, const RayTracer &tracer,
                           const class LightDistribution &lights, const EmitOptions &options,
-                          uint64_t first, uint64_t count, std::vector<Photon> *out);
+                          uint64_t first, uint64_t count, std::vector<Photon> *out,
+                          SideHits *hits = nullptr);
 
 // Emits options.photons paths and streams them into `writer`, chunk by chunk, with at most a
-// bounded number of chunks in flight. `progress(done)` is called as paths finish.
+// bounded number of chunks in flight, then the surface samples (WriteSurfaceSamples, with the
+// sides the photons reached). `progress(done)` is called as paths finish.
 EmitStats EmitPhotons(const Scene &scene, const EmitOptions &options, PhotonWriter *writer,
                       const std::function<void(uint64_t)> &progress = {});
 

@@ -8,12 +8,11 @@
 
 #include "formats/layer/layer_file.h"
 #include "formats/photons/photon_file.h"
+#include "stages/core/defaults.h"
 
 namespace mg {
 
-// r_0 defaults to this fraction of the scene's bounding-box diagonal, so a scene at any
-// scale behaves the same (about the paper's 0.05 in a unit room: 0.03 * sqrt(3) = 0.052).
-constexpr float kDefaultRadiusFraction = 0.03f;
+// r_0 defaults to kDefaultRadiusFraction (stages/core/defaults.h) of the scene diagonal.
 constexpr float kDefaultSpacing0 = 0.25f;  // s_0 = r_0 / 4
 constexpr float kDefaultSpacingK = 0.75f;  // s_k = 0.75 r_k
 constexpr float kDefaultFactor = 2.0f;

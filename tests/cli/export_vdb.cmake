@@ -59,7 +59,7 @@ exit 0
     set_tests_properties(export_vdb_cli_${name} PROPERTIES LABELS cli)
   endfunction()
 
-  set(MG_EXPORT_VDB_PHOTONS ${PROJECT_SOURCE_DIR}/tests/golden/photons/v1-small.mgph)
+  set(MG_EXPORT_VDB_PHOTONS ${PROJECT_SOURCE_DIR}/tests/golden/photons/v2-small.mgph)
   set(MG_EXPORT_VDB_LAYER ${PROJECT_SOURCE_DIR}/tests/golden/layer/v1-small.mglayer)
   mg_export_vdb_test(help help)
   mg_export_vdb_test(missing_input missing)

@@ -29,13 +29,14 @@ case $mode in
     run "$golden"; expect_rc 0
     expect '^  emitted paths: +12$'; expect '^  chunk paths: +6$'; expect '^  stored photons: +10$'
     expect '^  chunks: +2$'; expect '^  total power: +12 6 3 W$'
-    expect '^  content hash: +467c072a8bbf1577$'; expect '^  file size: +520$'
+    expect '^  content hash: +2c63602bd4e0648c$'; expect '^  file size: +664$'
+    expect '^  surface samples: +5$'
     expect_not ': OK$' ;;
   verify)
-    run --verify "$golden"; expect_rc 0; expect 'v1-small\.mgph: OK$' ;;
+    run --verify "$golden"; expect_rc 0; expect 'v2-small\.mgph: OK$' ;;
   json)
     run --json --verify "$golden"; expect_rc 0
-    expect '"content_hash": "467c072a8bbf1577"'; expect '"emitted_count": 12,'
+    expect '"content_hash": "2c63602bd4e0648c"'; expect '"emitted_count": 12,'
     expect '"verified": true' ;;
   stdin)
     "$info" --verify - <"$golden" >"$out" 2>&1; rc=$?; expect_rc 0; expect '^-: OK$' ;;
@@ -46,7 +47,7 @@ case $mode in
   continues)
     corrupt_copy 300 "$dir/bad.mgph"
     run --verify "$dir/bad.mgph" "$golden"; expect_failed
-    expect 'bad\.mgph: offset [0-9]+: .*CRC32C'; expect 'v1-small\.mgph: OK$' ;;
+    expect 'bad\.mgph: offset [0-9]+: .*CRC32C'; expect 'v2-small\.mgph: OK$' ;;
   truncated)
     head -c 300 "$golden" >"$dir/cut.mgph"
     run --verify "$dir/cut.mgph"; expect_failed; expect 'cut\.mgph: offset 300: truncated'
@@ -64,7 +65,7 @@ esac
 exit 0
 ]=])
 
-  set(MG_INFO_GOLDEN ${PROJECT_SOURCE_DIR}/tests/golden/photons/v1-small.mgph)
+  set(MG_INFO_GOLDEN ${PROJECT_SOURCE_DIR}/tests/golden/photons/v2-small.mgph)
   function(mg_info_test name mode)
     add_test(NAME info_cli_${name}
              COMMAND bash ${MG_INFO_DRIVER} $<TARGET_FILE:mg-info> ${MG_INFO_GOLDEN}
@@ -76,8 +77,9 @@ exit 0
   mg_info_test(verify_golden verify)
   mg_info_test(json json)
   mg_info_test(stdin stdin)
-  # One flipped byte in the preamble, the header body, a chunk header, a payload, the trailer.
-  foreach(offset 9 60 125 300 500)
+  # One flipped byte in the preamble, the header body, a chunk header, a photon payload, a
+  # sample payload, the trailer.
+  foreach(offset 9 60 140 300 500 600)
     mg_info_test(verify_corrupt_${offset} corrupt ${offset})
   endforeach()
   mg_info_test(continues_after_error continues)

@@ -1,4 +1,5 @@
-// Fuzz target: photon files (PhotonReader chunk by chunk, ReadAllPhotons, PeekPhotonTrailer).
+// Fuzz target: photon files (PhotonReader chunk by chunk, photons then surface samples,
+// ReadAllPhotons, PeekPhotonTrailer).
 // Input: one mode byte, then the file. Mode bit 0 recomputes every CRC32C before reading and
 // bit 1 also makes the chunk fields and the trailer's totals and content hash agree, so that
 // mutations reach the checks and decoding behind the checksums instead of stopping there.
@@ -28,7 +29,7 @@ void Repair(Bytes *file, uint8_t mode) {
     Bytes &b = *file;
     if (b.size() < pl::kHeaderBodyOffset) return;
     const uint32_t bodyBytes = Get<uint32_t>(b, pl::kHeaderLengthOffset);
-    if (bodyBytes < pl::kHeaderBodyBytesV1 || bodyBytes > pl::kHeaderBodyMaxBytes ||
+    if (bodyBytes < pl::kHeaderBodyBytesV2 || bodyBytes > pl::kHeaderBodyMaxBytes ||
         pl::kHeaderBodyOffset + bodyBytes > b.size())
         return;
     if (mode & kFixCrc)
@@ -36,7 +37,7 @@ void Repair(Bytes *file, uint8_t mode) {
             Crc32c(b.data() + pl::kHeaderBodyOffset, bodyBytes,
                    Crc32c(b.data(), pl::kHeaderCrcOffset)));
     const float scale = Get<float>(b, pl::kHeaderBodyOffset + pl::kPowerScaleField);
-    uint64_t chunks = 0, stored = 0, paths = 0;
+    uint64_t chunks = 0, stored = 0, paths = 0, sampleChunks = 0, samples = 0;
     double power[3] = {0, 0, 0};
     size_t at = pl::kHeaderBodyOffset + bodyBytes;
     while (at + 8 <= b.size()) {
@@ -68,14 +69,39 @@ void Repair(Bytes *file, uint8_t mode) {
             at = payload + length;
             continue;
         }
+        if (std::memcmp(b.data() + at, pl::kSampleChunkTag, 4) == 0) {
+            if (at + pl::kSampleChunkHeaderBytes > b.size()) return;
+            const uint32_t count = Get<uint32_t>(b, at + pl::kSampleChunkCountField);
+            if (mode & kFixTotals) {
+                Put<uint64_t>(&b, at + pl::kSampleChunkFirstField, samples);
+                if (uint64_t(count) * pl::kSampleRecordBytes <=
+                    b.size() - at - pl::kSampleChunkHeaderBytes)
+                    Put<uint64_t>(&b, at + pl::kSampleChunkPayloadLengthField,
+                                  uint64_t(count) * pl::kSampleRecordBytes);
+            }
+            const uint64_t length = Get<uint64_t>(b, at + pl::kSampleChunkPayloadLengthField);
+            const size_t payload = at + pl::kSampleChunkHeaderBytes;
+            if (length > b.size() - payload) return;
+            if (mode & kFixCrc) {
+                Put(&b, at + pl::kSampleChunkPayloadCrcField, Crc32c(b.data() + payload, length));
+                Put(&b, at + pl::kSampleChunkHeaderCrcField,
+                    Crc32c(b.data() + at, pl::kSampleChunkHeaderCrcField));
+            }
+            ++sampleChunks;
+            samples += count;
+            at = payload + length;
+            continue;
+        }
         if (std::memcmp(b.data() + at, pl::kTrailerTag, 4) != 0) return;
         const uint32_t length = Get<uint32_t>(b, at + pl::kTrailerLengthField);
-        if (length < pl::kTrailerBytesV1 || length > pl::kTrailerMaxBytes || length > b.size() - at)
+        if (length < pl::kTrailerBytesV2 || length > pl::kTrailerMaxBytes || length > b.size() - at)
             return;
         if (mode & kFixTotals) {
             Put(&b, at + pl::kTrailerStoredCountField, stored);
             Put(&b, at + pl::kTrailerChunkCountField, chunks);
             Put(&b, at + pl::kTrailerPathCountField, paths);
+            Put(&b, at + pl::kTrailerSampleCountField, samples);
+            Put(&b, at + pl::kTrailerSampleChunkCountField, sampleChunks);
             for (int c = 0; c < 3; ++c)
                 Put(&b, at + pl::kTrailerStoredPowerField + 8 * c, power[c]);
             Put(&b, at + pl::kTrailerContentHashField, HashBytes(b.data(), at));
@@ -115,8 +141,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
             streamCount += chunk.size();
         }
         FUZZ_CHECK(!reader.NextChunk(&chunk) && chunk.empty());  // stays at the end
+        std::vector<SurfaceSample> samples;
+        uint64_t sampleCount = 0;
+        while (reader.NextSampleChunk(&samples)) {
+            for (const SurfaceSample &s : samples)
+                FUZZ_CHECK(IsFinite(s.position) && std::fabs(Length(s.normal) - 1) < 1e-3f);
+            sampleCount += samples.size();
+        }
         const PhotonTrailer &t = reader.trailer();
         FUZZ_CHECK(t.storedCount == streamCount);
+        FUZZ_CHECK(t.sampleCount == sampleCount);
         FUZZ_CHECK(t.pathCount == reader.header().emittedCount);
         FUZZ_CHECK(t.fileSize == file.size());
         streamOk = true;

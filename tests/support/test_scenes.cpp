@@ -33,6 +33,21 @@ uint32_t AddQuad(Scene *scene, const Vec3 &c, const Vec3 &u, const Vec3 &v, cons
     return mat;
 }
 
+uint32_t AddBox(Scene *scene, const Vec3 &c, const Vec3 &h, const Rgb &albedo) {
+    // Six outward quads sharing one material (the first AddQuad makes it).
+    const Vec3 x(h.x, 0, 0), y(0, h.y, 0), z(0, 0, h.z);
+    const uint32_t mat = AddQuad(scene, c + y, z, x, albedo, Rgb(0, 0, 0));  // top, +y
+    const size_t first = scene->triangleMaterial.size();
+    AddQuad(scene, c - y, x, z, albedo, Rgb(0, 0, 0));  // bottom, -y
+    AddQuad(scene, c + x, y, z, albedo, Rgb(0, 0, 0));  // +x
+    AddQuad(scene, c - x, z, y, albedo, Rgb(0, 0, 0));  // -x
+    AddQuad(scene, c + z, x, y, albedo, Rgb(0, 0, 0));  // +z
+    AddQuad(scene, c - z, y, x, albedo, Rgb(0, 0, 0));  // -z
+    for (size_t t = first; t < scene->triangleMaterial.size(); ++t) scene->triangleMaterial[t] = mat;
+    scene->materials.resize(mat + 1);
+    return mat;
+}
+
 void FinishScene(Scene *scene) {
     scene->bounds = Bounds3();
     for (const Vec3 &p : scene->positions) scene->bounds.Extend(p);

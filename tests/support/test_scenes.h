@@ -16,6 +16,10 @@ Scene MakeClosedBox(float halfSize, const Rgb &albedo, const Rgb &emission = Rgb
 uint32_t AddQuad(Scene *scene, const Vec3 &center, const Vec3 &u, const Vec3 &v,
                  const Rgb &albedo, const Rgb &emission, bool emissiveDoubleSided = false);
 
+// Adds a closed axis-aligned box (12 triangles, facing outward) centred at c with half extents
+// h, with a new material; returns the material index. Call FinishScene after.
+uint32_t AddBox(Scene *scene, const Vec3 &c, const Vec3 &h, const Rgb &albedo);
+
 // Recomputes bounds and the emissive-triangle list after edits.
 void FinishScene(Scene *scene);
 

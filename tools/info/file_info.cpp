@@ -107,6 +107,10 @@ void DescribePhotons(const std::string &path, bool verify, FileInfo *info) {
     f.U64("stored photons", "stored_count", t.storedCount);
     f.U64("chunks", "chunk_count", t.chunkCount);
     f.Vector("stored power", "stored_power", List(t.storedPower), " W");
+    f.Number("surface area", "surface_area", h.surfaceArea);
+    f.Number("sample area", "sample_area", h.sampleArea);
+    f.U64("surface samples", "sample_count", t.sampleCount);
+    f.U64("sample chunks", "sample_chunk_count", t.sampleChunkCount);
     f.Hash("content hash", "content_hash", t.contentHash);
     f.U64("file size", "file_size", t.fileSize);
 }

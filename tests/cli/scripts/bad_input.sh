@@ -7,7 +7,7 @@
 #           bad one, so the message must name it), render-photons (--gather photons --photons BAD)
 #   FORMAT  photons (from INPUTS/photons.mgph) or layer (INPUTS/L0.mglayer; L1.mglayer for render)
 #   CASE    truncated | flip (a byte of the first chunk payload / of the estimates) |
-#           cells (layer: a byte of the cell table) | magic | empty | newer (major version 2) |
+#           cells (layer: a byte of the cell table) | magic | empty | newer (major version 3) |
 #           missing (no such file: the message names it, no offset)
 . "$(dirname "$0")/common.sh"
 bin=$1 scene=$2 inputs=$3 WORK=$4 tool=$5 format=$6 case=$7
@@ -38,10 +38,10 @@ case $case in
         fi ;;
     flip)
         if [ "$format" = photons ]; then
-            # Chunk 0's payload starts at 16 + 8 + 96 + 40 = 160; the error names that start.
-            [ "$(od -An -tu4 -j124 -N4 "$src" | tr -d ' ')" -gt 40 ] || fail "chunk 0 too small"
+            # Chunk 0's payload starts at 16 + 8 + 112 + 40 = 176; the error names that start.
+            [ "$(od -An -tu4 -j140 -N4 "$src" | tr -d ' ')" -gt 40 ] || fail "chunk 0 too small"
             flip_byte "$src" 1000 "$bad"
-            want="offset 160: .*payload"
+            want="offset 176: .*payload"
         else
             # Section table at 208: entries of 32 bytes from 216 (kind u32, offset u64 at +8).
             [ "$(od -An -tu4 -j216 -N4 "$src" | tr -d ' ')" -eq 1 ] || fail "entry 0 is not the estimates"
@@ -63,9 +63,9 @@ case $case in
         want="offset 0: " ;;
     newer)
         cp "$src" "$bad" && chmod u+w "$bad"
-        patch_u16 "$bad" 8 2
-        [ "$(od -An -tu2 -j8 -N2 "$bad" | tr -d ' ')" -eq 2 ] || fail "could not patch the version"
-        want="offset 8: .*version 2\\.[0-9]+ is newer" ;;
+        patch_u16 "$bad" 8 3
+        [ "$(od -An -tu2 -j8 -N2 "$bad" | tr -d ' ')" -eq 3 ] || fail "could not patch the version"
+        want="offset 8: .*version 3\\.[0-9]+ is newer" ;;
     missing)
         want="" ;;
     *) fail "unknown case $case" ;;
