@@ -42,6 +42,10 @@ static_assert(sizeof(CellEntry) == 16, "cell table entry is 16 bytes");
 
 uint64_t AlignUp(uint64_t v) { return (v + kAlign - 1) / kAlign * kAlign; }
 
+bool KnownEstimateKind(uint32_t kind) {
+    return kind == uint32_t(LayerEstimateKind::kPaper) || kind == uint32_t(LayerEstimateKind::kArea);
+}
+
 // Grid parameters, computed by the writer and stored in the header.
 struct Grid {
     double origin[3] = {0, 0, 0};
@@ -91,7 +95,7 @@ void PutHeaderFields(ByteWriter &w, const LayerHeader &h, const Grid &g, uint64_
     for (int a = 0; a < 3; ++a) w.Write(g.origin[a]);
     w.Write(g.cellSize);
     for (int a = 0; a < 3; ++a) w.Write(g.dims[a]);
-    w.Write<uint32_t>(0);
+    w.Write(uint32_t(h.estimate));
     w.Write(slots);
     w.Write(occupied);
     w.Write<uint32_t>(0);
@@ -126,6 +130,21 @@ bool BytesLess(const LayerEstimate &a, const LayerEstimate &b) {
 
 }  // namespace
 
+const char *LayerEstimateKindName(LayerEstimateKind kind) {
+    return kind == LayerEstimateKind::kPaper ? "paper" : "area";
+}
+
+bool ParseLayerEstimateKind(const std::string &name, LayerEstimateKind *out) {
+    if (name == "paper") {
+        *out = LayerEstimateKind::kPaper;
+    } else if (name == "area") {
+        *out = LayerEstimateKind::kArea;
+    } else {
+        return false;
+    }
+    return true;
+}
+
 // ---- writer ----
 
 uint64_t WriteLayerFile(const std::string &path, LayerHeader header,
@@ -143,6 +162,7 @@ uint64_t layer_detail::WriteLayerFileWithGrid(const std::string &path, LayerHead
     if (!(header.radius > 0) || !std::isfinite(header.radius))
         fail("radius must be finite and > 0");
     if (estimates.size() > UINT32_MAX) fail("more than 2^32-1 estimates");
+    if (!KnownEstimateKind(uint32_t(header.estimate))) fail("unknown estimate kind");
     header.count = estimates.size();
     header.bounds = Bounds3();
     for (size_t i = 0; i < estimates.size(); ++i) {
@@ -263,6 +283,12 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
     r.ReadBytes(magic, 8);
     if (std::memcmp(magic, kLayerMagic, 8) != 0) failAt(0, "not a layer file (bad magic)");
     const uint16_t major = r.Read<uint16_t>(), minor = r.Read<uint16_t>();
+    if (major == kLayerVersionWithRadii)
+        failAt(8, "layer file version " + std::to_string(major) + "." + std::to_string(minor) +
+                      " is older than this reader (" + std::to_string(kLayerVersionMajor) + "." +
+                      std::to_string(kLayerVersionMinor) +
+                      "): its estimates carry disc radii, not areas; build the layers again with "
+                      "this mg-layer");
     if (major != kLayerVersionMajor)
         failAt(8, "layer file version " + std::to_string(major) + "." + std::to_string(minor) +
                       (major > kLayerVersionMajor ? " is newer than" : " is not supported by") +
@@ -301,13 +327,16 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
     for (int a = 0; a < 3; ++a) gridOrigin_[a] = r.Read<double>();
     cellSize_ = r.Read<double>();
     for (int a = 0; a < 3; ++a) gridDims_[a] = r.Read<uint32_t>();
-    r.Read<uint32_t>();
+    const uint32_t estimateKind = r.Read<uint32_t>();
     const uint64_t slots = r.Read<uint64_t>();
     occupiedCells_ = r.Read<uint64_t>();
 
     // Field sanity: what the queries rely on, checked even when the CRC matches.
     if (!(h.radius > 0) || !std::isfinite(h.radius)) failAt(16 + 8, "radius not finite and > 0");
     if (h.count > UINT32_MAX) failAt(16 + 16, "estimate count above 2^32-1");
+    if (!KnownEstimateKind(estimateKind))
+        failAt(gridOffset + 44, "unknown estimate kind " + std::to_string(estimateKind));
+    h.estimate = LayerEstimateKind(estimateKind);
     if (h.count > 0 &&
         !(IsFinite(h.bounds.lower) && IsFinite(h.bounds.upper) &&
           h.bounds.lower.x <= h.bounds.upper.x && h.bounds.lower.y <= h.bounds.upper.y &&

@@ -1,5 +1,5 @@
 #pragma once
-// Layer file format v1: one level of the irradiance-estimate mipmap, laid out to be
+// Layer file format v2: one level of the irradiance-estimate mipmap, laid out to be
 // memory-mapped and queried in place from many threads (layout: README.md here).
 // Estimates are sorted by the Morton code of their grid cell (cell size: kLayerCellSizeFactor
 // times the layer radius, measured in README.md); a hashed table of occupied cells gives
@@ -16,17 +16,30 @@
 namespace mg {
 
 constexpr char kLayerMagic[8] = {'M', 'G', 'L', 'A', 'Y', 'E', 'R', '\n'};
-constexpr uint16_t kLayerVersionMajor = 1;
+constexpr uint16_t kLayerVersionMajor = 2;
 constexpr uint16_t kLayerVersionMinor = 0;
+// The last major whose estimates carried a disc radius instead of an area: refused, with what
+// to do instead.
+constexpr uint16_t kLayerVersionWithRadii = 1;
 // Cell edge = this × the layer radius (unless the grid would exceed 2^21 cells per axis).
 constexpr float kLayerCellSizeFactor = 2.0f;
+
+// How a layer's estimates were made (stages/layer/README.md), recorded in its header.
+enum class LayerEstimateKind : uint32_t {
+    kPaper = 1,  // ALGORITHM.md §2: E = sum / (pi r_0^2), layer k the plain mean of its parents
+    kArea = 2,   // E = sum / (sampled area passing the same tests), area-weighted means
+};
+const char *LayerEstimateKindName(LayerEstimateKind kind);  // "paper", "area"
+bool ParseLayerEstimateKind(const std::string &name, LayerEstimateKind *out);
 
 // 32 bytes on disk, used in place.
 struct LayerEstimate {
     float position[3];    // internal frame
     int16_t normal[2];    // octahedral (EncodeOct16)
     float irradiance[3];  // W/m^2 (scene units^-2), RGB
-    float radius;         // disc radius the estimate covers
+    // Surface area the estimate stands for (scene units^2): its Voronoi cell among the layer's
+    // estimates for the area estimate, pi r_k^2 for the paper's. Averages weight by it.
+    float area;
     Vec3 Position() const { return {position[0], position[1], position[2]}; }
     Vec3 Normal() const { return DecodeOct16(normal); }
     Rgb Irradiance() const { return {irradiance[0], irradiance[1], irradiance[2]}; }
@@ -49,6 +62,7 @@ struct LayerHeader {
     float spacing = 0.25f;  // site spacing as a fraction of r_k
     float normalThreshold = 0.9f;
     uint64_t emittedPhotons = 0;  // N of the photon file at the root of the chain
+    LayerEstimateKind estimate = LayerEstimateKind::kArea;
 };
 
 // Writes a layer atomically ("-" = stdout). Sorts `estimates` into cell order, builds the cell

@@ -58,12 +58,12 @@ void FixCellCrc(std::vector<unsigned char> &b) {
     Put(b, kTableCrcAt, Crc32c(b.data() + kTableAt, kTableCrcAt - kTableAt));
 }
 
-LayerEstimate MakeEstimate(Vec3 p, Vec3 n, Rgb e, float radius) {
+LayerEstimate MakeEstimate(Vec3 p, Vec3 n, Rgb e, float area) {
     LayerEstimate est{};
     est.position[0] = p.x, est.position[1] = p.y, est.position[2] = p.z;
     EncodeOct16(Normalize(n), est.normal);
     est.irradiance[0] = e.x, est.irradiance[1] = e.y, est.irradiance[2] = e.z;
-    est.radius = radius;
+    est.area = area;
     return est;
 }
 
@@ -99,6 +99,7 @@ LayerHeader MakeHeader(float radius) {
     h.spacing = 0.75f;
     h.normalThreshold = 0.9f;
     h.emittedPhotons = 1000000;
+    h.estimate = LayerEstimateKind::kPaper;  // not the default: the round trip must keep it
     return h;
 }
 
@@ -177,6 +178,7 @@ TEST(LayerFile, RoundTripKeepsEveryEstimateAndHeaderField) {
     EXPECT_EQ(g.factor, h.factor);
     EXPECT_EQ(g.spacing, h.spacing);
     EXPECT_EQ(g.normalThreshold, h.normalThreshold);
+    EXPECT_EQ(g.estimate, LayerEstimateKind::kPaper);
     EXPECT_EQ(g.emittedPhotons, h.emittedPhotons);
     Bounds3 b;
     for (const auto &e : in) b.Extend(e.Position());
@@ -425,13 +427,13 @@ TEST(LayerCorrupt, EverySingleBitFlipIsDetected) {
 
 TEST(LayerCorrupt, NewerMajorVersionNamesBothVersions) {
     auto b = ReadAll(SmallLayer("ver_src.mglayer"));
-    Put<uint16_t>(b, 8, 2);
+    Put<uint16_t>(b, 8, 3);
     std::string p = TempPath("ver.mglayer");
     WriteAll(p, b);
     std::string err = OpenError(p);
-    EXPECT_NE(err.find("2.0"), std::string::npos) << err;
+    EXPECT_NE(err.find("3.0"), std::string::npos) << err;
     EXPECT_NE(err.find("newer"), std::string::npos) << err;
-    EXPECT_NE(err.find("1.0"), std::string::npos) << err;
+    EXPECT_NE(err.find("2.0"), std::string::npos) << err;
 }
 
 TEST(LayerCorrupt, NewerMinorVersionAndOptionalFlagsAreAccepted) {
@@ -477,6 +479,8 @@ TEST(LayerCorrupt, FieldSanityIsCheckedEvenWithAValidChecksum) {
     expectRefused(16 + 152, uint32_t(0), "zero grid dimension");
     expectRefused(16 + 168, uint64_t(3), "slots not a power of two");
     expectRefused(16 + 176, uint64_t(1) << 20, "occupied above slots / 2");
+    expectRefused(16 + 164, uint32_t(0), "estimate kind 0");
+    expectRefused(16 + 164, uint32_t(3), "estimate kind 3");
 }
 
 TEST(LayerCorrupt, CorruptCellTableCannotCauseOutOfBoundsReads) {
@@ -531,7 +535,7 @@ TEST(LayerCorrupt, CorruptCellTableCannotCauseOutOfBoundsReads) {
 
 // ---- golden file ----
 
-// Ten estimates with known values; tests/golden/layer/v1-small.mglayer was written from these
+// Ten estimates with known values; tests/golden/layer/v2-small.mglayer was written from these
 // by this writer (MG_WRITE_GOLDEN=1 rewrites it) and must keep opening with these values.
 std::vector<LayerEstimate> GoldenEstimates() {
     std::vector<LayerEstimate> v;
@@ -543,11 +547,25 @@ std::vector<LayerEstimate> GoldenEstimates() {
 LayerHeader GoldenHeader() {
     LayerHeader h = MakeHeader(0.25f);
     h.level = 1;
+    h.estimate = LayerEstimateKind::kArea;
     return h;
 }
 
-TEST(LayerGolden, V1SmallOpensWithKnownValues) {
-    const std::string golden = std::string(MG_SOURCE_DIR) + "/tests/golden/layer/v1-small.mglayer";
+TEST(LayerGolden, V1SmallIsRefusedSayingWhatToDo) {
+    const std::string v1 = std::string(MG_SOURCE_DIR) + "/tests/golden/layer/v1-small.mglayer";
+    try {
+        IrradianceLayer l(v1);
+        ADD_FAILURE() << "a 1.0 layer opened";
+    } catch (const FormatError &e) {
+        EXPECT_EQ(e.offset(), 8u);
+        EXPECT_EQ(e.detail(),
+                  "layer file version 1.0 is older than this reader (2.0): its estimates carry "
+                  "disc radii, not areas; build the layers again with this mg-layer");
+    }
+}
+
+TEST(LayerGolden, V2SmallOpensWithKnownValues) {
+    const std::string golden = std::string(MG_SOURCE_DIR) + "/tests/golden/layer/v2-small.mglayer";
     if (std::getenv("MG_WRITE_GOLDEN")) WriteLayerFile(golden, GoldenHeader(), GoldenEstimates());
     IrradianceLayer l(golden);
     l.Verify();
@@ -561,6 +579,7 @@ TEST(LayerGolden, V1SmallOpensWithKnownValues) {
     EXPECT_EQ(h.emittedPhotons, 1000000u);
     EXPECT_EQ(h.bounds.lower, Vec3(0, 0.5f, 0));
     EXPECT_EQ(h.bounds.upper, Vec3(1.125f, 0.5f, 1));
+    EXPECT_EQ(h.estimate, LayerEstimateKind::kArea);
     // Each known estimate is found at its position with its exact values.
     for (const LayerEstimate &want : GoldenEstimates()) {
         int found = 0;

@@ -52,7 +52,7 @@ std::vector<LayerEstimate> WallEstimates(size_t n, float radius, uint64_t seed) 
         for (int a = 0; a < 3; ++a) e.position[a] = p[a];
         EncodeOct16(Vec3(0, 0, 1), e.normal);
         e.irradiance[0] = e.irradiance[1] = e.irradiance[2] = float(i % 97);
-        e.radius = radius;
+        e.area = radius * radius;
     }
     return v;
 }

@@ -127,7 +127,8 @@ int main(int argc, char **argv) {
             samples.Set("points", ss.points).Set("records", ss.records)
                 .Set("masked_points", ss.maskedPoints).Set("sides_hit", ss.sidesHit)
                 .Set("sides_probed", ss.sidesProbed).Set("sides_reached_by_probe", ss.sidesReachedByProbe)
-                .Set("probe_rays", ss.probeRays)
+                .Set("probe_rays", ss.probeRays).Set("point_probe_rays", ss.pointProbeRays)
+                .Set("dropped_by_point_probes", ss.droppedByPointProbes)
                 .Set("surface_area", writer.header().surfaceArea)
                 .Set("sample_area", writer.header().sampleArea);
             counts.Set("emitted", stats.emitted).Set("stored", stats.stored)

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 #include "stages/core/defaults.h"
 #include "stages/core/rng.h"
@@ -19,6 +20,7 @@ namespace {
 constexpr uint64_t kOffsetSalt = 0x5eed0ff5e7a11ce5ull;
 constexpr uint64_t kShiftSalt = 0x5a3b1e5b1f7ed0c5ull;
 constexpr uint64_t kProbeSalt = 0x9b0be5ca77e12d0full;
+constexpr uint64_t kPointProbeSalt = 0x7015ca1eb0b5e1dull;
 
 // The R2 sequence's steps: 1/g and 1/g^2, g the plastic number (g^3 = g + 1).
 constexpr double kPlastic = 1.32471795724474602596;
@@ -27,6 +29,24 @@ constexpr double kStepX = 1 / kPlastic, kStepY = 1 / (kPlastic * kPlastic);
 double TriangleAreaD(const Scene &scene, uint32_t t) {
     const Vec3d a(scene.Vertex(t, 0)), b(scene.Vertex(t, 1)), c(scene.Vertex(t, 2));
     return 0.5 * Length(Cross(b - a, c - a));
+}
+
+// Whether one of `probes` cosine-distributed rays from point p, off side n, hits a side that
+// stored a photon.
+bool PointReaches(const Scene &scene, const RayTracer &tracer, const SideHits &hits, const Vec3 &p,
+                  const Vec3 &n, int probes, Rng &rng, uint64_t *rays) {
+    Vec3 t1, t2;
+    OrthonormalBasis(n, &t1, &t2);
+    const Vec3 org = p + n * scene.RayEpsilon();
+    for (int k = 0; k < probes; ++k) {
+        const Vec3 dir = ToWorld(CosineHemisphere(rng.Uniform(), rng.Uniform()), t1, t2, n);
+        RayHit hit;
+        ++*rays;
+        if (!tracer.Intersect(org, dir, 0.0f, INFINITY, &hit)) continue;
+        const bool front = Dot(dir, scene.GeometricNormal(hit.triangle)) < 0;
+        if (hits.Get(hit.triangle) & (front ? 1 : 2)) return true;
+    }
+    return false;
 }
 
 // Whether a probe ray from side `side` (1 front, 2 back) of triangle t reaches a side that
@@ -125,7 +145,10 @@ SurfaceSampleStats WriteSurfaceSamples(const Scene &scene, const RayTracer &trac
         stats.probeRays += probeRays[t];
     }
 
-    // Points and records, in triangle order, written in chunks of kMaxSampleChunk records.
+    // Points and records, in triangle order (blocks of triangles in parallel, appended in
+    // order), written in chunks of kMaxSampleChunk records.
+    const char *env = std::getenv("MG_POINT_PROBES");
+    const int pointProbes = env ? std::atoi(env) : kPointProbes;
     std::vector<SurfaceSample> chunk;
     chunk.reserve(kMaxSampleChunk);
     auto put = [&](const SurfaceSample &s) {
@@ -135,28 +158,61 @@ SurfaceSampleStats WriteSurfaceSamples(const Scene &scene, const RayTracer &trac
             chunk.clear();
         }
     };
-    for (uint32_t t = 0; t < triangles; ++t) {
-        if (count[t] == 0 || reach[t] == 0) continue;
-        const Vec3 v0 = scene.Vertex(t, 0), e1 = scene.Vertex(t, 1) - v0,
-                   e2 = scene.Vertex(t, 2) - v0;
-        const Vec3 n = scene.GeometricNormal(t);
-        Rng rng(seed ^ kShiftSalt, t);
-        const double sx = rng.UniformD(), sy = rng.UniformD();
-        for (uint32_t k = 1; k <= count[t]; ++k) {
-            double x = sx + k * kStepX, y = sy + k * kStepY;
-            x -= std::floor(x);
-            y -= std::floor(y);
-            float u, v;
-            SquareToTriangle(float(x), float(y), &u, &v);
-            if (AlphaCutout(scene, t, u, v)) {
-                ++stats.maskedPoints;
-                continue;
-            }
-            const Vec3 p = v0 + e1 * u + e2 * v;
-            ++stats.points;
-            if (reach[t] & 1) put({p, n});
-            if (reach[t] & 2) put({p, -n});
-            stats.records += (reach[t] & 1) + (reach[t] >> 1 & 1);
+    struct Block {
+        std::vector<SurfaceSample> records;
+        uint64_t points = 0, masked = 0, rays = 0, dropped = 0;
+    };
+    constexpr uint32_t kBlock = 256, kWave = 256;
+    std::vector<Block> blocks(kWave);
+    for (uint32_t w0 = 0; w0 < triangles; w0 += kBlock * kWave) {
+        const uint32_t nBlocks = std::min<uint32_t>(kWave, (triangles - w0 + kBlock - 1) / kBlock);
+        arena.execute([&] {
+            tbb::parallel_for(uint32_t(0), nBlocks, [&](uint32_t b) {
+                EnableFlushToZero();
+                Block &block = blocks[b];
+                block = Block();
+                const uint32_t t0 = w0 + b * kBlock, t1 = std::min(triangles, t0 + kBlock);
+                for (uint32_t t = t0; t < t1; ++t) {
+                    if (count[t] == 0 || reach[t] == 0) continue;
+                    const Vec3 v0 = scene.Vertex(t, 0), e1 = scene.Vertex(t, 1) - v0,
+                               e2 = scene.Vertex(t, 2) - v0;
+                    const Vec3 n = scene.GeometricNormal(t);
+                    Rng rng(seed ^ kShiftSalt, t), probes(seed ^ kPointProbeSalt, t);
+                    const double sx = rng.UniformD(), sy = rng.UniformD();
+                    for (uint32_t k = 1; k <= count[t]; ++k) {
+                        double x = sx + k * kStepX, y = sy + k * kStepY;
+                        x -= std::floor(x);
+                        y -= std::floor(y);
+                        float u, v;
+                        SquareToTriangle(float(x), float(y), &u, &v);
+                        if (AlphaCutout(scene, t, u, v)) {
+                            ++block.masked;
+                            continue;
+                        }
+                        const Vec3 p = v0 + e1 * u + e2 * v;
+                        ++block.points;
+                        for (uint8_t side : {uint8_t(1), uint8_t(2)}) {
+                            if (!(reach[t] & side)) continue;
+                            const Vec3 ns = side == 1 ? n : -n;
+                            if (pointProbes > 0 &&
+                                !PointReaches(scene, tracer, hits, p, ns, pointProbes, probes,
+                                              &block.rays)) {
+                                ++block.dropped;
+                                continue;
+                            }
+                            block.records.push_back({p, ns});
+                        }
+                    }
+                }
+            });
+        });
+        for (uint32_t b = 0; b < nBlocks; ++b) {
+            for (const SurfaceSample &r : blocks[b].records) put(r);
+            stats.points += blocks[b].points;
+            stats.maskedPoints += blocks[b].masked;
+            stats.records += blocks[b].records.size();
+            stats.pointProbeRays += blocks[b].rays;
+            stats.droppedByPointProbes += blocks[b].dropped;
         }
     }
     if (!chunk.empty()) writer->WriteSampleChunk(chunk.data(), chunk.size());

@@ -35,6 +35,9 @@ namespace mg {
 constexpr double kDefaultSamplesPerDisc = 512;
 // Probe rays per triangle side that stored no photon.
 constexpr int kReachProbes = 8;
+// Probe rays per record of a reached side: a point whose probes all miss the sides that stored
+// photons (the floor under a block, a face in contact) is dropped.
+constexpr int kPointProbes = 4;
 
 // The one-sided area of every triangle (alpha-masked ones included), in double.
 double SurfaceArea(const Scene &scene);
@@ -66,6 +69,7 @@ struct SurfaceSampleStats {
     uint64_t sidesProbed = 0;     // sides with points and no photon, probed
     uint64_t sidesReachedByProbe = 0;
     uint64_t probeRays = 0;
+    uint64_t pointProbeRays = 0, droppedByPointProbes = 0;
     double seconds = 0;
 };
 

@@ -40,12 +40,15 @@ struct Grid {
     float gatherQuery = 0;
     int pruneLevel = 0, gatherLevel = 0;  // MortonPointGrid levels whose cell >= spacing, r_0
     bool edgeCorrection = false;          // LayerOptions::edgeCorrection
+    LayerEstimateKind estimate = LayerEstimateKind::kArea;
+    double sampleArea = 0;  // a_s of the photon file's surface samples (the area estimate)
     // Fixed-point units (powers of two) of the sums: power and in-plane offsets are rounded to
     // integers once per photon, so a sum of any number of them (up to the photon count) is exact
     // in int64 and does not depend on the order of its terms.
     double powerUnit = 1, offsetUnit = 1;
 };
-Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &options);
+Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &options,
+              double sampleArea);
 
 // Photons in the visiting order (fine-cell Morton code, input order within a cell), as arrays.
 struct SortedPhotons {
@@ -112,16 +115,71 @@ inline double ExtentToward(const Vec3 &photon, const Vec3 &x, const Vec3d &u) {
 // The covered fraction from the largest extent toward u (the disc minus the segment beyond it),
 // floored at 0.25; 1 when u is zero.
 double CoveredFraction(const Vec3d &u, double maxExtent, float radius0);
-// The layer estimate at site x: E = sum / (pi r_0^2), divided by the covered fraction when
-// the edge correction is on (maxExtent is then the largest ExtentToward(MissingSide)).
-LayerEstimate FinishEstimate(const Grid &g, const Vec3 &x, const Vec3 &n, const SiteSums &sums,
-                             double maxExtent);
+// ---- The area estimate (README.md here, "The area estimate") ----
+// Whether a surface sample counts toward the area of site x with normal n: the photons' tests
+// but the direction (a sample has none): within r_0, related normal. Sets *d2 to the distance².
+inline bool SampleAccepted(const Grid &g, const SurfaceSample &s, const Vec3 &x, const Vec3 &n,
+                           float *d2) {
+    *d2 = LengthSquared(s.position - x);
+    return *d2 <= g.radius0 * g.radius0 && Dot(s.normal, n) >= g.thr;
+}
 
-// The estimate at each site into out[0..sites.size()), gathering from `set`; returns the
-// contributor count.
-uint64_t EstimateSites(const SortedPhotons &set, const Grid &grid,
-                       const std::vector<uint32_t> &sites, LayerEstimate *out,
-                       tbb::task_arena &arena, const ProgressFn &progress);
+// Per site: the samples its tests accept (its area is accepted x a_s) and the samples whose
+// nearest accepting site it is (its Voronoi cell, cell x a_s). Integers: any order, same sums.
+struct SampleCounts {
+    std::vector<uint32_t> accepted, cell;
+    uint64_t unassigned = 0;  // samples no site accepts (farther than r_0 from related sites)
+    explicit SampleCounts(size_t sites = 0) : accepted(sites, 0), cell(sites, 0) {}
+    void Add(const SampleCounts &o) {
+        for (size_t j = 0; j < accepted.size(); ++j) {
+            accepted[j] += o.accepted[j];
+            cell[j] += o.cell[j];
+        }
+        unassigned += o.unassigned;
+    }
+};
+
+// The sites (in visiting order) indexed on the photons' grid at the gather level, so both
+// builds find the same candidates for a sample; the nearest accepting site breaks distance
+// ties by the lower visiting index.
+class SiteIndex {
+   public:
+    SiteIndex(const Grid &grid, const std::vector<Vec3> &positions,
+              const std::vector<Vec3> &normals);
+    void AddSample(const SurfaceSample &s, SampleCounts *counts) const;
+    size_t size() const { return x_.size(); }
+
+   private:
+    const Grid &grid_;
+    MortonPointGrid index_;
+    std::vector<uint32_t> order_;  // index order -> visiting order
+    std::vector<Vec3> x_, n_;      // in index order
+};
+// Counts every sample into per-thread copies and adds them (the thread count cannot matter).
+SampleCounts CountSamples(const SiteIndex &index, const std::vector<SurfaceSample> &samples,
+                          tbb::task_arena &arena);
+
+// The layer estimate at site x. Paper: E = sum / (pi r_0^2), divided by the covered fraction
+// when the edge correction is on (maxExtent is then the largest ExtentToward(MissingSide)),
+// area pi r_0^2. Area: E = sum / (accepted x a_s), area cell x a_s; a site that accepts no
+// sample (an island smaller than a sample's share) divides by min(a_s, pi r_0^2) instead.
+LayerEstimate FinishEstimate(const Grid &g, const Vec3 &x, const Vec3 &n, const SiteSums &sums,
+                             double maxExtent, uint32_t acceptedSamples, uint32_t cellSamples);
+
+// The photon sums (and, with the edge correction, the largest extents) of each site,
+// gathering from `set`; returns the contributor count.
+uint64_t SumSites(const SortedPhotons &set, const Grid &grid, const std::vector<uint32_t> &sites,
+                  SiteSums *sums, double *maxExtent, tbb::task_arena &arena,
+                  const ProgressFn &progress);
+
+// The estimates from the sums and the sample counts (both builds), in visiting order; fills
+// the sample statistics of *stats.
+std::vector<LayerEstimate> FinishSites(const Grid &grid, const std::vector<Vec3> &positions,
+                                       const std::vector<Vec3> &normals,
+                                       const std::vector<SiteSums> &sums,
+                                       const std::vector<double> &maxExtent,
+                                       const SampleCounts &counts, uint64_t samples,
+                                       LayerBuildStats *stats);
 
 }  // namespace layer0
 }  // namespace mg

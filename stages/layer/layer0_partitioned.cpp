@@ -299,35 +299,49 @@ class SiteScatter {
     std::vector<uint32_t> list_;
 };
 
-// Streams the photon file through f(photon, localState): one thread reads and checks chunks in
-// order while the others each process a whole chunk (a pipeline of threads + 1 chunks in
-// flight), so reading overlaps the work; `seen` checks the file is the one read before.
-template <typename State, typename F>
+// Streams the photon file through f(photon, localState), then (with `samples`) its surface
+// samples through g(sample, localState): one thread reads and checks chunks in order while the
+// others each process a whole chunk (a pipeline of threads + 1 chunks in flight), so reading
+// overlaps the work; `seen` checks the file is the one read before.
+struct StreamChunk {
+    std::vector<Photon> photons;
+    std::vector<SurfaceSample> samples;
+};
+template <typename State, typename F, typename G>
 void StreamPhotons(const std::string &path, uint64_t expected, tbb::task_arena &arena,
-                   tbb::enumerable_thread_specific<State> &states, F &&f,
+                   tbb::enumerable_thread_specific<State> &states, F &&f, bool samples, G &&g,
                    const ProgressFn &progress) {
-    using Chunk = std::shared_ptr<std::vector<Photon>>;
+    using Chunk = std::shared_ptr<StreamChunk>;
     PhotonReader reader(path);
     uint64_t seen = 0;
+    bool inSamples = false;
     arena.execute([&] {
         tbb::parallel_pipeline(
             size_t(arena.max_concurrency()) + 1,
             tbb::make_filter<void, Chunk>(tbb::filter_mode::serial_in_order,
                                           [&](tbb::flow_control &fc) -> Chunk {
-                                              auto chunk = std::make_shared<std::vector<Photon>>();
-                                              if (!reader.NextChunk(chunk.get())) {
+                                              auto chunk = std::make_shared<StreamChunk>();
+                                              if (!inSamples) {
+                                                  if (reader.NextChunk(&chunk->photons)) {
+                                                      seen += chunk->photons.size();
+                                                      return chunk;
+                                                  }
+                                                  inSamples = true;
+                                              }
+                                              if (!samples || !reader.NextSampleChunk(&chunk->samples)) {
                                                   fc.stop();
                                                   return nullptr;
                                               }
-                                              seen += chunk->size();
                                               return chunk;
                                           }) &
                 tbb::make_filter<Chunk, void>(tbb::filter_mode::parallel, [&](const Chunk &chunk) {
                     State &state = states.local();
-                    for (const Photon &p : *chunk) f(p, state);
-                    if (progress) progress(chunk->size());
+                    for (const Photon &p : chunk->photons) f(p, state);
+                    for (const SurfaceSample &x : chunk->samples) g(x, state);
+                    if (progress) progress(chunk->photons.size());
                 }));
     });
+    if (samples) reader.trailer();  // the rest of the file, checked
     if (seen != expected)
         throw FormatError(path, FormatError::kNoOffset, "the photon file changed between two reads");
 }
@@ -342,18 +356,29 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
                                                   const ProgressFn &progress) {
     PartitionStats ps;
     double t0 = NowSeconds();
-    // Pass 1: the photons' extent fixes the grid and the units of the sums.
+    // Pass 1: the photons' extent fixes the grid and the units of the sums; the whole file
+    // (samples and trailer too) is checked once here.
     layer0::PhotonExtent extent;
     std::vector<Photon> chunk;
+    double sampleArea = 0;
+    uint64_t sampleCount = 0;
     {
         PhotonReader reader(photonPath);
         while (reader.NextChunk(&chunk))
             for (const Photon &p : chunk) extent.Add(p);
+        sampleArea = reader.header().sampleArea;
+        sampleCount = reader.trailer().sampleCount;
     }
+    const bool area = options.estimate == LayerEstimateKind::kArea;
+    if (area && !(sampleArea > 0))
+        throw std::invalid_argument("the area estimate needs surface samples (mg-emit writes them; "
+                                    "--estimate paper does without)");
+    if (area && options.edgeCorrection)
+        throw std::invalid_argument("the edge correction applies to the paper estimate only");
     const uint64_t total = extent.count;
     if (total >= (uint64_t(1) << 32))
         throw FormatError(photonPath, FormatError::kNoOffset, "more than 2^32-1 photons");
-    const layer0::Grid grid = layer0::MakeGrid(extent, radius0, options);
+    const layer0::Grid grid = layer0::MakeGrid(extent, radius0, options, sampleArea);
     // Halo of the pruning: a photon of the range needs every photon within s of it. In fine
     // cells, computed coordinates carry at most 1/4 cell of float rounding each (they stay
     // below 2^21), so such photons lie within floor(s / fine + 1/2) + 1 cells (Chebyshev) of
@@ -478,7 +503,8 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     // the sums (integers: the combined sums do not depend on how photons were shared out); the
     // copies that fit the budget decide how many threads run.
     const size_t nSites = sitePositions.size();
-    const uint64_t perCopy = nSites * (sizeof(layer0::SiteSums) + sizeof(double));
+    const uint64_t perCopy =
+        nSites * (sizeof(layer0::SiteSums) + sizeof(double) + (area ? 2 * sizeof(uint32_t) : 0));
     const uint64_t siteHeld = nSites * kSiteBytes + table.size() * 24;
     if (siteHeld + perCopy > partition.siteBytes)
         throw std::runtime_error(std::to_string(nSites) + " sites need " +
@@ -487,8 +513,8 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     // The candidate lists may take half of what is left after one copy of the sums.
     const SiteScatter scatter(grid, sitePositions, siteNormals, table,
                               (partition.siteBytes - siteHeld - perCopy) / 2);
-    std::vector<Vec3>().swap(sitePositions);
-    std::vector<Vec3>().swap(siteNormals);
+    std::unique_ptr<layer0::SiteIndex> sampleIndex;
+    if (area) sampleIndex = std::make_unique<layer0::SiteIndex>(grid, sitePositions, siteNormals);
     const uint64_t held = siteHeld + scatter.listBytes();
     ps.scatterListLevel = scatter.level();
     ps.scatterListBytes = scatter.listBytes();
@@ -499,19 +525,30 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     ps.scatterThreads = threads;
     tbb::task_arena arena(threads);
     using Sums = std::vector<layer0::SiteSums>;
-    tbb::enumerable_thread_specific<Sums> partial([&] { return Sums(nSites); });
-    StreamPhotons(photonPath, total, arena, partial,
-                  [&](const Photon &p, Sums &local) {
-                      const layer0::FixedPower power = layer0::ToFixed(grid, p.power);
-                      scatter.ForEachSite(p, [&](uint32_t j, const Vec3 &x, const Vec3 &n) {
-                          layer0::AddPhoton(grid, p.position, power, x, n, &local[j]);
-                      });
-                  },
-                  progress);
+    struct ScatterState {
+        Sums sums;
+        layer0::SampleCounts counts;
+    };
+    tbb::enumerable_thread_specific<ScatterState> partial(
+        [&] { return ScatterState{Sums(nSites), layer0::SampleCounts(area ? nSites : 0)}; });
+    StreamPhotons(
+        photonPath, total, arena, partial,
+        [&](const Photon &p, ScatterState &local) {
+            const layer0::FixedPower power = layer0::ToFixed(grid, p.power);
+            scatter.ForEachSite(p, [&](uint32_t j, const Vec3 &x, const Vec3 &n) {
+                layer0::AddPhoton(grid, p.position, power, x, n, &local.sums[j]);
+            });
+        },
+        area, [&](const SurfaceSample &x, ScatterState &local) { sampleIndex->AddSample(x, &local.counts); },
+        progress);
     Sums sums(nSites);
-    for (const Sums &local : partial)
-        for (size_t j = 0; j < nSites; ++j) sums[j].Add(local[j]);
+    layer0::SampleCounts counts(area ? nSites : 0);
+    for (const ScatterState &local : partial) {
+        for (size_t j = 0; j < nSites; ++j) sums[j].Add(local.sums[j]);
+        counts.Add(local.counts);
+    }
     partial.clear();
+    sampleIndex.reset();
 
     std::vector<double> maxExtent(nSites, -1);
     if (grid.edgeCorrection) {
@@ -525,17 +562,21 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
                               local[j] = std::max(local[j], layer0::ExtentToward(p.position, x, side[j]));
                           });
                       },
-                      progress);
+                      false, [](const SurfaceSample &, Extents &) {}, progress);
         for (const Extents &local : partialMax)
             for (size_t j = 0; j < nSites; ++j) maxExtent[j] = std::max(maxExtent[j], local[j]);
     }
-    std::vector<LayerEstimate> out(nSites);
+    // Into visiting order (the sample counts are in it already), then the estimates.
+    std::vector<layer0::SiteSums> visitSums(nSites);
+    std::vector<double> visitExtent(nSites);
     uint64_t contributors = 0;
     for (size_t j = 0; j < nSites; ++j) {
-        out[scatter.VisitIndex(j)] =
-            layer0::FinishEstimate(grid, scatter.position(j), scatter.normal(j), sums[j], maxExtent[j]);
+        visitSums[scatter.VisitIndex(j)] = sums[j];
+        visitExtent[scatter.VisitIndex(j)] = maxExtent[j];
         contributors += sums[j].count;
     }
+    std::vector<LayerEstimate> out = layer0::FinishSites(
+        grid, sitePositions, siteNormals, visitSums, visitExtent, counts, sampleCount, stats);
     ps.scatterSeconds = NowSeconds() - t3;
     if (stats) {
         stats->candidates = total;

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <stdexcept>
 
 #include "stages/core/stats.h"
 #include "stages/layer/layer0_common.h"
@@ -59,9 +60,12 @@ std::vector<uint32_t> PruneSites(
 
 namespace layer0 {
 
-Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &options) {
+Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &options,
+              double sampleArea) {
     const Bounds3 &bounds = extent.bounds;
     Grid g;
+    g.estimate = options.estimate;
+    g.sampleArea = sampleArea;
     g.spacing = radius0 * (options.spacing >= 0 ? options.spacing : kDefaultSpacing0);
     g.radius0 = radius0;
     g.thr = options.normalThreshold;
@@ -185,22 +189,30 @@ double CoveredFraction(const Vec3d &u, double maxExtent, float radius0) {
 }
 
 LayerEstimate FinishEstimate(const Grid &g, const Vec3 &x, const Vec3 &n, const SiteSums &sums,
-                             double maxExtent) {
-    double scale = g.powerUnit / (kPiD * double(g.radius0) * g.radius0);
-    if (g.edgeCorrection) scale /= CoveredFraction(MissingSide(g, sums), maxExtent, g.radius0);
+                             double maxExtent, uint32_t acceptedSamples, uint32_t cellSamples) {
+    const double disc = kPiD * double(g.radius0) * g.radius0;
+    double divisor = disc, area = disc;
+    if (g.estimate == LayerEstimateKind::kArea) {
+        divisor = acceptedSamples > 0 ? double(acceptedSamples) * g.sampleArea
+                                      : std::min(g.sampleArea, disc);
+        area = double(cellSamples) * g.sampleArea;
+    } else if (g.edgeCorrection) {
+        divisor *= CoveredFraction(MissingSide(g, sums), maxExtent, g.radius0);
+    }
+    const double scale = g.powerUnit / divisor;
     LayerEstimate e;
     for (int a = 0; a < 3; ++a) {
         e.position[a] = x[a];
         e.irradiance[a] = float(double(sums.power[a]) * scale);
     }
     EncodeOct16(n, e.normal);
-    e.radius = g.radius0;
+    e.area = float(area);
     return e;
 }
 
-uint64_t EstimateSites(const SortedPhotons &set, const Grid &grid,
-                       const std::vector<uint32_t> &sites, LayerEstimate *out,
-                       tbb::task_arena &arena, const ProgressFn &progress) {
+uint64_t SumSites(const SortedPhotons &set, const Grid &grid, const std::vector<uint32_t> &sites,
+                  SiteSums *sumsOut, double *maxExtentOut, tbb::task_arena &arena,
+                  const ProgressFn &progress) {
     std::atomic<uint64_t> contributors{0};
     const auto &positions = set.positions, &normals = set.normals, &dirs = set.dirs;
     const auto &power = set.power;
@@ -228,7 +240,8 @@ uint64_t EstimateSites(const SortedPhotons &set, const Grid &grid,
                     for (uint32_t j : accepted)
                         maxExtent = std::max(maxExtent, ExtentToward(positions[j], x, u));
                 }
-                out[s] = FinishEstimate(grid, x, n, sums, maxExtent);
+                sumsOut[s] = sums;
+                maxExtentOut[s] = maxExtent;
                 localCount += sums.count;
             }
             contributors += localCount;
@@ -236,6 +249,73 @@ uint64_t EstimateSites(const SortedPhotons &set, const Grid &grid,
         });
     });
     return contributors;
+}
+
+SiteIndex::SiteIndex(const Grid &grid, const std::vector<Vec3> &positions,
+                     const std::vector<Vec3> &normals)
+    : grid_(grid) {
+    order_ = index_.Build(positions, grid.origin, grid.fine * float(1u << grid.gatherLevel));
+    x_.resize(order_.size());
+    n_.resize(order_.size());
+    for (size_t k = 0; k < order_.size(); ++k) {
+        x_[k] = positions[order_[k]];
+        n_[k] = normals[order_[k]];
+    }
+}
+
+void SiteIndex::AddSample(const SurfaceSample &s, SampleCounts *counts) const {
+    float bestD2 = INFINITY;
+    uint32_t best = UINT32_MAX;
+    index_.ForEachCandidate(s.position, grid_.gatherQuery, 0, [&](uint32_t k) {
+        float d2;
+        if (!SampleAccepted(grid_, s, x_[k], n_[k], &d2)) return;
+        const uint32_t j = order_[k];
+        ++counts->accepted[j];
+        if (d2 < bestD2 || (d2 == bestD2 && j < best)) bestD2 = d2, best = j;
+    });
+    if (best == UINT32_MAX) {
+        ++counts->unassigned;
+    } else {
+        ++counts->cell[best];
+    }
+}
+
+SampleCounts CountSamples(const SiteIndex &index, const std::vector<SurfaceSample> &samples,
+                          tbb::task_arena &arena) {
+    tbb::enumerable_thread_specific<SampleCounts> partial([&] { return SampleCounts(index.size()); });
+    arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, samples.size(), 4096), [&](auto range) {
+            SampleCounts &local = partial.local();
+            for (size_t i = range.begin(); i != range.end(); ++i) index.AddSample(samples[i], &local);
+        });
+    });
+    SampleCounts total(index.size());
+    for (const SampleCounts &local : partial) total.Add(local);
+    return total;
+}
+
+std::vector<LayerEstimate> FinishSites(const Grid &grid, const std::vector<Vec3> &positions,
+                                       const std::vector<Vec3> &normals,
+                                       const std::vector<SiteSums> &sums,
+                                       const std::vector<double> &maxExtent,
+                                       const SampleCounts &counts, uint64_t samples,
+                                       LayerBuildStats *stats) {
+    const bool area = grid.estimate == LayerEstimateKind::kArea;
+    std::vector<LayerEstimate> out(positions.size());
+    uint64_t accepted = 0, without = 0;
+    for (size_t j = 0; j < out.size(); ++j) {
+        const uint32_t a = area ? counts.accepted[j] : 0, c = area ? counts.cell[j] : 0;
+        out[j] = FinishEstimate(grid, positions[j], normals[j], sums[j], maxExtent[j], a, c);
+        accepted += a;
+        without += area && a == 0;
+    }
+    if (stats && area) {
+        stats->samples = samples;
+        stats->sitesWithoutArea = without;
+        stats->unassignedSamples = counts.unassigned;
+        stats->meanAcceptedSamples = out.empty() ? 0 : double(accepted) / double(out.size());
+    }
+    return out;
 }
 
 }  // namespace layer0
@@ -255,6 +335,7 @@ LayerHeader Layer0Header(const PhotonHeader &photons, const PhotonTrailer &trail
     h.spacing = options.spacing >= 0 ? options.spacing : kDefaultSpacing0;
     h.normalThreshold = options.normalThreshold;
     h.emittedPhotons = photons.emittedCount;
+    h.estimate = options.estimate;
     return h;
 }
 
@@ -269,13 +350,19 @@ LayerHeader NextLayerHeader(const LayerHeader &parent, const LayerOptions &optio
     return h;
 }
 
-std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, float radius0,
-                                       const LayerOptions &options, LayerBuildStats *stats,
-                                       const ProgressFn &progress) {
+std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, const SampleSet &samples,
+                                       float radius0, const LayerOptions &options,
+                                       LayerBuildStats *stats, const ProgressFn &progress) {
+    const bool area = options.estimate == LayerEstimateKind::kArea;
+    if (area && !(samples.area > 0))
+        throw std::invalid_argument("the area estimate needs surface samples (mg-emit writes them; "
+                                    "--estimate paper does without)");
+    if (area && options.edgeCorrection)
+        throw std::invalid_argument("the edge correction applies to the paper estimate only");
     double t0 = NowSeconds();
     layer0::PhotonExtent extent;
     for (const Photon &p : input) extent.Add(p);
-    const layer0::Grid grid = layer0::MakeGrid(extent, radius0, options);
+    const layer0::Grid grid = layer0::MakeGrid(extent, radius0, options, samples.area);
     layer0::SortedPhotons set;
     layer0::SortPhotons(input, grid, &set);
     std::vector<uint8_t> marked(set.size(), 0);
@@ -285,9 +372,21 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, float r
     // Progress counts candidates: the pruned ones are done now, the sites as they are estimated.
     if (progress) progress(set.size() - sites.size());
 
-    std::vector<LayerEstimate> out(sites.size());
     tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
-    uint64_t contributors = layer0::EstimateSites(set, grid, sites, out.data(), arena, progress);
+    std::vector<layer0::SiteSums> sums(sites.size());
+    std::vector<double> maxExtent(sites.size(), -1);
+    const uint64_t contributors =
+        layer0::SumSites(set, grid, sites, sums.data(), maxExtent.data(), arena, progress);
+    std::vector<Vec3> positions(sites.size()), normals(sites.size());
+    for (size_t s = 0; s < sites.size(); ++s) {
+        positions[s] = set.positions[sites[s]];
+        normals[s] = set.normals[sites[s]];
+    }
+    layer0::SampleCounts counts(sites.size());
+    if (area) counts = layer0::CountSamples(layer0::SiteIndex(grid, positions, normals),
+                                            samples.samples, arena);
+    std::vector<LayerEstimate> out = layer0::FinishSites(
+        grid, positions, normals, sums, maxExtent, counts, samples.samples.size(), stats);
     if (stats) {
         stats->candidates = input.size();
         stats->sites = sites.size();
@@ -303,6 +402,8 @@ std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float r
                                           const ProgressFn &progress) {
     const float spacing = radius * (options.spacing >= 0 ? options.spacing : kDefaultSpacingK);
     const float thr = options.normalThreshold;
+    const float parentRadius = parent.header().radius;
+    const bool byArea = parent.header().estimate == LayerEstimateKind::kArea;
     double t0 = NowSeconds();
     const uint64_t n = parent.size();
     // The parent is already in a spatially coherent (cell Morton) order: visit it as stored.
@@ -319,42 +420,97 @@ std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float r
     double t1 = NowSeconds();
     if (progress) progress(n - sites.size());
 
-    // Mean of the parent estimates entirely inside the new disc, with related normals.
+    // Values: the mean of the parent estimates entirely inside the new disc, with related
+    // normals (the site itself always counts), weighted by their areas for the area estimate.
     std::vector<LayerEstimate> out(sites.size());
-    std::atomic<uint64_t> contributors{0};
+    std::atomic<uint64_t> contributors{0}, zeroArea{0};
     tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
     arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<size_t>(0, sites.size(), 256), [&](auto range) {
-            uint64_t localCount = 0;
+            uint64_t localCount = 0, localZero = 0;
             for (size_t s = range.begin(); s != range.end(); ++s) {
                 uint32_t i = sites[s];
                 const Vec3 x = positions[i], nx = normals[i];
-                Vec3d sum;
+                Vec3d sum, weighted;
+                double weight = 0;
                 uint64_t count = 0;
                 parent.ForEachWithin(x, radius, [&](const LayerEstimate &e, uint64_t j) {
                     float d = Length(positions[j] - x);
-                    if (d + e.radius > radius && j != i) return;
+                    if (d + parentRadius > radius && j != i) return;
                     if (Dot(normals[j], nx) < thr) return;
                     sum += Vec3d(e.Irradiance());
+                    weighted += Vec3d(e.Irradiance()) * double(e.area);
+                    weight += double(e.area);
                     ++count;
                 });
                 LayerEstimate &e = out[s];
                 e = parent[i];
-                for (int a = 0; a < 3; ++a)
-                    e.irradiance[a] = float(sum[a] / double(std::max<uint64_t>(count, 1)));
-                e.radius = radius;
+                const bool weigh = byArea && weight > 0;
+                localZero += byArea && !weigh;
+                const Vec3d mean = weigh ? weighted / weight
+                                         : sum / double(std::max<uint64_t>(count, 1));
+                for (int a = 0; a < 3; ++a) e.irradiance[a] = float(mean[a]);
+                e.area = float(kPiD * double(radius) * radius);  // the paper's: its disc
                 localCount += count;
             }
             contributors += localCount;
+            zeroArea += localZero;
             if (progress) progress(range.size());
         });
     });
+
+    // Areas: each parent's area goes to its nearest related site (ties: the earlier site).
+    // Pruning marked every parent from a related site within the spacing, so one is in reach.
+    uint64_t unassigned = 0;
+    if (byArea) {
+        Vec3 origin = positions.empty() ? Vec3() : parent.header().bounds.lower;
+        const float extent = positions.empty() ? 0 : MaxComponent(parent.header().bounds.Diagonal());
+        float maxAbs = 0;
+        for (int a = 0; a < 3; ++a)
+            maxAbs = std::max({maxAbs, std::abs(parent.header().bounds.lower[a]),
+                               std::abs(parent.header().bounds.upper[a])});
+        // Query reach: the spacing plus a margin above any float rounding of a cell coordinate.
+        const float reach = spacing + (maxAbs + extent + spacing) * 0x1p-18f;
+        const float cell = std::max({spacing, radius * 1e-3f, extent / float(1u << 20)});
+        std::vector<Vec3> sitePositions(sites.size());
+        for (size_t s = 0; s < sites.size(); ++s) sitePositions[s] = positions[sites[s]];
+        MortonPointGrid index;
+        const std::vector<uint32_t> order = index.Build(sitePositions, origin, cell);
+        std::vector<uint32_t> owner(n, UINT32_MAX);
+        arena.execute([&] {
+            tbb::parallel_for(tbb::blocked_range<uint64_t>(0, n, 1024), [&](auto range) {
+                for (uint64_t j = range.begin(); j != range.end(); ++j) {
+                    float bestD2 = INFINITY;
+                    uint32_t best = UINT32_MAX;
+                    index.ForEachCandidate(positions[j], reach, 0, [&](uint32_t k) {
+                        const uint32_t s = order[k];
+                        const float d2 = LengthSquared(positions[j] - sitePositions[s]);
+                        if (d2 > spacing * spacing || Dot(normals[j], normals[sites[s]]) < thr)
+                            return;
+                        if (d2 < bestD2 || (d2 == bestD2 && s < best)) bestD2 = d2, best = s;
+                    });
+                    owner[j] = best;
+                }
+            });
+        });
+        std::vector<double> area(sites.size(), 0);
+        for (uint64_t j = 0; j < n; ++j) {
+            if (owner[j] == UINT32_MAX) {
+                ++unassigned;
+                continue;
+            }
+            area[owner[j]] += double(parent[j].area);
+        }
+        for (size_t s = 0; s < sites.size(); ++s) out[s].area = float(area[s]);
+    }
     if (stats) {
         stats->candidates = n;
         stats->sites = sites.size();
         stats->pruneSeconds = t1 - t0;
         stats->estimateSeconds = NowSeconds() - t1;
         stats->meanContributors = sites.empty() ? 0 : double(contributors) / sites.size();
+        stats->unassignedParents = unassigned;
+        stats->zeroAreaSites = zeroArea;
     }
     return out;
 }

@@ -19,14 +19,18 @@ constexpr float kDefaultFactor = 2.0f;
 constexpr float kDefaultNormalThreshold = 0.9f;
 
 struct LayerOptions {
+    // kArea (default): layer 0 divides by the sampled area that passes the photons' tests and
+    // records each site's Voronoi area; layer k and the renderer average by area (README.md
+    // here, "The area estimate"). kPaper: ALGORITHM.md §2 exactly (disc area, plain means).
+    LayerEstimateKind estimate = LayerEstimateKind::kArea;
     float radius0 = 0;   // 0: kDefaultRadiusFraction * diagonal
     float spacing = -1;  // fraction of r_k; <0: the default of the level
     float factor = kDefaultFactor;
     float normalThreshold = kDefaultNormalThreshold;
     int threads = 0;
-    // Layer 0 only, off by default (ALGORITHM.md §2 is the default): divide each estimate by the
-    // fraction of its disc that photons cover, found from the photons' extent toward the side
-    // their centroid leans away from (README.md here, "Edge correction").
+    // Layer 0 of the paper estimate only, off by default: divide each estimate by the fraction
+    // of its disc that photons cover, found from the photons' extent toward the side their
+    // centroid leans away from (README.md here, "Edge correction").
     bool edgeCorrection = false;
 };
 
@@ -34,6 +38,19 @@ struct LayerBuildStats {
     uint64_t candidates = 0, sites = 0;
     double pruneSeconds = 0, estimateSeconds = 0;
     double meanContributors = 0;  // photons (layer 0) or parent estimates per site
+    // The area estimate. Layer 0: samples read, mean accepted per site, sites that accepted
+    // none (their fallback divisor, FinishEstimate), samples no site accepted (outside every
+    // cell). Layer k: parents not within the spacing of a related site (no cell; none by
+    // construction), sites whose contributing parents all have zero area (plain mean instead).
+    uint64_t samples = 0, sitesWithoutArea = 0, unassignedSamples = 0;
+    double meanAcceptedSamples = 0;
+    uint64_t unassignedParents = 0, zeroAreaSites = 0;
+};
+
+// The surface samples layer 0 divides by (from the photon file) and the area each stands for.
+struct SampleSet {
+    std::vector<SurfaceSample> samples;
+    double area = 0;  // PhotonHeader::sampleArea
 };
 
 using ProgressFn = std::function<void(uint64_t)>;
@@ -53,11 +70,11 @@ LayerHeader Layer0Header(const PhotonHeader &photons, const PhotonTrailer &trail
                          float radius0, const LayerOptions &options);
 LayerHeader NextLayerHeader(const LayerHeader &parent, const LayerOptions &options);
 
-// Layer 0 from photons (all in memory). Returns the estimates; fills header fields
-// level/radius/params and stats.
-std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &photons, float radius0,
-                                       const LayerOptions &options, LayerBuildStats *stats,
-                                       const ProgressFn &progress = {});
+// Layer 0 from photons and surface samples (all in memory). Returns the estimates (in
+// visiting order); fills stats. The area estimate throws std::invalid_argument without samples.
+std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &photons, const SampleSet &samples,
+                                       float radius0, const LayerOptions &options,
+                                       LayerBuildStats *stats, const ProgressFn &progress = {});
 
 // ---- Layer 0 out of core ----
 // Peak bytes per stored photon of the in-memory layer-0 build (ReadAllPhotons, then the sorted
@@ -70,8 +87,11 @@ constexpr uint64_t kInMemoryBytesPerPhoton = 120;
 constexpr uint64_t kRunBytesPerPhoton = 48;
 constexpr uint64_t kRangeBytesPerPhoton = 96;
 // Bytes per site pass 4 holds besides the per-thread sums: position, normal, index, the
-// combined sums, the largest extents and directions (edge correction), the estimate.
-constexpr uint64_t kSiteBytes = 160;
+// combined sums, the largest extents and directions (edge correction), the sample index
+// (positions, normals, order, codes) and counts, the estimate.
+constexpr uint64_t kSiteBytes = 216;
+// Bytes per surface sample of the in-memory build (decoded, 24).
+constexpr uint64_t kInMemoryBytesPerSample = 24;
 
 struct PartitionOptions {
     uint64_t runPhotons = 1u << 20;    // photons per sorted run spilled to disk in pass 2

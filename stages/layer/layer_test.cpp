@@ -7,6 +7,7 @@
 #include <iterator>
 
 #include "formats/layer/layer_file.h"
+#include <functional>
 #include "stages/core/rng.h"
 #include "stages/layer/layer_builder.h"
 #include "tests/support/test_scenes.h"
@@ -28,12 +29,47 @@ std::vector<Photon> UniformPlane(uint64_t n, float side, float totalPower, uint6
     return out;
 }
 
-LayerHeader HeaderFor(float radius, uint32_t level) {
+// Surface samples on the parallelogram o + [0,1) u + [0,1) v, facing n, as mg-emit places
+// them: round(area / sampleArea) points of the R2 low-discrepancy sequence, randomly shifted.
+std::vector<SurfaceSample> GridSamples(const Vec3 &o, const Vec3 &u, const Vec3 &v, const Vec3 &n,
+                                       double sampleArea, uint64_t seed) {
+    const double area = Length(Cross(Vec3d(u), Vec3d(v)));
+    const int64_t count = std::llround(area / sampleArea);
+    constexpr double g = 1.32471795724474602596;  // the plastic number
+    Rng rng(seed, 1);
+    const double sx = rng.UniformD(), sy = rng.UniformD();
+    std::vector<SurfaceSample> out;
+    for (int64_t k = 1; k <= count; ++k) {
+        double x = sx + k / g, y = sy + k / (g * g);
+        x -= std::floor(x);
+        y -= std::floor(y);
+        out.push_back({o + u * float(x) + v * float(y), n});
+    }
+    return out;
+}
+
+// The samples of a whole square [0, side]^2 facing up, with the area each stands for.
+SampleSet SquareSamples(float side, double sampleArea, uint64_t seed) {
+    SampleSet s;
+    s.samples = GridSamples({0, 0, 0}, {side, 0, 0}, {0, side, 0}, {0, 0, 1}, sampleArea, seed);
+    s.area = sampleArea;
+    return s;
+}
+
+LayerOptions Paper() {
+    LayerOptions o;
+    o.estimate = LayerEstimateKind::kPaper;
+    return o;
+}
+
+LayerHeader HeaderFor(float radius, uint32_t level,
+                      LayerEstimateKind kind = LayerEstimateKind::kArea) {
     LayerHeader h;
     h.level = level;
     h.radius = radius;
     h.radius0 = radius / std::pow(2.0f, float(level));
     h.sceneDiagonal = 10;
+    h.estimate = kind;
     return h;
 }
 
@@ -49,9 +85,9 @@ TEST(Layer0, UniformPlaneGivesAnalyticIrradiance) {
     auto wrongSide = UniformPlane(20000, side, 1000, 4);
     for (auto &p : wrongSide) p.direction = -p.direction;
     photons.insert(photons.end(), wrongSide.begin(), wrongSide.end());
-    LayerOptions opt;
+    LayerOptions opt = Paper();
     LayerBuildStats stats;
-    auto est = BuildLayer0(photons, r0, opt, &stats);
+    auto est = BuildLayer0(photons, SampleSet(), r0, opt, &stats);
     const double e = power / (side * side);
     // The count in a disc is binomial: lambda = n * pi r^2 / A, relative sigma 1/sqrt(lambda).
     const double lambda = n * kPiD * r0 * r0 / (side * side), rel = 1 / std::sqrt(lambda);
@@ -75,10 +111,10 @@ struct EdgePair {
 };
 EdgePair BuildBoth(const std::vector<Photon> &photons, float r0) {
     EdgePair p;
-    LayerOptions opt;
-    p.plain = BuildLayer0(photons, r0, opt, nullptr);
+    LayerOptions opt = Paper();
+    p.plain = BuildLayer0(photons, SampleSet(), r0, opt, nullptr);
     opt.edgeCorrection = true;
-    p.corrected = BuildLayer0(photons, r0, opt, nullptr);
+    p.corrected = BuildLayer0(photons, SampleSet(), r0, opt, nullptr);
     return p;
 }
 
@@ -229,6 +265,329 @@ TEST(Layer0EdgeCorrection, GradientIsNotAnEdge) {
     EXPECT_LT(worst, 5.0) << "worst deviation in standard errors";
 }
 
+LayerEstimate Estimate(const Vec3 &p, float e, float radius, const Vec3 &n = {0, 0, 1}) {
+    LayerEstimate x;
+    for (int a = 0; a < 3; ++a) x.position[a] = p[a];
+    EncodeOct16(n, x.normal);
+    x.irradiance[0] = x.irradiance[1] = x.irradiance[2] = e;
+    x.area = kPi * radius * radius;
+    return x;
+}
+
+// ---- The area estimate: closed forms on shapes that cut the disc ----
+
+// Photons of irradiance e on the quad o + [0,1] u + [0,1] v, facing n, arriving against it.
+std::vector<Photon> QuadPhotons(const Vec3 &o, const Vec3 &u, const Vec3 &v, const Vec3 &n,
+                                double e, uint64_t count, uint64_t seed) {
+    const double area = Length(Cross(Vec3d(u), Vec3d(v)));
+    const float w = float(e * area / double(count));
+    Rng rng(seed, 0);
+    Vec3 t1, t2;
+    OrthonormalBasis(n, &t1, &t2);
+    std::vector<Photon> out(count);
+    for (auto &p : out) {
+        p.position = o + u * rng.Uniform() + v * rng.Uniform();
+        p.normal = n;
+        p.direction = Normalize(t1 * (rng.Uniform() - 0.5f) + t2 * (rng.Uniform() - 0.5f) - n);
+        p.power = {w, w, w};
+    }
+    return out;
+}
+
+// Each site's deviation from the exact e in standard errors of its photon count: the photons
+// a site accepts are Poisson with mean (photons per area) x (the area it accepts, from its
+// samples); the sample count adds ~2 samples of its own (stratified).
+struct Deviation {
+    double worst = 0, mean = 0;
+    int sites = 0;
+};
+Deviation MeasureExact(const std::vector<LayerEstimate> &est, double e, double photonsPerArea,
+                       double sampleArea, float r0, const std::function<bool(const Vec3 &)> &pick) {
+    Deviation d;
+    for (const auto &x : est) {
+        if (!pick(x.Position())) continue;
+        // The accepted area is unknown to the estimate's bytes; the disc's on-surface part is
+        // at least a quarter (a right-angle corner) of pi r_0^2 here.
+        const double covered = 0.25 * kPiD * r0 * r0;
+        const double rel = std::sqrt(1 / (photonsPerArea * covered)) + 2 * sampleArea / covered;
+        d.worst = std::max(d.worst, std::fabs(x.irradiance[0] / e - 1) / rel);
+        d.mean += x.irradiance[0] / e;
+        ++d.sites;
+    }
+    d.mean /= std::max(d.sites, 1);
+    return d;
+}
+
+TEST(Layer0Area, UniformSquareIsExactAtEdgesAndCorners) {
+    // 400k photons on the unit square, e = 8; samples at 512 per disc of r_0 = 0.05. Every site,
+    // in the interior, along the edges and in the corners, is e within its noise; the paper's
+    // disc estimate is e times the covered fraction (1/2 at an edge, 1/4 in a corner).
+    const uint64_t n = 400000;
+    const float r0 = 0.05f;
+    const double e = 8, as = kPiD * r0 * r0 / 512;
+    const auto photons = QuadPhotons({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, e, n, 3);
+    const SampleSet samples = SquareSamples(1, as, 3);
+    LayerBuildStats stats;
+    const auto area = BuildLayer0(photons, samples, r0, LayerOptions(), &stats);
+    const auto paper = BuildLayer0(photons, SampleSet(), r0, Paper(), nullptr);
+    ASSERT_EQ(area.size(), paper.size());
+    auto corner = [&](const Vec3 &p) {
+        return std::min(p.x, 1 - p.x) < r0 / 2 && std::min(p.y, 1 - p.y) < r0 / 2;
+    };
+    auto edge = [&](const Vec3 &p) { return !Interior(p, 1, r0 / 2) && !corner(p); };
+    auto all = [](const Vec3 &) { return true; };
+    const Deviation dAll = MeasureExact(area, e, double(n), samples.area, r0, all);
+    const Deviation dCorner = MeasureExact(area, e, double(n), samples.area, r0, corner);
+    const Deviation dEdge = MeasureExact(area, e, double(n), samples.area, r0, edge);
+    const Deviation pCorner = MeasureExact(paper, e, double(n), samples.area, r0, corner);
+    const Deviation pEdge = MeasureExact(paper, e, double(n), samples.area, r0, edge);
+    std::printf("area: worst %.2f sigma over %d sites; mean at edges %.4f, in corners %.4f (%d)\n"
+                "paper: mean at edges %.4f, in corners %.4f, worst %.1f sigma\n",
+                dAll.worst, dAll.sites, dEdge.mean, dCorner.mean, dCorner.sites, pEdge.mean,
+                pCorner.mean, pCorner.worst);
+    for (float lo : {0.0f, 0.1f, 0.2f, 0.3f, 0.5f, 0.75f, 1.0f}) {
+        const float hi = lo < 0.75f ? lo + 0.1f + (lo >= 0.3f ? 0.1f : 0) : (lo < 1 ? 1.0f : 10.0f);
+        auto band = [&](const Vec3 &p) {
+            const float d = std::min({p.x, 1 - p.x, p.y, 1 - p.y}) / r0;
+            return d >= lo && d < hi;
+        };
+        const Deviation b = MeasureExact(area, e, double(n), samples.area, r0, band);
+        std::printf("  distance to the edge %.2f..%.2f r0: mean %.4f over %d sites\n", lo, hi, b.mean,
+                    b.sites);
+    }
+    EXPECT_GT(dCorner.sites, 8);
+    EXPECT_LT(dAll.worst, 5.0) << "every site within 5 standard errors of e";
+    // The means' noise: a site's own is ~2.5 % at an edge (half a disc of 3 140 photons), ~3.6 %
+    // in a corner, and neighbouring sites share most photons: ~80 independent discs along the
+    // edges, ~4 per corner, so 0.3 % and 1.8 %. Measured over five seeds (3..7): edges
+    // -0.34 % +- 0.2 % (8x the samples: the same), corners -0.9 % +- 1.1 %.
+    EXPECT_NEAR(dEdge.mean, 1, 0.01);
+    EXPECT_NEAR(dCorner.mean, 1, 0.05);
+    EXPECT_LT(pEdge.mean, 0.85) << "the paper estimate loses the disc beyond the edge";
+    EXPECT_LT(pCorner.mean, 0.6);
+    EXPECT_GT(pCorner.worst, 10.0);
+    EXPECT_EQ(stats.sitesWithoutArea, 0u);
+    EXPECT_EQ(stats.samples, samples.samples.size());
+}
+
+TEST(Layer0Area, VoronoiAreasPartitionTheSampledArea) {
+    const float r0 = 0.05f;
+    const double as = kPiD * r0 * r0 / 512;
+    const auto photons = QuadPhotons({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, 1, 100000, 4);
+    const SampleSet samples = SquareSamples(1, as, 4);
+    LayerBuildStats stats;
+    const auto est = BuildLayer0(photons, samples, r0, LayerOptions(), &stats);
+    double sum = 0, smallest = 1;
+    for (const auto &x : est) sum += x.area, smallest = std::min<double>(smallest, x.area);
+    EXPECT_EQ(stats.unassignedSamples, 0u);
+    EXPECT_NEAR(sum, 1.0, 1e-5) << "every sample in one cell: the cells tile the square";
+    // Sites are r_0 / 4 apart: a cell holds ~16 / (512 / pi) ... ~6 samples, never none here.
+    EXPECT_GT(smallest, 0);
+    std::printf("%zu sites, areas sum to %.6f, smallest %.3g (%.1f samples)\n", est.size(), sum,
+                smallest, smallest / samples.area);
+}
+
+TEST(Layer0Area, ThinSlabNarrowerThanTheRadius) {
+    // The top of a closed slab 0.4 r_0 wide and 0.2 r_0 thick, lit uniformly from above (e = 5):
+    // the photons land on the top face only. The emitter writes one sample record per side that
+    // photons reach: up on the top, down on the bottom, sideways on the sides -- the inside of
+    // the slab is not reached. Every top site is e. The paper estimate is e times the strip's
+    // share of the disc; samples that stood for both sides (the inner face of the bottom, facing
+    // up, 0.2 r_0 below) would halve it.
+    const float r0 = 0.05f, w = 0.4f * r0, t = 0.2f * r0;
+    const double e = 5, as = kPiD * r0 * r0 / 512;
+    const uint64_t n = 200000;
+    const auto photons = QuadPhotons({0, 0, 0}, {1, 0, 0}, {0, w, 0}, {0, 0, 1}, e, n, 5);
+    SampleSet reached;
+    reached.area = as;
+    for (const auto &part :
+         {GridSamples({0, 0, 0}, {1, 0, 0}, {0, w, 0}, {0, 0, 1}, as, 1),       // top
+          GridSamples({0, 0, -t}, {1, 0, 0}, {0, w, 0}, {0, 0, -1}, as, 2),     // bottom
+          GridSamples({0, 0, -t}, {1, 0, 0}, {0, 0, t}, {0, -1, 0}, as, 3),     // side y = 0
+          GridSamples({0, w, -t}, {1, 0, 0}, {0, 0, t}, {0, 1, 0}, as, 4)})     // side y = w
+        reached.samples.insert(reached.samples.end(), part.begin(), part.end());
+    SampleSet twoSided = reached;
+    const auto inner = GridSamples({0, 0, -t}, {1, 0, 0}, {0, w, 0}, {0, 0, 1}, as, 5);
+    twoSided.samples.insert(twoSided.samples.end(), inner.begin(), inner.end());
+    const auto area = BuildLayer0(photons, reached, r0, LayerOptions(), nullptr);
+    const auto paper = BuildLayer0(photons, SampleSet(), r0, Paper(), nullptr);
+    const auto both = BuildLayer0(photons, twoSided, r0, LayerOptions(), nullptr);
+    auto all = [](const Vec3 &) { return true; };
+    const double perArea = double(n) / (w * 1.0);
+    // The strip is ~0.4 r_0 x 2 r_0 inside a disc: its share is ~0.25 of pi r_0^2 (MeasureExact's).
+    const Deviation d = MeasureExact(area, e, perArea, as, r0, all);
+    const Deviation p = MeasureExact(paper, e, perArea, as, r0, all);
+    const Deviation b = MeasureExact(both, e, perArea, as, r0, all);
+    std::printf("slab: area worst %.2f sigma, mean %.4f over %d sites; paper mean %.4f; "
+                "two-sided samples mean %.4f\n",
+                d.worst, d.mean, d.sites, p.mean, b.mean);
+    ASSERT_GT(d.sites, 100);
+    EXPECT_LT(d.worst, 5.0);
+    EXPECT_NEAR(d.mean, 1, 0.005);
+    EXPECT_LT(p.mean, 0.35);
+    EXPECT_NEAR(b.mean, 0.5, 0.02);
+}
+
+TEST(Layer0Area, CylinderCutByTheNormalTest) {
+    // A cylinder of radius r_0 (64 flat facets, as a mesh), lit uniformly on its outside (e = 3):
+    // facets beyond ~26 degrees fail the normal test, so a disc keeps a band ~0.87 r_0 wide
+    // around its axis... the area estimate divides by exactly that band's samples.
+    const float r0 = 0.05f, rho = r0, len = 0.6f;
+    const double e = 3, as = kPiD * r0 * r0 / 512;
+    const int facets = 64;
+    std::vector<Photon> photons;
+    SampleSet samples;
+    samples.area = as;
+    const uint64_t perFacet = 4000;
+    for (int k = 0; k < facets; ++k) {
+        const double a0 = 2 * kPiD * k / facets, a1 = 2 * kPiD * (k + 1) / facets;
+        const Vec3 p0(float(rho * std::cos(a0)), 0, float(rho * std::sin(a0)));
+        const Vec3 p1(float(rho * std::cos(a1)), 0, float(rho * std::sin(a1)));
+        const Vec3 n = Normalize(Cross(p1 - p0, Vec3(0, -1, 0)));  // outward
+        const auto ph = QuadPhotons(p0, p1 - p0, {0, len, 0}, n, e, perFacet, 100 + k);
+        photons.insert(photons.end(), ph.begin(), ph.end());
+        const auto sm = GridSamples(p0, p1 - p0, {0, len, 0}, n, as, 200 + k);
+        samples.samples.insert(samples.samples.end(), sm.begin(), sm.end());
+    }
+    const double facetArea = Length(Vec3d(rho * (std::cos(2 * kPiD / facets) - 1), 0,
+                                          rho * std::sin(2 * kPiD / facets))) * len;
+    const double perArea = double(perFacet) / facetArea;
+    const auto area = BuildLayer0(photons, samples, r0, LayerOptions(), nullptr);
+    const auto paper = BuildLayer0(photons, SampleSet(), r0, Paper(), nullptr);
+    auto all = [](const Vec3 &) { return true; };
+    const Deviation d = MeasureExact(area, e, perArea, as, r0, all);
+    const Deviation p = MeasureExact(paper, e, perArea, as, r0, all);
+    std::printf("cylinder: area worst %.2f sigma, mean %.4f over %d sites; paper mean %.4f\n",
+                d.worst, d.mean, d.sites, p.mean);
+    ASSERT_GT(d.sites, 100);
+    EXPECT_LT(d.worst, 5.0);
+    EXPECT_NEAR(d.mean, 1, 0.005);
+    EXPECT_LT(p.mean, 0.6);
+}
+
+TEST(Layer0Area, CornerKeepsEachWallItsOwnValue) {
+    // Floor (e = 1) and wall (e = 10) meeting along the y axis: near the corner each site is its
+    // own surface's value (the normal test keeps them apart, the samples measure the half disc).
+    const float r0 = 0.05f;
+    const double as = kPiD * r0 * r0 / 512;
+    const uint64_t n = 150000;
+    auto photons = QuadPhotons({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, 1, n, 6);
+    const auto wall = QuadPhotons({0, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 0}, 10, n, 7);
+    photons.insert(photons.end(), wall.begin(), wall.end());
+    SampleSet samples;
+    samples.area = as;
+    for (const auto &part : {GridSamples({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, as, 1),
+                             GridSamples({0, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 0}, as, 2)})
+        samples.samples.insert(samples.samples.end(), part.begin(), part.end());
+    const auto est = BuildLayer0(photons, samples, r0, LayerOptions(), nullptr);
+    const auto paper = BuildLayer0(photons, SampleSet(), r0, Paper(), nullptr);
+    for (int floor = 0; floor < 2; ++floor) {
+        const double e = floor ? 1 : 10;
+        std::vector<LayerEstimate> mine, theirs;
+        for (size_t k = 0; k < est.size(); ++k) {
+            const Vec3 q = est[k].Position();
+            const bool onFloor = est[k].Normal().z > 0.5f;
+            const float toCorner = onFloor ? q.x : q.z;
+            if (onFloor == bool(floor) && toCorner < r0 / 2 && q.y > r0 && q.y < 1 - r0) {
+                mine.push_back(est[k]);
+                theirs.push_back(paper[k]);
+            }
+        }
+        auto all = [](const Vec3 &) { return true; };
+        const Deviation d = MeasureExact(mine, e, double(n), as, r0, all);
+        const Deviation p = MeasureExact(theirs, e, double(n), as, r0, all);
+        std::printf("%s near the corner: area mean %.4f worst %.2f sigma (%d sites), paper %.4f\n",
+                    floor ? "floor" : "wall", d.mean, d.worst, d.sites, p.mean);
+        ASSERT_GT(d.sites, 20);
+        EXPECT_LT(d.worst, 5.0);
+        EXPECT_NEAR(d.mean, 1, 0.01);
+        EXPECT_LT(p.mean, 0.8);
+    }
+}
+
+TEST(LayerKArea, WeightsUndoTheCrowdingOfSites) {
+    // A new disc of radius 1 around a site at the origin (E = 2, no area of its own): its left
+    // half holds 40 small parents (E = 1, area 0.01 each), its right half 4 large ones (E = 3,
+    // area 0.1 each) -- equal areas, so the surface's mean is 2. The plain mean of the paper is
+    // pulled to the crowded side: (40 + 12 + 2) / 45 = 1.2.
+    std::vector<LayerEstimate> est = {Estimate({0, 0, 0}, 2, 0.5f)};
+    est[0].area = 0;
+    Rng rng(3, 3);
+    for (int i = 0; i < 44; ++i) {
+        const bool left = i < 40;
+        float x, y;
+        do {
+            x = (left ? -0.45f : 0.05f) + 0.4f * rng.Uniform();
+            y = -0.45f + 0.9f * rng.Uniform();
+        } while (x * x + y * y > 0.2f);
+        est.push_back(Estimate({x, y, 0}, left ? 1 : 3, 0.5f));
+        est.back().area = left ? 0.01f : 0.1f;
+    }
+    for (LayerEstimateKind kind : {LayerEstimateKind::kArea, LayerEstimateKind::kPaper}) {
+        std::string path = testing::TempPath("crowd.mglayer");
+        WriteLayerFile(path, HeaderFor(0.5f, 0, kind), est);
+        IrradianceLayer parent(path);
+        LayerOptions opt;
+        opt.spacing = 0;  // every estimate becomes a site
+        auto next = BuildNextLayer(parent, 1.0f, opt, nullptr);
+        bool found = false;
+        for (const auto &x : next)
+            if (LengthSquared(x.Position()) == 0) {
+                found = true;
+                EXPECT_NEAR(x.irradiance[0], kind == LayerEstimateKind::kArea ? 2.0 : 1.2, 1e-5)
+                    << LayerEstimateKindName(kind);
+            }
+        EXPECT_TRUE(found);
+    }
+}
+
+TEST(LayerKArea, UniformSquareChainStaysExactAtEdges) {
+    // The chain over the uniformly lit square: every level's estimates stay e within noise,
+    // edges and corners included, and each level's areas still tile the square. The paper's
+    // chain carries its layer-0 edge deficit up (and its sites crowd the edges).
+    const uint64_t n = 400000;
+    const float r0 = 0.03f;
+    const double e = 2, as = kPiD * r0 * r0 / 512;
+    const auto photons = QuadPhotons({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, e, n, 9);
+    const SampleSet samples = SquareSamples(1, as, 9);
+    for (LayerEstimateKind kind : {LayerEstimateKind::kArea, LayerEstimateKind::kPaper}) {
+        LayerOptions opt;
+        opt.estimate = kind;
+        std::string path = testing::TempPath("chain0.mglayer");
+        WriteLayerFile(path, HeaderFor(r0, 0, kind),
+                       BuildLayer0(photons, kind == LayerEstimateKind::kArea ? samples : SampleSet(),
+                                   r0, opt, nullptr));
+        // Layer-0 noise bounds every level's (a mean of layer-0 values); its worst site sees a
+        // quarter disc.
+        const double rel = 1 / std::sqrt(double(n) * 0.25 * kPiD * r0 * r0) + 2 * as / (0.25 * kPiD * r0 * r0);
+        float r = r0;
+        for (int level = 1; level <= 4; ++level) {
+            IrradianceLayer parent(path);
+            r *= 2;
+            auto next = BuildNextLayer(parent, r, opt, nullptr);
+            double worst = 0, sum = 0, edgeMean = 0;
+            int edgeSites = 0;
+            for (const auto &x : next) {
+                worst = std::max(worst, std::fabs(x.irradiance[0] / e - 1) / rel);
+                sum += x.area;
+                if (!Interior(x.Position(), 1, r / 2)) edgeMean += x.irradiance[0] / e, ++edgeSites;
+            }
+            edgeMean /= std::max(edgeSites, 1);
+            std::printf("%s level %d: %zu sites, worst %.2f sigma, edge mean %.4f, areas %.5f\n",
+                        LayerEstimateKindName(kind), level, next.size(), worst, edgeMean, sum);
+            if (kind == LayerEstimateKind::kArea) {
+                EXPECT_LT(worst, 5.0) << "level " << level;
+                EXPECT_NEAR(edgeMean, 1, 0.01) << "level " << level;
+                EXPECT_NEAR(sum, 1.0, 1e-4) << "level " << level;
+            } else {
+                EXPECT_LT(edgeMean, 0.96) << "level " << level;
+            }
+            path = testing::TempPath("chain" + std::to_string(level) + ".mglayer");
+            WriteLayerFile(path, HeaderFor(r, level, kind), next);
+        }
+    }
+}
+
 TEST(LayerK, UniformFieldKeepsItsValueExactly) {
     // A layer 0 whose every estimate is E: every later layer must be E too.
     Rng rng(9, 0);
@@ -238,16 +597,26 @@ TEST(LayerK, UniformFieldKeepsItsValueExactly) {
         for (int a = 0; a < 3; ++a) x.position[a] = p[a];
         EncodeOct16({0, 0, 1}, x.normal);
         x.irradiance[0] = x.irradiance[1] = x.irradiance[2] = 3.25f;
-        x.radius = 0.02f;
+        x.area = 1e-4f * float(1 + rng.NextU32() % 7);  // weights must not move a uniform field
     }
     std::string path = testing::TempPath("uniform_l0.mglayer");
     WriteLayerFile(path, HeaderFor(0.02f, 0), est);
+    double total = 0;
+    for (const auto &x : est) total += x.area;
     for (int level = 1; level <= 4; ++level) {
         IrradianceLayer parent(path);
         float r = parent.header().radius * 2;
-        auto next = BuildNextLayer(parent, r, LayerOptions(), nullptr);
+        LayerBuildStats stats;
+        auto next = BuildNextLayer(parent, r, LayerOptions(), &stats);
         ASSERT_FALSE(next.empty());
-        for (const auto &x : next) ASSERT_FLOAT_EQ(x.irradiance[1], 3.25f);
+        double sum = 0;
+        for (const auto &x : next) {
+            ASSERT_FLOAT_EQ(x.irradiance[1], 3.25f);
+            sum += x.area;
+        }
+        // Every parent's area goes to one site: the level's areas still sum to the total.
+        EXPECT_NEAR(sum, total, 1e-5 * total) << "level " << level;
+        EXPECT_EQ(stats.unassignedParents, 0u);
         path = testing::TempPath("uniform_l" + std::to_string(level) + ".mglayer");
         WriteLayerFile(path, HeaderFor(r, level), next);
     }
@@ -256,9 +625,9 @@ TEST(LayerK, UniformFieldKeepsItsValueExactly) {
 TEST(LayerK, UniformPhotonsStayWithinNoiseAcrossLevels) {
     const uint64_t n = 300000;
     const float side = 1, power = 2, r0 = 0.02f;
-    auto est = BuildLayer0(UniformPlane(n, side, power, 5), r0, LayerOptions(), nullptr);
+    auto est = BuildLayer0(UniformPlane(n, side, power, 5), SampleSet(), r0, Paper(), nullptr);
     std::string path = testing::TempPath("noise_l0.mglayer");
-    WriteLayerFile(path, HeaderFor(r0, 0), est);
+    WriteLayerFile(path, HeaderFor(r0, 0, LayerEstimateKind::kPaper), est);
     IrradianceLayer l0(path);
     auto l1 = BuildNextLayer(l0, 2 * r0, LayerOptions(), nullptr);
     const double e = power / (side * side);
@@ -300,14 +669,6 @@ TEST(Pruning, SitesAreSpacedAndCoverEveryCandidate) {
     }
 }
 
-LayerEstimate Estimate(const Vec3 &p, float e, float radius, const Vec3 &n = {0, 0, 1}) {
-    LayerEstimate x;
-    for (int a = 0; a < 3; ++a) x.position[a] = p[a];
-    EncodeOct16(n, x.normal);
-    x.irradiance[0] = x.irradiance[1] = x.irradiance[2] = e;
-    x.radius = radius;
-    return x;
-}
 
 TEST(LayerK, OnlyEstimatesFullyInsideTheDiscContribute) {
     // Around the site at the origin (E = 1) for a new disc of radius 1: one estimate of
@@ -350,7 +711,7 @@ TEST(Layer0, PerpendicularWallsDoNotMix) {
         photons.push_back(wall);
     }
     const float r0 = 0.05f;
-    auto est = BuildLayer0(photons, r0, LayerOptions(), nullptr);
+    auto est = BuildLayer0(photons, SampleSet(), r0, Paper(), nullptr);
     // Reference: brute force over the photons of the site's own surface only.
     int nearCorner = 0;
     for (const auto &x : est) {
@@ -372,18 +733,22 @@ std::string Slurp(const std::string &path) {
 
 TEST(Layer, SameBytesForOneAndTwoThreads) {
     auto photons = UniformPlane(100000, 1, 1, 8);
-    for (bool edgeCorrection : {false, true}) {
-        SCOPED_TRACE(edgeCorrection ? "edge correction" : "plain");
+    const SampleSet samples = SquareSamples(1, 1e-4, 8);
+    for (int variant = 0; variant < 3; ++variant) {
+        const bool edgeCorrection = variant == 1;
+        SCOPED_TRACE(variant == 0 ? "area" : (edgeCorrection ? "paper, edge correction" : "paper"));
         std::string bytes[2];
         for (int t = 1; t <= 2; ++t) {
-            LayerOptions opt;
+            LayerOptions opt = variant == 0 ? LayerOptions() : Paper();
             opt.threads = t;
             opt.edgeCorrection = edgeCorrection;
             std::string p0 = testing::TempPath("det0_" + std::to_string(t));
-            WriteLayerFile(p0, HeaderFor(0.03f, 0), BuildLayer0(photons, 0.03f, opt, nullptr));
+            WriteLayerFile(p0, HeaderFor(0.03f, 0, opt.estimate),
+                           BuildLayer0(photons, samples, 0.03f, opt, nullptr));
             IrradianceLayer l0(p0);
             std::string p1 = testing::TempPath("det1_" + std::to_string(t));
-            WriteLayerFile(p1, HeaderFor(0.06f, 1), BuildNextLayer(l0, 0.06f, opt, nullptr));
+            WriteLayerFile(p1, HeaderFor(0.06f, 1, opt.estimate),
+                           BuildNextLayer(l0, 0.06f, opt, nullptr));
             bytes[t - 1] = Slurp(p0) + Slurp(p1);
         }
         ASSERT_GT(bytes[0].size(), 1000u);
@@ -425,18 +790,31 @@ std::string WriteVariedPhotonFile(const std::string &name, uint64_t n) {
         float w = 1.0f / float(n) * (0.5f + rng.Uniform());
         p.power = {w, 0.5f * w, 0.25f * w};
     }
+    // Surface samples of the same surfaces, and of a ceiling no photon reached.
+    const double as = 1.0 / 40000;
+    std::vector<SurfaceSample> samples;
+    for (const auto &part : {GridSamples({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, as, 1),
+                             GridSamples({0, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 0}, as, 2),
+                             GridSamples({0.5f, 0.2f, 0.3f}, {0.3f, 0, 0.09f}, {0, 0.5f, -0.06f},
+                                         tilted, as, 3),
+                             GridSamples({0, 0, 1}, {1, 0, 0}, {0, 1, 0}, {0, 0, -1}, as, 4)})
+        samples.insert(samples.end(), part.begin(), part.end());
     PhotonHeader h;
     h.emittedCount = n;
     h.totalPower = {1, 1, 1};
     h.sceneBounds.Extend(Vec3(0, 0, 0));
     h.sceneBounds.Extend(Vec3(1, 1, 1));
     h.chunkPhotons = 4096;
+    h.sampleArea = as;
+    h.surfaceArea = as * double(samples.size());
     std::string path = testing::TempPath(name);
     PhotonWriter writer(path, h);
     for (uint64_t first = 0; first < n; first += h.chunkPhotons) {
         uint64_t count = std::min<uint64_t>(h.chunkPhotons, n - first);
         writer.WriteChunk(photons.data() + first, count, first, count);
     }
+    for (size_t first = 0; first < samples.size(); first += 10000)
+        writer.WriteSampleChunk(samples.data() + first, std::min<size_t>(10000, samples.size() - first));
     writer.Close();
     return path;
 }
@@ -447,28 +825,38 @@ TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
     // the photon file, so the sums' order differs from the in-memory gather's.
     const uint64_t n = 120000;
     const std::string photonPath = WriteVariedPhotonFile("ooc_photons.mgph", n);
-    const std::vector<Photon> photons = ReadAllPhotons(photonPath);
+    PhotonHeader header;
+    SampleSet samples;
+    const std::vector<Photon> photons =
+        ReadAllPhotons(photonPath, &header, nullptr, &samples.samples);
+    samples.area = header.sampleArea;
     struct Case {
         float spacing, threshold;
         uint64_t rangePhotons;
         bool edgeCorrection;
+        LayerEstimateKind estimate;
     };
-    // Default spacing with ranges of about 3000 photons and of one bucket each; spacing 1.5 r_0
-    // with a looser normal threshold; the first two again with the edge correction (a second
+    // The area estimate (its sample counts scattered in the same pass as the photons) and the
+    // paper's: default spacing with ranges of about 3000 photons and of one bucket each;
+    // spacing 1.5 r_0 with a looser normal threshold; paper with the edge correction (a second
     // scatter pass finds the extents).
+    const auto area = LayerEstimateKind::kArea, paper = LayerEstimateKind::kPaper;
     for (const Case &c :
-         {Case{-1, 0.9f, 3000, false}, Case{-1, 0.9f, 1, false}, Case{1.5f, 0.5f, 3000, false},
-          Case{-1, 0.9f, 3000, true}, Case{-1, 0.9f, 1, true}}) {
+         {Case{-1, 0.9f, 3000, false, area}, Case{-1, 0.9f, 1, false, area},
+          Case{1.5f, 0.5f, 3000, false, area}, Case{-1, 0.9f, 3000, false, paper},
+          Case{1.5f, 0.5f, 3000, false, paper}, Case{-1, 0.9f, 3000, true, paper},
+          Case{-1, 0.9f, 1, true, paper}}) {
         SCOPED_TRACE("spacing " + std::to_string(c.spacing) + " range " +
                      std::to_string(c.rangePhotons) + " edge correction " +
-                     std::to_string(c.edgeCorrection));
+                     std::to_string(c.edgeCorrection) + " " + LayerEstimateKindName(c.estimate));
         LayerOptions opt;
         opt.spacing = c.spacing;
         opt.normalThreshold = c.threshold;
         opt.edgeCorrection = c.edgeCorrection;
+        opt.estimate = c.estimate;
         const float r0 = 0.04f;
         LayerBuildStats memStats, partStats;
-        std::vector<LayerEstimate> mem = BuildLayer0(photons, r0, opt, &memStats);
+        std::vector<LayerEstimate> mem = BuildLayer0(photons, samples, r0, opt, &memStats);
         PartitionOptions po;
         po.runPhotons = 7777;
         po.rangePhotons = c.rangePhotons;
@@ -482,11 +870,12 @@ TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
         EXPECT_GT(ps.haloSites, ps.ranges) << "ranges must carry earlier sites";
         EXPECT_EQ(partStats.candidates, n);
         ASSERT_GT(mem.size(), 300u);
-        if (c.edgeCorrection) {
+        if (c.edgeCorrection || c.estimate == area) {
             // The option must reach both builds: the floor/wall edge makes it change estimates.
             LayerOptions plainOpt = opt;
             plainOpt.edgeCorrection = false;
-            std::vector<LayerEstimate> plain = BuildLayer0(photons, r0, plainOpt, nullptr);
+            plainOpt.estimate = paper;
+            std::vector<LayerEstimate> plain = BuildLayer0(photons, samples, r0, plainOpt, nullptr);
             ASSERT_EQ(plain.size(), mem.size());
             int changed = 0;
             for (size_t k = 0; k < mem.size(); ++k)
@@ -495,14 +884,20 @@ TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
         }
         EXPECT_EQ(partStats.sites, memStats.sites);
         EXPECT_EQ(partStats.meanContributors, memStats.meanContributors);
+        EXPECT_EQ(partStats.meanAcceptedSamples, memStats.meanAcceptedSamples);
+        EXPECT_EQ(partStats.unassignedSamples, memStats.unassignedSamples);
+        if (c.estimate == area) {
+            EXPECT_EQ(memStats.samples, samples.samples.size());
+            EXPECT_GT(memStats.unassignedSamples, 30000u) << "the unlit ceiling's samples";
+        }
         // Bit-identical files, and the estimates already in the same order before the writer
         // sorts them.
         ASSERT_EQ(part.size(), mem.size());
         EXPECT_EQ(std::memcmp(part.data(), mem.data(), mem.size() * sizeof(LayerEstimate)), 0);
         const std::string a = testing::TempPath("ooc_mem.mglayer"),
                           b = testing::TempPath("ooc_part.mglayer");
-        WriteLayerFile(a, HeaderFor(r0, 0), mem);
-        WriteLayerFile(b, HeaderFor(r0, 0), part);
+        WriteLayerFile(a, HeaderFor(r0, 0, c.estimate), mem);
+        WriteLayerFile(b, HeaderFor(r0, 0, c.estimate), part);
         const std::string bytesA = Slurp(a), bytesB = Slurp(b);
         ASSERT_GT(bytesA.size(), 1000u);
         EXPECT_TRUE(bytesA == bytesB);

@@ -1,16 +1,22 @@
 // mg-layer: one level of the irradiance-estimate mipmap (ALGORITHM.md §2).
 //
-// Reads:  PHOTONS (photon file v1) -> writes layer 0, or
-//         L(k-1)  (layer file v1)  -> writes layer k, from that layer only
-// Writes: a layer file v1 (formats/layer/README.md); "-" is stdout
+// Reads:  PHOTONS (photon file v2) -> writes layer 0, or
+//         L(k-1)  (layer file v2)  -> writes layer k, from that layer only
+// Writes: a layer file v2 (formats/layer/README.md); "-" is stdout
 // Options:
 //   -o LAYER            output file (required)
+//   --estimate E        area (default): layer 0 divides each site's photon power by the area of
+//                       the photon file's surface samples that pass the same tests, and records
+//                       each site's Voronoi area; layer k and the renderer average by area
+//                       (README.md here, "The area estimate"). paper: ALGORITHM.md §2 exactly
+//                       (the disc area pi r_0^2, plain means). Layer k follows its parent; the
+//                       option there may only repeat it. --edge-correction implies paper
 //   --radius R0         layer-0 radius (default 0.03 x the scene's bounding-box diagonal)
 //   --spacing S         site spacing as a fraction of the layer radius
 //                       (default 0.25 for layer 0, 0.75 for layer k)
 //   --factor F          r_k = F * r_(k-1) (default 2)
 //   --normal-threshold  n.n for related normals (default 0.9)
-//   --edge-correction   layer 0 only, off by default: divide each estimate by the fraction of
+//   --edge-correction   layer 0, paper estimate only, off by default: divide each estimate by the fraction of
 //                       its disc its photons cover (the disc minus the segment beyond their extent
 //                       toward the side their centroid leans away from). A deviation from
 //                       ALGORITHM.md §2, whose fixed-area estimate loses up to half its value at
@@ -54,12 +60,14 @@ const char kHelp[] =
     "usage: mg-layer PHOTONS -o L0 [options]      build layer 0 from photons\n"
     "       mg-layer L(k-1) -o Lk [options]       build layer k from layer k-1\n"
     "  -o LAYER             output layer file (\"-\" = stdout)\n"
+    "  --estimate E         area|paper (default area: divide by the sampled area that passes\n"
+    "                       the photons' tests; paper: the disc pi r0^2, plain means)\n"
     "  --radius R0          layer-0 radius (default 0.03 x scene diagonal)\n"
     "  --spacing S          site spacing / layer radius (default 0.25 layer 0, 0.75 layer k)\n"
     "  --factor F           radius factor between layers (default 2)\n"
     "  --normal-threshold T related normals: n.n >= T (default 0.9)\n"
-    "  --edge-correction    layer 0: correct estimates for the part of the disc off the\n"
-    "                       surface (edges, corners); not ALGORITHM.md 2, off by default\n"
+    "  --edge-correction    layer 0, paper estimate: correct for the part of the disc off\n"
+    "                       the surface (edges); implies --estimate paper; off by default\n"
     "  --max-levels N       refuse to build level >= N (default 16)\n"
     "  --threads T          worker threads (default: all cores)\n"
     "  --memory SIZE        peak-memory budget, e.g. 256M, 2G (default: half the physical\n"
@@ -123,7 +131,7 @@ class StdinCopy {
 int main(int argc, char **argv) {
     return mg::RunMain("mg-layer", [&] {
         std::vector<std::string> positional;
-        std::string output, statsPath, memoryText, tempDir;
+        std::string output, statsPath, memoryText, tempDir, estimateName = "area";
         double radius = 0, spacing = -1, factor = mg::kDefaultFactor,
                threshold = mg::kDefaultNormalThreshold;
         int threads = 0, maxLevels = 16;
@@ -131,6 +139,7 @@ int main(int argc, char **argv) {
         mg::ArgParser args("mg-layer", kHelp);
         args.AddPositional(&positional, 1, 1);
         args.AddOption("-o", &output);
+        args.AddOption("--estimate", &estimateName);
         args.AddOption("--radius", &radius);
         args.AddOption("--spacing", &spacing);
         args.AddOption("--factor", &factor);
@@ -157,6 +166,12 @@ int main(int argc, char **argv) {
         if (budget == 0) throw mg::UsageError("--memory must be > 0");
 
         mg::LayerOptions opt;
+        if (!mg::ParseLayerEstimateKind(estimateName, &opt.estimate))
+            throw mg::UsageError("--estimate must be area or paper");
+        if (edgeCorrection && !args.Given("--estimate")) opt.estimate = mg::LayerEstimateKind::kPaper;
+        if (edgeCorrection && opt.estimate != mg::LayerEstimateKind::kPaper)
+            throw mg::UsageError("--edge-correction corrects the paper estimate (--estimate paper); "
+                                 "the area estimate needs none");
         opt.spacing = float(spacing);
         opt.factor = float(factor);
         opt.normalThreshold = float(threshold);
@@ -175,6 +190,11 @@ int main(int argc, char **argv) {
             mg::IrradianceLayer parent(input);
             parent.Verify();  // every estimate is read anyway: a damaged parent must not pass
             const mg::LayerHeader &ph = parent.header();
+            if (args.Given("--estimate") && opt.estimate != ph.estimate)
+                throw mg::UsageError(std::string("--estimate ") + estimateName + ": " + input +
+                                     " holds the " + mg::LayerEstimateKindName(ph.estimate) +
+                                     " estimate, and a layer follows its parent");
+            opt.estimate = ph.estimate;
             if (int(ph.level) + 1 >= maxLevels)
                 throw mg::UsageError("level " + std::to_string(ph.level + 1) + " >= --max-levels " +
                                      std::to_string(maxLevels));
@@ -200,9 +220,17 @@ int main(int argc, char **argv) {
             const std::string photonPath = stdinCopy ? stdinCopy->path() : input;
             mg::PhotonHeader photonHeader;
             mg::PhotonTrailer trailer = mg::PeekPhotonTrailer(photonPath, &photonHeader);
+            if (opt.estimate == mg::LayerEstimateKind::kArea && !(photonHeader.sampleArea > 0))
+                throw mg::FormatError(input, mg::FormatError::kNoOffset,
+                                      "has no surface samples (mg-emit --surface-samples 0): the "
+                                      "area estimate needs them; emit again or use --estimate paper");
             // In memory when its measured peak fits the budget, else out of core.
             const uint64_t baseline = mg::CurrentRssBytes();
-            partitioned = baseline + trailer.storedCount * mg::kInMemoryBytesPerPhoton > budget;
+            const uint64_t samples =
+                opt.estimate == mg::LayerEstimateKind::kArea ? trailer.sampleCount : 0;
+            partitioned = baseline + trailer.storedCount * mg::kInMemoryBytesPerPhoton +
+                              samples * mg::kInMemoryBytesPerSample >
+                          budget;
             h = mg::Layer0Header(photonHeader, trailer, args.Given("--radius") ? float(radius) : 0,
                                  opt);
             if (!(h.radius > 0))
@@ -226,9 +254,13 @@ int main(int argc, char **argv) {
                                                        &partitionStats,
                                                        [&](uint64_t k) { progress.Add(k); });
             } else {
-                std::vector<mg::Photon> photons = mg::ReadAllPhotons(photonPath, nullptr, &trailer);
+                mg::SampleSet samples;
+                samples.area = photonHeader.sampleArea;
+                std::vector<mg::Photon> photons = mg::ReadAllPhotons(
+                    photonPath, nullptr, &trailer,
+                    opt.estimate == mg::LayerEstimateKind::kArea ? &samples.samples : nullptr);
                 readSeconds = mg::NowSeconds() - t0;
-                estimates = mg::BuildLayer0(photons, h.radius, opt, &stats,
+                estimates = mg::BuildLayer0(photons, samples, h.radius, opt, &stats,
                                             [&](uint64_t k) { progress.Add(k); });
             }
             h.parentHash = trailer.contentHash;
@@ -250,12 +282,21 @@ int main(int argc, char **argv) {
                 .Set("spacing", double(h.spacing))
                 .Set("factor", double(h.factor))
                 .Set("normal_threshold", double(h.normalThreshold))
+                .Set("estimate", mg::LayerEstimateKindName(h.estimate))
                 .Set("edge_correction", edgeCorrection)
                 .Set("threads", threads)
                 .Set("temp_dir", tempDir);
             counts.Set("candidates", stats.candidates)
                 .Set("estimates", stats.sites)
                 .Set("mean_contributors", stats.meanContributors);
+            if (h.estimate == mg::LayerEstimateKind::kArea && h.level == 0)
+                counts.Set("surface_samples", stats.samples)
+                    .Set("mean_accepted_samples", stats.meanAcceptedSamples)
+                    .Set("sites_without_area", stats.sitesWithoutArea)
+                    .Set("unassigned_samples", stats.unassignedSamples);
+            if (h.estimate == mg::LayerEstimateKind::kArea && h.level > 0)
+                counts.Set("unassigned_parents", stats.unassignedParents)
+                    .Set("zero_area_sites", stats.zeroAreaSites);
             times.Set("read_s", readSeconds)
                 .Set("prune_s", stats.pruneSeconds)
                 .Set("estimate_s", stats.estimateSeconds)

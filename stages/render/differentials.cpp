@@ -118,6 +118,52 @@ LayerChoice ChooseLayer(float R, const std::vector<float> &radii) {
     return choice;
 }
 
+EllipseAxes FootprintAxes(const Footprint &fp, const Vec3 &n) {
+    EllipseAxes axes;
+    Vec3 t1, t2;
+    OrthonormalBasis(n, &t1, &t2);
+    const Vec3d a(fp.a), b(fp.b);
+    const double aa = Dot(a, a), bb = Dot(b, b), ab = Dot(a, b);
+    if (!(aa > 0 || bb > 0)) {  // a disc of the search radius
+        axes.major = t1;
+        axes.minor = t2;
+        axes.majorLength = axes.minorLength = fp.radius;
+        return axes;
+    }
+    // Eigenvalues of the Gram matrix [[aa, ab], [ab, bb]]: the squared semi-axes.
+    const double half = 0.5 * (aa + bb), d = std::hypot(0.5 * (aa - bb), ab);
+    const double l1 = half + d, l2 = std::max(half - d, 0.0);
+    // Eigenvector of l1 in (alpha, beta), from the better conditioned of the two forms.
+    double va = ab, vb = l1 - aa;
+    if (std::fabs(l1 - bb) + std::fabs(ab) > std::fabs(va) + std::fabs(vb)) va = l1 - bb, vb = ab;
+    Vec3d major = a * va + b * vb;
+    if (!(LengthSquared(major) > 0)) major = aa >= bb ? a : b;
+    axes.major = Vec3(Normalize(major));
+    Vec3 minor = Cross(n, axes.major);
+    axes.minor = LengthSquared(minor) > 0 ? Normalize(minor) : t2;
+    axes.majorLength = float(std::sqrt(l1));
+    axes.minorLength = float(std::sqrt(l2));
+    return axes;
+}
+
+Footprint ClampAnisotropy(const Footprint &fp, const Vec3 &n, float maxAniso) {
+    const EllipseAxes axes = FootprintAxes(fp, n);
+    const float minor = std::max(axes.minorLength, axes.majorLength / std::max(maxAniso, 1.0f));
+    Footprint out;
+    out.a = axes.major * axes.majorLength;
+    out.b = axes.minor * minor;
+    out.radius = fp.radius;
+    return out;
+}
+
+LayerChoice ChooseFootprintLayer(const Footprint &fp, const std::vector<float> &radii) {
+    LayerChoice choice = ChooseLayer(Length(fp.b), radii);
+    if (radii.empty()) return choice;
+    choice.nearestOnly = !(fp.radius >= radii[0]);
+    if (choice.nearestOnly) choice.layer = 0;
+    return choice;
+}
+
 std::vector<float> LayerRadii(float r0, float f, int numLayers) {
     std::vector<float> radii(std::max(numLayers, 0));
     double r = r0;

@@ -100,6 +100,25 @@ struct LayerChoice {
 // Exactly at the geometric midpoint the finer layer wins.
 LayerChoice ChooseLayer(float R, const std::vector<float> &radii);
 
+// The ellipse's principal semi-axes (the singular vectors of [a b]): unit directions in the
+// plane of a, b and lengths, major ≥ minor. A disc footprint (a = b = 0) has both = radius,
+// in two directions perpendicular to n (the hit's normal, used only then and for a segment).
+struct EllipseAxes {
+    Vec3 major, minor;  // unit
+    float majorLength = 0, minorLength = 0;
+};
+EllipseAxes FootprintAxes(const Footprint &fp, const Vec3 &n);
+
+// pbrt's EWA rule: when major / minor > maxAniso the minor axis is widened to major / maxAniso
+// (so a grazing footprint still spans a few estimates of the layer its minor axis picks). The
+// result has orthogonal a (major) and b (minor) and the same radius; maxAniso ≥ 1.
+Footprint ClampAnisotropy(const Footprint &fp, const Vec3 &n, float maxAniso);
+
+// The layer of an area-weighted footprint average: ChooseLayer on the (clamped) minor axis
+// (the layer whose radius is closest to it, then one finer), but nearestOnly only when the
+// whole footprint (its major axis) is below r_0. `fp` must come from ClampAnisotropy.
+LayerChoice ChooseFootprintLayer(const Footprint &fp, const std::vector<float> &radii);
+
 // The radii r_k = r_0 f^k, k = 0..L−1.
 std::vector<float> LayerRadii(float r0, float f, int numLayers);
 

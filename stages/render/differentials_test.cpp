@@ -472,6 +472,87 @@ void ExpectBoundaryBehaviour(const Vec3 &a, const Vec3 &b, const Vec3 &normal) {
     EXPECT_TRUE(e.Contains(Vec3()));
 }
 
+// The ellipse's principal axes against a brute force over its boundary: |alpha a + beta b| on
+// alpha^2 + beta^2 = 1 has its maximum and minimum at the semi-axes.
+TEST(EllipseAxes, MatchBruteForceOnSkewedFootprints) {
+    Rng rng(17, 18);
+    const Vec3 n(0, 0, 1);
+    for (int trial = 0; trial < 200; ++trial) {
+        Footprint fp;
+        fp.a = Vec3(rng.Uniform() - 0.5f, rng.Uniform() - 0.5f, 0) * (0.01f + rng.Uniform());
+        fp.b = Vec3(rng.Uniform() - 0.5f, rng.Uniform() - 0.5f, 0) * (0.01f + rng.Uniform());
+        fp.radius = std::max(Length(fp.a), Length(fp.b));
+        double lo = INFINITY, hi = 0;
+        Vec3 hiDir;
+        for (int k = 0; k < 20000; ++k) {
+            const double phi = 2 * kPiD * k / 20000;
+            const Vec3 p = fp.a * float(std::cos(phi)) + fp.b * float(std::sin(phi));
+            const double len = Length(Vec3d(p));
+            lo = std::min(lo, len);
+            if (len > hi) hi = len, hiDir = p;
+        }
+        const EllipseAxes axes = FootprintAxes(fp, n);
+        EXPECT_NEAR(axes.majorLength, hi, 1e-4 * hi) << trial;
+        EXPECT_NEAR(axes.minorLength, lo, 1e-3 * hi + 1e-4 * lo) << trial;
+        EXPECT_NEAR(std::fabs(Dot(axes.major, Normalize(hiDir))), 1, 1e-3) << trial;
+        EXPECT_NEAR(Dot(axes.major, axes.minor), 0, 1e-5);
+        EXPECT_NEAR(Dot(axes.minor, n), 0, 1e-5);
+        // Unclamped, the orthogonal axes describe the same ellipse: same area, same extremes.
+        const Footprint same = ClampAnisotropy(fp, n, 1e9f);
+        const double area = Length(Cross(Vec3d(fp.a), Vec3d(fp.b)));
+        EXPECT_NEAR(Length(Cross(Vec3d(same.a), Vec3d(same.b))), area, 2e-4 * hi * hi) << trial;
+        EXPECT_EQ(same.radius, fp.radius);
+    }
+}
+
+TEST(EllipseAxes, ClampWidensTheMinorAxisOnly) {
+    const Vec3 n(0, 0, 1);
+    Footprint fp;
+    fp.a = Vec3(1, 0, 0);
+    fp.b = Vec3(0, 0.05f, 0);  // anisotropy 20
+    fp.radius = 1;
+    for (float maxAniso : {1.0f, 4.0f, 8.0f, 30.0f}) {
+        const Footprint c = ClampAnisotropy(fp, n, maxAniso);
+        EXPECT_FLOAT_EQ(Length(c.a), 1);
+        EXPECT_FLOAT_EQ(Length(c.b), std::max(0.05f, 1 / maxAniso));
+        EXPECT_EQ(c.radius, 1.0f);
+    }
+    // A segment (a parallel to b) gets a width across it, in the hit's tangent plane.
+    fp.b = Vec3(0.5f, 0, 0);
+    const Footprint c = ClampAnisotropy(fp, n, 4);
+    EXPECT_NEAR(Length(c.a), std::hypot(1.0f, 0.5f), 1e-5);
+    EXPECT_NEAR(Length(c.b), Length(c.a) / 4, 1e-5);
+    EXPECT_NEAR(Dot(Normalize(c.b), Vec3(0, 1, 0)), 1, 1e-5f);
+    // A disc (the non-finite fallback) stays a disc.
+    Footprint disc;
+    disc.radius = 2;
+    const EllipseAxes axes = FootprintAxes(disc, n);
+    EXPECT_EQ(axes.majorLength, 2.0f);
+    EXPECT_EQ(axes.minorLength, 2.0f);
+}
+
+TEST(LayerChoice, FootprintLayerComesFromTheMinorAxis) {
+    const std::vector<float> radii = LayerRadii(0.1f, 2, 6);  // 0.1 .. 3.2
+    Footprint fp;
+    fp.a = Vec3(1.6f, 0, 0);
+    fp.b = Vec3(0, 0.2f, 0);
+    fp.radius = 1.6f;
+    // Minor 0.2: closest layer 1, one finer: 0. The major alone would give closest 4, then 3.
+    EXPECT_EQ(ChooseFootprintLayer(fp, radii).layer, 0);
+    EXPECT_FALSE(ChooseFootprintLayer(fp, radii).nearestOnly);
+    EXPECT_EQ(ChooseLayer(fp.radius, radii).layer, 3);
+    fp.b = Vec3(0, 0.8f, 0);  // closest 3, one finer: 2
+    EXPECT_EQ(ChooseFootprintLayer(fp, radii).layer, 2);
+    // Below r_0 on the minor axis only: the average still runs in layer 0.
+    fp.b = Vec3(0, 0.01f, 0);
+    EXPECT_EQ(ChooseFootprintLayer(fp, radii).layer, 0);
+    EXPECT_FALSE(ChooseFootprintLayer(fp, radii).nearestOnly);
+    // The whole footprint below r_0: the nearest estimate.
+    fp.a = Vec3(0.05f, 0, 0);
+    fp.radius = 0.05f;
+    EXPECT_TRUE(ChooseFootprintLayer(fp, radii).nearestOnly);
+}
+
 TEST(FootprintEllipse, OrthogonalAxesBoundary) {
     Rng rng(3, 3);
     for (int i = 0; i < 20; ++i) {

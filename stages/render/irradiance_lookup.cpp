@@ -45,13 +45,13 @@ bool OnHitSurface(const LayerEstimate &e, const GatherHit &hit, float normalThre
     return h * h <= (1 - normalThreshold * normalThreshold) * Dot(d, d);
 }
 
-const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const GatherHit &hit,
-                                   float normalThreshold) {
-    auto accept = [&](const LayerEstimate &e) { return OnHitSurface(e, hit, normalThreshold); };
+const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const GatherHit &hit) {
     // From the chosen layer to finer ones only, within each layer's own reach: a coarser
     // layer's reach crosses walls (a light in a closed box would light the room outside).
     for (int k = std::min(first, int(layers.size()) - 1); k >= 0; --k) {
         const IrradianceLayer &layer = layers[k];
+        const float threshold = layers.normalThreshold(k);
+        auto accept = [&](const LayerEstimate &e) { return OnHitSurface(e, hit, threshold); };
         int64_t i = layer.Nearest(hit.p, layers.radii()[k], accept);
         if (i >= 0) return &layer[uint64_t(i)];
     }
@@ -62,15 +62,17 @@ namespace {
 
 // FootprintLookup's per-estimate test: within R of y (|d|² ≤ R² in float, as ForEachWithin),
 // inside the ellipse (FootprintEllipse::Contains), and on the hit's surface as OnHitSurface
-// defines it (facing the ray, related normal, offset within the tangent-plane cone), summing the irradiance of those that pass in index order, in
-// double. The SSE2 path tests four estimates at a time with the same float operations in the
-// same order as the scalar tests, so exactly the same estimates pass and the sum is the same.
+// defines it (facing the ray, related normal, offset within the tangent-plane cone), summing the
+// irradiance of those that pass in index order, in double -- and, for area layers, the
+// irradiance times the estimate's area and the areas. The SSE2 path tests four estimates at a
+// time with the same float operations in the same order as the scalar tests, so exactly the
+// same estimates pass and the sums are the same.
 class EllipseSum {
    public:
     EllipseSum(const Vec3 &p, float radius, const FootprintEllipse &ellipse, const Vec3 &dir,
-               const Vec3 &n, float normalThreshold)
+               const Vec3 &n, float normalThreshold, bool weighted)
         : p_(p), dir_(dir), n_(n), ellipse_(ellipse), r2_(radius * radius),
-          cone_(1 - normalThreshold * normalThreshold) {}
+          cone_(1 - normalThreshold * normalThreshold), weighted_(weighted) {}
 
     void Cell(const LayerEstimate *e, uint32_t n) {
 #if defined(__SSE2__)
@@ -90,6 +92,8 @@ class EllipseSum {
         // The running sum continues across cells (a per-cell partial sum would round
         // differently).
         __m128d sumRG = _mm_set_pd(sum.y, sum.x), sumB = _mm_set_sd(sum.z);
+        __m128d areaRG = _mm_set_pd(weightedSum.y, weightedSum.x),
+                areaB = _mm_set_sd(weightedSum.z), areaSum = _mm_set_sd(weight);
         // Four estimates e0..e3; lanes at or past `valid` are masked off (the tail of a cell
         // repeats its last estimate).
         auto group = [&](const LayerEstimate *e0, const LayerEstimate *e1, const LayerEstimate *e2,
@@ -151,9 +155,17 @@ class EllipseSum {
             // sum unchanged: the same sum as adding only the passing estimates, without the
             // branches. (A repeated tail lane is masked, so nothing is counted twice.)
             auto add = [&](const LayerEstimate *est, __m128 laneMask) {
-                const __m128 rgb = _mm_and_ps(_mm_loadu_ps(est->irradiance), laneMask);
-                sumRG = _mm_add_pd(sumRG, _mm_cvtps_pd(rgb));
-                sumB = _mm_add_sd(sumB, _mm_cvtps_pd(_mm_movehl_ps(rgb, rgb)));
+                // r, g, b and the area: the fourth float after the irradiance.
+                const __m128 rgba = _mm_and_ps(_mm_loadu_ps(est->irradiance), laneMask);
+                const __m128d rg = _mm_cvtps_pd(rgba), ba = _mm_cvtps_pd(_mm_movehl_ps(rgba, rgba));
+                sumRG = _mm_add_pd(sumRG, rg);
+                sumB = _mm_add_sd(sumB, ba);
+                if (weighted_) {
+                    const __m128d area = _mm_unpackhi_pd(ba, ba);
+                    areaRG = _mm_add_pd(areaRG, _mm_mul_pd(rg, area));
+                    areaB = _mm_add_sd(areaB, _mm_mul_sd(ba, area));
+                    areaSum = _mm_add_sd(areaSum, area);
+                }
             };
             add(e0, _mm_shuffle_ps(in, in, _MM_SHUFFLE(0, 0, 0, 0)));
             add(e1, _mm_shuffle_ps(in, in, _MM_SHUFFLE(1, 1, 1, 1)));
@@ -171,6 +183,9 @@ class EllipseSum {
         double rg[2];
         _mm_storeu_pd(rg, sumRG);
         sum = Vec3d(rg[0], rg[1], _mm_cvtsd_f64(sumB));
+        _mm_storeu_pd(rg, areaRG);
+        weightedSum = Vec3d(rg[0], rg[1], _mm_cvtsd_f64(areaB));
+        weight = _mm_cvtsd_f64(areaSum);
 #else
         for (uint32_t i = 0; i < n; ++i) {
             const Vec3 d = e[i].Position() - p_;
@@ -179,18 +194,24 @@ class EllipseSum {
             if (Dot(dir_, DecodeOct16Unnormalized(e[i].normal)) >= 0) continue;
             if (!RelatedOct16(e[i].normal, n_, std::sqrt(1 - cone_))) continue;
             sum += Vec3d(e[i].Irradiance());
+            if (weighted_) {
+                weightedSum += Vec3d(e[i].Irradiance()) * double(e[i].area);
+                weight += double(e[i].area);
+            }
             ++count;
         }
 #endif
     }
 
-    Vec3d sum;
+    Vec3d sum, weightedSum;
+    double weight = 0;
     uint64_t count = 0;
 
    private:
     Vec3 p_, dir_, n_;
     const FootprintEllipse &ellipse_;
     float r2_, cone_;
+    bool weighted_;
 };
 
 // A single estimate's answer (nearest lookups, fallbacks), tallied: one estimate used, or
@@ -222,13 +243,17 @@ class NearestLookup : public IrradianceLookup {
             Footprint fp =
                 GatherRayFootprint(options_.formula, options_.gatherSamples, hit.direction,
                                    hit.cosTheta, hit.t, hit.n, options_.maxFootprint);
-            layer = ClosestLayer(fp.radius);
+            // Area layers: the footprint's clamped minor axis (as the footprint lookup); the
+            // paper's layers: R, its larger differential.
+            float R = fp.radius;
+            if (layers_.estimate() == LayerEstimateKind::kArea && options_.maxAnisotropy > 0)
+                R = Length(ClampAnisotropy(fp, hit.n, options_.maxAnisotropy).b);
+            layer = ClosestLayer(R);
         }
         ++c->lookups;
         const IrradianceLayer &l = layers_[layer];
-        auto related = [&](const LayerEstimate &e) {
-            return OnHitSurface(e, hit, options_.normalThreshold);
-        };
+        const float threshold = layers_.normalThreshold(layer);
+        auto related = [&](const LayerEstimate &e) { return OnHitSurface(e, hit, threshold); };
         // An estimate stands for its own disc: search within the layer's radius.
         int64_t i = l.Nearest(hit.p, layers_.radii()[layer], related);
         if (i >= 0) {
@@ -238,8 +263,7 @@ class NearestLookup : public IrradianceLookup {
         }
         ++c->fallbacks;
         // The primary search was layer `layer` itself; look in the finer ones.
-        const LayerEstimate *e =
-            layer > 0 ? NearestFacing(layers_, layer - 1, hit, options_.normalThreshold) : nullptr;
+        const LayerEstimate *e = layer > 0 ? NearestFacing(layers_, layer - 1, hit) : nullptr;
         return Counted(e, c);
     }
 
@@ -272,29 +296,39 @@ class FootprintLookup : public IrradianceLookup {
         }
         Footprint fp = GatherRayFootprint(options_.formula, options_.gatherSamples, hit.direction,
                                           hit.cosTheta, hit.t, hit.n, options_.maxFootprint);
-        LayerChoice choice = ChooseLayer(fp.radius, layers_.radii());
+        // Area layers: the level from the minor axis with the anisotropy clamped, estimates
+        // weighted by their areas. The paper's: the level from R, the plain mean.
+        const bool byArea = layers_.estimate() == LayerEstimateKind::kArea;
+        LayerChoice choice;
+        if (byArea && options_.maxAnisotropy > 0) {
+            fp = ClampAnisotropy(fp, hit.n, options_.maxAnisotropy);
+            choice = ChooseFootprintLayer(fp, layers_.radii());
+        } else {
+            choice = ChooseLayer(fp.radius, layers_.radii());
+        }
         if (choice.nearestOnly) {
             ++c->nearestOnly;
-            const LayerEstimate *e = NearestFacing(layers_, 0, hit, options_.normalThreshold);
+            const LayerEstimate *e = NearestFacing(layers_, 0, hit);
             if (!e) ++c->fallbacks;
             return Counted(e, c);
         }
         const IrradianceLayer &layer = layers_[choice.layer];
         const FootprintEllipse ellipse(fp);
-        EllipseSum acc(hit.p, fp.radius, ellipse, hit.direction, hit.n, options_.normalThreshold);
+        EllipseSum acc(hit.p, fp.radius, ellipse, hit.direction, hit.n,
+                       layers_.normalThreshold(choice.layer), byArea);
         layer.ForEachCellWithin(hit.p, fp.radius, [&](const IrradianceLayer::CellRange &cell) {
             acc.Cell(cell.estimates, cell.count);
         });
-        const Vec3d sum = acc.sum;
         const uint64_t count = acc.count;
         c->layerSum += choice.layer;
         if (count > 0) {
             c->estimatesAveraged += count;
-            return Rgb(sum / double(count));
+            if (byArea && acc.weight > 0) return Rgb(acc.weightedSum / acc.weight);
+            if (byArea) ++c->unweighted;
+            return Rgb(acc.sum / double(count));
         }
         ++c->fallbacks;
-        const LayerEstimate *e =
-            NearestFacing(layers_, choice.layer, hit, options_.normalThreshold);
+        const LayerEstimate *e = NearestFacing(layers_, choice.layer, hit);
         return Counted(e, c);
     }
 

@@ -31,6 +31,7 @@ struct LookupCounters {
     uint64_t fallbacks = 0;    // the primary rule found nothing; a nearer/other estimate was used
     uint64_t empty = 0;        // nothing at all: contribution zero
     uint64_t nearestOnly = 0;  // footprint smaller than r_0
+    uint64_t unweighted = 0;   // area layers: an ellipse whose estimates all had zero area
     double layerSum = 0;       // sum of the layer index used
     void Add(const LookupCounters &o) {
         lookups += o.lookups;
@@ -38,6 +39,7 @@ struct LookupCounters {
         fallbacks += o.fallbacks;
         empty += o.empty;
         nearestOnly += o.nearestOnly;
+        unweighted += o.unweighted;
         layerSum += o.layerSum;
     }
 };
@@ -48,10 +50,18 @@ class IrradianceLookup {
     virtual Rgb Irradiance(const GatherHit &hit, LookupCounters *counters) const = 0;
 };
 
+// Area layers: the largest major / minor ratio of a footprint ellipse; beyond it the minor axis
+// is widened (pbrt's EWA rule). Measured in stages/render/README.md ("Layer choice").
+constexpr float kDefaultMaxAnisotropy = 8;
+
 struct LookupOptions {
     FootprintFormula formula = FootprintFormula::kSolidAngle;
     int gatherSamples = 200;  // M, sizes the initial differentials
+    // Photons mode's; the layer modes use each layer's recorded threshold (LayerStack).
     float normalThreshold = 0.9f;
+    // Area layers choose the level from the footprint's minor axis, clamped to this anisotropy
+    // (0: the paper's rule, R = the larger differential, as for paper layers).
+    float maxAnisotropy = kDefaultMaxAnisotropy;
     float maxFootprint = 1;  // cap on R: the scene diagonal
     int knn = 50;            // photons mode
     float knnRadius = 0;     // photons mode cap
@@ -67,10 +77,9 @@ std::unique_ptr<IrradianceLookup> MakeLookup(GatherMode mode, const LookupOption
 // corner, a thin wall or a nearby parallel surface.
 bool OnHitSurface(const LayerEstimate &e, const GatherHit &hit, float normalThreshold);
 
-// The nearest estimate on the hit's surface (OnHitSurface) within 2 r_k, searching layer
-// `first` and then the finer ones (never coarser: their reach crosses walls); nullptr when
-// there is none. Exposed for tests.
-const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const GatherHit &hit,
-                                   float normalThreshold);
+// The nearest estimate on the hit's surface (OnHitSurface, with each layer's own normal
+// threshold) within r_k, searching layer `first` and then the finer ones (never coarser: their
+// reach crosses walls); nullptr when there is none. Exposed for tests.
+const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const GatherHit &hit);
 
 }  // namespace mg

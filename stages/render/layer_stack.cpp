@@ -27,6 +27,12 @@ LayerStack::LayerStack(const std::vector<std::string> &paths, const Scene &scene
                               "was not built from " + paths[k - 1] + " (parent hash " +
                                   HashToHex(h.parentHash) + ", that file is " +
                                   HashToHex(layers_[k - 1]->header().contentHash) + ")");
+        if (k > 0 && h.estimate != layers_[0]->header().estimate)
+            throw FormatError(path, FormatError::kNoOffset,
+                              std::string("holds the ") + LayerEstimateKindName(h.estimate) +
+                                  " estimate but " + paths[0] + " the " +
+                                  LayerEstimateKindName(layers_[0]->header().estimate) +
+                                  " one (one chain, one estimate)");
         if (k > 0 && !(h.radius > radii_.back()))
             throw FormatError(path, FormatError::kNoOffset, "radius does not grow along the chain");
         // Every estimate's checksum: a damaged layer must not render silently. One sequential

@@ -1,7 +1,7 @@
 #pragma once
 // The mipmap as the renderer sees it: layer files mapped in place, checked to form one
 // chain built for this scene (levels 0..L-1, each layer's parent hash = the previous
-// layer's content hash, the scene hash = the scene's).
+// layer's content hash, the scene hash = the scene's, one estimate kind throughout).
 #include <memory>
 #include <string>
 #include <vector>
@@ -20,6 +20,13 @@ class LayerStack {
     size_t size() const { return layers_.size(); }
     const IrradianceLayer &operator[](size_t k) const { return *layers_[k]; }
     const std::vector<float> &radii() const { return radii_; }
+    // The normal threshold layer k was built with (its header): lookups relate normals as the
+    // layer's own sites and sums did.
+    float normalThreshold(size_t k) const { return layers_[k]->header().normalThreshold; }
+    // The chain's estimate kind (every layer's); kArea for an empty stack.
+    LayerEstimateKind estimate() const {
+        return layers_.empty() ? LayerEstimateKind::kArea : layers_[0]->header().estimate;
+    }
     uint64_t TotalEstimates() const;
     uint64_t TotalBytes() const { return totalBytes_; }
     // Drops every layer's resident pages (IrradianceLayer::ReleasePages); safe while other

@@ -27,14 +27,17 @@ LayerEstimate Estimate(const Vec3 &p, const Vec3 &n, float value, float radius) 
     e.irradiance[0] = value;
     e.irradiance[1] = 2 * value;
     e.irradiance[2] = 3 * value;
-    e.radius = radius;
+    e.area = kPi * radius * radius;
     return e;
 }
 
-// Writes layers[k] as level k with radius radii[k], chained by content hashes.
+// Writes layers[k] as level k with radius radii[k], chained by content hashes. The paper's
+// estimate unless told: the lookups then follow ALGORITHM.md §3 exactly.
 std::vector<std::string> WriteChain(const std::string &tag,
                                     const std::vector<std::vector<LayerEstimate>> &layers,
-                                    const std::vector<float> &radii) {
+                                    const std::vector<float> &radii,
+                                    LayerEstimateKind kind = LayerEstimateKind::kPaper,
+                                    float normalThreshold = 0.9f) {
     std::vector<std::string> paths;
     uint64_t parent = 0x9999;
     for (size_t k = 0; k < layers.size(); ++k) {
@@ -45,6 +48,8 @@ std::vector<std::string> WriteChain(const std::string &tag,
         h.sceneHash = kSceneHash;
         h.parentHash = parent;
         h.sceneDiagonal = 10;
+        h.estimate = kind;
+        h.normalThreshold = normalThreshold;
         paths.push_back(testing::TempPath(tag + "_" + std::to_string(k) + ".mglayer"));
         parent = WriteLayerFile(paths.back(), h, layers[k]);
     }
@@ -316,8 +321,140 @@ TEST_F(LookupTest, LayerStackRefusesChainsThatDoNotBelongTogether) {
     auto foreign =
         WriteChain("foreign", {Grid(0.1f, 2, 0, 0.1f), Grid(0.2f, 2, 0, 0.2f)}, {0.1f, 0.2f});
     ExpectRefused({paths_[0], foreign[1]}, scene_, foreign[1], "was not built from");
-    // The right chain opens.
+    // Two estimates in one chain: layer 1 of an area chain on a paper layer 0.
+    auto areaChain = WriteChain("area_chain", {Grid(0.1f, 2, 0, 0.1f), Grid(0.2f, 2, 0, 0.2f)},
+                                {0.1f, 0.2f}, LayerEstimateKind::kArea);
+    auto mixed = WriteChain("mixed_paper", {Grid(0.1f, 2, 0, 0.1f)}, {0.1f});
+    {
+        // Build a paper layer 0 whose content hash is the area layer 1's parent.
+        LayerHeader h;
+        h.level = 1;
+        h.radius = 0.2f;
+        h.radius0 = 0.1f;
+        h.sceneHash = kSceneHash;
+        h.parentHash = IrradianceLayer(mixed[0]).header().contentHash;
+        h.sceneDiagonal = 10;
+        h.estimate = LayerEstimateKind::kArea;
+        mixed.push_back(testing::TempPath("mixed_area_1.mglayer"));
+        WriteLayerFile(mixed.back(), h, Grid(0.2f, 2, 0, 0.2f));
+    }
+    ExpectRefused(mixed, scene_, mixed[1], "one chain, one estimate");
+    // The right chains open.
     EXPECT_NO_THROW(LayerStack(paths_, scene_));
+    EXPECT_NO_THROW(LayerStack(areaChain, scene_));
+}
+
+// Area Layers
+// The footprint's mean weights each estimate by its area: a grid whose estimates alternate
+// between value 1, area 3 and value 5, area 1 averages to (3 + 5) / 4 = 2, not 3.
+TEST_F(LookupTest, AreaFootprintWeightsEachEstimateByItsArea) {
+    std::vector<LayerEstimate> grid;
+    for (int i = -20; i <= 20; ++i)
+        for (int j = -20; j <= 20; ++j) {
+            const bool odd = (i + j) & 1;
+            grid.push_back(Estimate({i * 0.02f, j * 0.02f, 0}, kUp, odd ? 5 : 1, 0.1f));
+            grid.back().area = odd ? 1 : 3;
+        }
+    for (LayerEstimateKind kind : {LayerEstimateKind::kArea, LayerEstimateKind::kPaper}) {
+        auto paths = WriteChain(std::string("weights_") + LayerEstimateKindName(kind), {grid},
+                                {0.1f}, kind);
+        LayerStack stack(paths, scene_);
+        LookupOptions o = Options(100);
+        GatherHit hit = DownHit({0.003f, 0.001f, 0}, 2.0f);  // R = 0.2: a disc of ~300 estimates
+        Footprint fp = GatherRayFootprint(o.formula, o.gatherSamples, hit.direction, hit.cosTheta,
+                                          hit.t, hit.n, o.maxFootprint);
+        FootprintEllipse ellipse(fp);
+        double sum = 0, weighted = 0, weight = 0;
+        uint64_t n = 0;
+        for (const LayerEstimate &e : grid)
+            if (ellipse.Contains(e.Position() - hit.p) && Length(e.Position() - hit.p) <= fp.radius) {
+                sum += e.irradiance[0];
+                weighted += e.irradiance[0] * e.area;
+                weight += e.area;
+                ++n;
+            }
+        ASSERT_GT(n, 100u);
+        LookupCounters c;
+        Rgb e = MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit, &c);
+        const double want = kind == LayerEstimateKind::kArea ? weighted / weight : sum / n;
+        EXPECT_NEAR(e.x, want, 1e-5) << LayerEstimateKindName(kind);
+        EXPECT_NEAR(e.z, 3 * want, 3e-5);
+        EXPECT_EQ(c.estimatesAveraged, n);
+        EXPECT_EQ(c.unweighted, 0u);
+    }
+    // Estimates without area: the plain mean, counted.
+    for (auto &x : grid) x.area = 0;
+    auto paths = WriteChain("weights_zero", {grid}, {0.1f}, LayerEstimateKind::kArea);
+    LayerStack stack(paths, scene_);
+    LookupCounters c;
+    Rgb e = MakeLookup(GatherMode::kFootprint, Options(100), &stack, nullptr)
+                ->Irradiance(DownHit({0.003f, 0.001f, 0}, 2.0f), &c);
+    EXPECT_NEAR(e.x, 3, 0.1);
+    EXPECT_EQ(c.unweighted, 1u);
+}
+
+// Area layers choose the level from the ellipse's minor axis, its anisotropy clamped; the
+// paper's from its larger differential. A hit 14 degrees above the plane stretches the
+// footprint ~4x along x.
+TEST_F(LookupTest, AreaFootprintChoosesTheLevelFromTheClampedMinorAxis) {
+    const std::vector<float> radii = {0.025f, 0.05f, 0.1f, 0.2f, 0.4f, 0.8f};
+    std::vector<std::vector<LayerEstimate>> layers;
+    for (int k = 0; k < 6; ++k) layers.push_back(Grid(radii[k] / 2, 60 >> std::min(k, 3), 10.0f * k, radii[k]));
+    const GatherHit hit{{0, 0, 0}, kUp, Normalize(Vec3(1, 0, -0.25f)), 1.2f, 1.0f};
+    for (LayerEstimateKind kind : {LayerEstimateKind::kArea, LayerEstimateKind::kPaper}) {
+        auto paths = WriteChain(std::string("minor_") + LayerEstimateKindName(kind), layers, radii,
+                                kind);
+        LayerStack stack(paths, scene_);
+        for (float aniso : {16.0f, 2.0f, 0.0f}) {
+            LookupOptions o = Options(100);
+            o.maxAnisotropy = aniso;
+            Footprint fp = GatherRayFootprint(o.formula, o.gatherSamples, hit.direction,
+                                              hit.cosTheta, hit.t, hit.n, o.maxFootprint);
+            const EllipseAxes axes = FootprintAxes(fp, hit.n);
+            ASSERT_GT(axes.majorLength / axes.minorLength, 3.9f);
+            int want;
+            if (kind == LayerEstimateKind::kArea && aniso > 0) {
+                const float minor = std::max(axes.minorLength, axes.majorLength / aniso);
+                want = ChooseLayer(minor, radii).layer;
+            } else {
+                want = ChooseLayer(fp.radius, radii).layer;
+            }
+            LookupCounters c;
+            MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit, &c);
+            EXPECT_EQ(c.layerSum, double(want))
+                << LayerEstimateKindName(kind) << " max anisotropy " << aniso;
+            EXPECT_EQ(c.fallbacks, 0u);
+        }
+    }
+    // The three rules pick three different layers here (the test would not tell them apart
+    // otherwise): minor 0.03 -> 0, minor widened to major / 2 = 0.06 -> 0 or 1, major -> 2.
+    LookupOptions o = Options(100);
+    Footprint fp = GatherRayFootprint(o.formula, o.gatherSamples, hit.direction, hit.cosTheta,
+                                      hit.t, hit.n, o.maxFootprint);
+    const EllipseAxes axes = FootprintAxes(fp, hit.n);
+    EXPECT_NE(ChooseLayer(axes.minorLength, radii).layer, ChooseLayer(fp.radius, radii).layer);
+    EXPECT_NE(ChooseLayer(axes.majorLength / 2, radii).layer, ChooseLayer(axes.minorLength, radii).layer);
+}
+
+// Lookups relate normals with the threshold each layer was built with (the layers' header),
+// not a fixed 0.9: an estimate tilted 40 degrees from the hit's normal stands for it in layers
+// built with --normal-threshold 0.7, and not in layers built with 0.9.
+TEST_F(LookupTest, LookupsUseTheLayersNormalThreshold) {
+    const Vec3 tilted = Normalize(Vec3(std::sin(0.7f), 0, std::cos(0.7f)));  // 40 degrees
+    for (float threshold : {0.7f, 0.9f}) {
+        auto paths = WriteChain("threshold" + std::to_string(threshold),
+                                {{Estimate({0.02f, 0, 0.01f}, tilted, 4, 0.1f)}}, {0.1f},
+                                LayerEstimateKind::kArea, threshold);
+        LayerStack stack(paths, scene_);
+        for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest})
+            for (float t : {0.5f, 1.5f}) {
+                LookupCounters c;
+                Rgb e = MakeLookup(m, Options(100), &stack, nullptr)
+                            ->Irradiance(DownHit({0, 0, 0}, t), &c);
+                EXPECT_FLOAT_EQ(e.x, threshold < 0.75f ? 4.0f : 0.0f)
+                    << GatherModeName(m) << " threshold " << threshold << " t " << t;
+            }
+    }
 }
 
 }  // namespace

@@ -16,6 +16,9 @@
 //   --knn K              photons mode: photons per estimate (default 50)
 //   --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)
 //   --max-depth D        path mode: path length cap (default 64)
+//   --max-anisotropy A   area layers: the footprint's level comes from its minor axis, widened
+//                        to major / A when the ellipse is longer (default 8; 0 = the paper's
+//                        rule, the larger differential); stages/render/README.md
 //   --seed S, --threads T, --crop X0,Y0,X1,Y1, --png OUT.png, --exposure E (0 = auto),
 //   --no-verify-layers (skip estimate checksums at open), --memory SIZE (default half of
 //   physical memory; photons mode refuses a map that does not fit; layer pages are dropped
@@ -49,6 +52,8 @@ const char kHelp[] =
     "  --knn K              photons mode: photons per estimate (default 50)\n"
     "  --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)\n"
     "  --max-depth D        path mode: path length cap (default 64)\n"
+    "  --max-anisotropy A   area layers: level from the minor axis, anisotropy at most A\n"
+    "                       (default 8; 0 = the paper's rule, the larger differential)\n"
     "  --seed S             random seed (default 1)\n"
     "  --threads T          worker threads (default: all cores)\n"
     "  --crop X0,Y0,X1,Y1   render only this window (the rest stays black)\n"
@@ -70,7 +75,7 @@ int main(int argc, char **argv) {
                             statsPath;
         mg::RenderOptions opt;
         int height = 0, width = 0, knn = 50;
-        double knnRadius = 0, exposure = 0;
+        double knnRadius = 0, exposure = 0, maxAnisotropy = mg::kDefaultMaxAnisotropy;
         bool quiet = false, noVerify = false;
         std::string memoryText;
         mg::ArgParser args("mg-render", kHelp);
@@ -90,6 +95,7 @@ int main(int argc, char **argv) {
         args.AddOption("--knn", &knn);
         args.AddOption("--knn-radius", &knnRadius);
         args.AddOption("--max-depth", &opt.maxDepth);
+        args.AddOption("--max-anisotropy", &maxAnisotropy);
         args.AddOption("--seed", &opt.seed);
         args.AddOption("--threads", &opt.threads);
         args.AddOption("--crop", &crop);
@@ -109,6 +115,8 @@ int main(int argc, char **argv) {
             throw mg::UsageError("a count option is out of range (see --help)");
         if (!(knnRadius >= 0) || !(exposure >= 0))
             throw mg::UsageError("--knn-radius and --exposure must be >= 0");
+        if (!(maxAnisotropy == 0 || (maxAnisotropy >= 1 && maxAnisotropy <= 1e4)))
+            throw mg::UsageError("--max-anisotropy must be 0 or in [1, 10000]");
         bool needLayers = opt.mode == mg::GatherMode::kFootprint ||
                           opt.mode == mg::GatherMode::kAtlas ||
                           opt.mode == mg::GatherMode::kNearest;
@@ -152,6 +160,7 @@ int main(int argc, char **argv) {
         lookupOptions.gatherSamples = opt.gatherSamples;
         lookupOptions.maxFootprint = std::max(scene.Diagonal(), 1e-30f);
         lookupOptions.knn = knn;
+        lookupOptions.maxAnisotropy = float(maxAnisotropy);
         lookupOptions.knnRadius =
             knnRadius > 0 ? float(knnRadius) : mg::kDefaultRadiusFraction * scene.Diagonal();
         if (needLayers) layers = std::make_unique<mg::LayerStack>(layerPaths, scene, !noVerify);
@@ -238,6 +247,7 @@ int main(int argc, char **argv) {
         attr("knn", std::to_string(knn));
         attr("knn_radius", std::to_string(lookupOptions.knnRadius));
         attr("max_depth", std::to_string(opt.maxDepth));
+        attr("max_anisotropy", std::to_string(maxAnisotropy));
         attr("crop", crop.empty() ? "none" : crop);
         attr("scene", positional[0]);
         attr("scene_hash", mg::HashToHex(scene.contentHash));
@@ -268,6 +278,9 @@ int main(int argc, char **argv) {
                 .Set("threads", opt.threads)
                 .Set("knn", knn)
                 .Set("knn_radius", double(lookupOptions.knnRadius))
+                .Set("max_anisotropy", maxAnisotropy)
+                .Set("layer_estimate",
+                     layers ? mg::LayerEstimateKindName(layers->estimate()) : "none")
                 .Set("layers", layerPaths)
                 .Set("photons", photonPath)
                 .Set("crop", crop);
@@ -280,6 +293,7 @@ int main(int argc, char **argv) {
                 .Set("fallbacks", c.fallbacks)
                 .Set("empty", c.empty)
                 .Set("nearest_only", c.nearestOnly)
+                .Set("unweighted", c.unweighted)
                 .Set("mean_layer", c.lookups ? c.layerSum / c.lookups : 0.0)
                 .Set("non_finite", result.nonFinite)
                 .Set("layer_estimates", layers ? layers->TotalEstimates() : uint64_t(0))

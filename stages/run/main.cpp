@@ -12,8 +12,8 @@
 //   --max-levels N     at most N layers (default 16)
 //   --gather MODE      the render mode (default footprint)
 //   --fg-samples M, --spp S, --width W, --height H (default 320), --footprint F,
-//   --light-samples N (mg-render), --memory SIZE (every stage), --edge-correction
-//   (mg-layer level 0),
+//   --light-samples N (mg-render), --memory SIZE (every stage), --estimate E and
+//   --edge-correction (mg-layer level 0; the coarser layers follow it),
 //   --seed S, --threads T, --keep-photons, --quiet
 #include <sys/stat.h>
 
@@ -43,7 +43,8 @@ const char kHelp[] =
     "  --footprint F      paper|solid-angle (default: mg-render's)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
     "  --memory SIZE      memory budget of each stage (default: each stage's)\n"
-    "  --edge-correction  mg-layer's layer-0 edge correction (off: the paper's estimate)\n"
+    "  --estimate E       mg-layer's estimate: area (default) or paper\n"
+    "  --edge-correction  mg-layer's layer-0 edge correction of the paper estimate\n"
     "  --seed S           random seed (default 1)\n"
     "  --threads T        worker threads per stage (default: all cores)\n"
     "  --keep-photons     keep OUTDIR/photons.mgph\n"
@@ -65,7 +66,7 @@ int main(int argc, char **argv) {
         std::vector<std::string> positional;
         std::string outDir, gather = "footprint", footprint, radius, width, spp = "1",
                             fgSamples = "200", height = "320", photons = "1000000", seed = "1",
-                            threads = "0", lightSamples, memory;
+                            threads = "0", lightSamples, memory, estimate;
         int maxLevels = 16;
         bool keepPhotons = false, quiet = false, edgeCorrection = false;
         mg::ArgParser args("mg-run", kHelp);
@@ -86,6 +87,7 @@ int main(int argc, char **argv) {
         args.AddOption("--threads", &threads);
         args.AddFlag("--keep-photons", &keepPhotons);
         args.AddFlag("--edge-correction", &edgeCorrection);
+        args.AddOption("--estimate", &estimate);
         args.AddFlag("--quiet", &quiet);
         if (!args.Parse(argc, argv)) return 0;
         if (outDir.empty()) throw mg::UsageError("-o OUTDIR is required");
@@ -124,6 +126,7 @@ int main(int argc, char **argv) {
                                             outDir + "/layer" + std::to_string(level) + ".json"};
             if (level == 0 && !radius.empty()) cmd.insert(cmd.end(), {"--radius", radius});
             if (level == 0 && edgeCorrection) cmd.push_back("--edge-correction");
+            if (level == 0 && !estimate.empty()) cmd.insert(cmd.end(), {"--estimate", estimate});
             layerSeconds += mg::RunStage(with(cmd, true), echo);
             layers.push_back(out);
             layerBytes += mg::FileBytes(out);

@@ -60,7 +60,7 @@ exit 0
   endfunction()
 
   set(MG_EXPORT_VDB_PHOTONS ${PROJECT_SOURCE_DIR}/tests/golden/photons/v2-small.mgph)
-  set(MG_EXPORT_VDB_LAYER ${PROJECT_SOURCE_DIR}/tests/golden/layer/v1-small.mglayer)
+  set(MG_EXPORT_VDB_LAYER ${PROJECT_SOURCE_DIR}/tests/golden/layer/v2-small.mglayer)
   mg_export_vdb_test(help help)
   mg_export_vdb_test(missing_input missing)
   mg_export_vdb_test(unknown_magic magic)

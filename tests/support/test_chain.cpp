@@ -7,7 +7,7 @@
 namespace mg::testing {
 
 Chain BuildChain(const Scene &scene, uint64_t photons, uint64_t seed, const std::string &tag,
-                 int threads, uint32_t maxBounces) {
+                 int threads, uint32_t maxBounces, LayerEstimateKind estimate) {
     Chain c;
     EmitOptions eo;
     eo.photons = photons;
@@ -22,13 +22,17 @@ Chain BuildChain(const Scene &scene, uint64_t photons, uint64_t seed, const std:
     }
     PhotonHeader ph;
     PhotonTrailer pt;
-    c.photons = ReadAllPhotons(photonPath, &ph, &pt);
+    c.photons = ReadAllPhotons(photonPath, &ph, &pt, &c.samples);
     c.stored = c.photons.size();
     LayerOptions lo;
     lo.threads = threads;
+    lo.estimate = estimate;
     LayerHeader h = Layer0Header(ph, pt, 0, lo);
     std::string path = TempPath(tag + "_0.mglayer");
-    WriteLayerFile(path, h, BuildLayer0(c.photons, h.radius, lo, nullptr));
+    SampleSet samples;
+    samples.samples = c.samples;
+    samples.area = ph.sampleArea;
+    WriteLayerFile(path, h, BuildLayer0(c.photons, samples, h.radius, lo, nullptr));
     c.layerPaths.push_back(path);
     while (h.radius < h.sceneDiagonal) {
         IrradianceLayer parent(c.layerPaths.back());

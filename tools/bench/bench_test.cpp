@@ -125,7 +125,7 @@ TEST(LayerQueryRate, AgreesWithBruteForceOnAWrittenLayer) {
         e.position[0] = u(rng), e.position[1] = u(rng), e.position[2] = 0;
         EncodeOct16(Vec3(0, 0, 1), e.normal);
         e.irradiance[0] = e.irradiance[1] = e.irradiance[2] = 1;
-        e.radius = r;
+        e.area = r * r;
         pts.push_back(e.Position());
     }
     LayerHeader h;

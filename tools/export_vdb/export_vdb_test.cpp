@@ -215,7 +215,7 @@ TEST(ExportVdb, LayerRoundTrip) {
         for (int a = 0; a < 3; ++a) e.position[a] = pos(rng);
         EncodeOct16(Normalize(Vec3(u(rng), u(rng), u(rng) + 0.01f)), e.normal);
         for (int a = 0; a < 3; ++a) e.irradiance[a] = irr(rng);
-        e.radius = r * (1 + 0.1f * u(rng));
+        e.area = r * r * (1 + 0.1f * u(rng));
     }
     const std::string path = Temp("layer.mglayer"), out = Temp("layer.vdb");
     LayerHeader h = TestLayerHeader(r);
@@ -254,7 +254,7 @@ TEST(ExportVdb, LayerRoundTrip) {
         const ReadPoint &p = rb.list[m[i]];
         ExpectNear(p.n, in[i].Normal(), 1e-6f, "normal");
         ExpectNear(p.value, in[i].Irradiance(), 1e-5f, "irradiance");
-        EXPECT_EQ(p.radius, in[i].radius);
+        EXPECT_EQ(p.radius, r);
     }
 }
 
@@ -274,7 +274,7 @@ TEST(ExportVdb, UniformLayerVolume) {
             e.irradiance[0] = e0.x;
             e.irradiance[1] = e0.y;
             e.irradiance[2] = e0.z;
-            e.radius = r;
+            e.area = 0.05f * 0.05f;
             in.push_back(e);
         }
     LayerHeader h = TestLayerHeader(r);
@@ -333,7 +333,7 @@ TEST(ExportVdb, SingleEstimateVolume) {
     e.irradiance[0] = 4;
     e.irradiance[1] = 0;
     e.irradiance[2] = 1;
-    e.radius = 0.25f;
+    e.area = 0.1f;
     LayerHeader h = TestLayerHeader(0.25f);
     const std::string path = Temp("single.mglayer"), out = Temp("single.vdb");
     WriteLayerFile(path, h, {e});

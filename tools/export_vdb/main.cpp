@@ -6,7 +6,8 @@
 // Writes  OUT.vdb atomically (OUT.vdb.tmp.<pid>, then a rename): a PointDataGrid "points" with
 //         WORLD positions (internal-frame position + the header's origin) and attributes
 //           photons: N (Vec3f normal), power (Vec3f, W), direction (Vec3f, travel direction)
-//           layers:  N (Vec3f normal), irradiance (Vec3f, W/m^2), radius (float)
+//           layers:  N (Vec3f normal), irradiance (Vec3f, W/m^2), radius (float, r_k),
+//                    area (float, what the estimate stands for)
 //         and with --volume (layers only) a Vec3SGrid "irradiance" and a FloatGrid "density"
 //         (Rec. 709 luminance of it, a fog volume), splatted from the estimates.
 //         Metadata (grids and file): mg_kind, mg_source, mg_content_hash, mg_scene_hash,
@@ -18,7 +19,7 @@ static const char kHelp[] =
     "PointDataGrid named \"points\". Positions are WORLD positions: the file's internal-frame\n"
     "positions plus its header's origin. Point attributes:\n"
     "  photons: N (vec3f normal), power (vec3f, W), direction (vec3f)\n"
-    "  layers:  N (vec3f normal), irradiance (vec3f, W/m^2), radius (float)\n"
+    "  layers:  N (vec3f normal), irradiance (vec3f, W/m^2), radius, area (float)\n"
     "Metadata: mg_kind, mg_source, mg_content_hash, mg_scene_hash, mg_origin, mg_emitted,\n"
     "mg_level and mg_radius (layers).\n"
     "\n"

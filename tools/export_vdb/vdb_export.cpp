@@ -43,7 +43,8 @@ struct PointSet {
     std::vector<vdb::Vec3f> normal;
     std::vector<vdb::Vec3f> value;      // power (photons) or irradiance (layers)
     std::vector<vdb::Vec3f> direction;  // photons only
-    std::vector<float> radius;          // layers only
+    std::vector<float> radius;          // layers only: the layer's radius r_k
+    std::vector<float> area;            // layers only: the area each estimate stands for
 };
 
 vdb::Vec3d World(const Vec3 &p, const Vec3d &origin) {
@@ -123,13 +124,15 @@ void ReadLayer(const IrradianceLayer &layer, PointSet *pts, SourceMeta *meta) {
     pts->normal.resize(n);
     pts->value.resize(n);
     pts->radius.resize(n);
+    pts->area.resize(n);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n), [&](const tbb::blocked_range<size_t> &r) {
         for (size_t i = r.begin(); i != r.end(); ++i) {
             const LayerEstimate &e = layer[i];
             pts->position[i] = World(e.Position(), h.origin);
             pts->normal[i] = ToVdb(e.Normal());
             pts->value[i] = ToVdb(e.Irradiance());
-            pts->radius[i] = e.radius;
+            pts->radius[i] = h.radius;
+            pts->area[i] = e.area;
         }
     });
     meta->kind = "layer";
@@ -177,6 +180,7 @@ vp::PointDataGrid::Ptr BuildPoints(const PointSet &pts, double voxelSize) {
     } else {
         AddAttribute(*grid, *index, "irradiance", pts.value);
         AddAttribute(*grid, *index, "radius", pts.radius);
+        AddAttribute(*grid, *index, "area", pts.area);
     }
     grid->setName(kVdbPointsGrid);
     return grid;
@@ -200,7 +204,7 @@ void BuildVolume(const IrradianceLayer &layer, double voxelSize, vdb::Vec3SGrid:
         const size_t end = std::min(n, (b + 1) * kSplatBlock);
         for (size_t i = b * kSplatBlock; i < end; ++i) {
             const LayerEstimate &e = layer[i];
-            const double r = e.radius;
+            const double r = h.radius;
             if (!(r > 0)) continue;
             const vdb::Vec3d c = World(e.Position(), h.origin) * inv;  // index space
             const double rg = r * inv, rg2 = rg * rg;
