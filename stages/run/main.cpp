@@ -20,8 +20,8 @@
 //   --gather MODE      the render mode (default footprint)
 //   --fg-samples M, --spp S, --width W, --height H (default 320), --footprint F,
 //   --gather-sampling S (cosine | guided: passed to mg-render, with the layers for photons mode),
-//   --light-samples N (mg-render), --memory SIZE (every stage), --edge-correction
-//   (mg-layer level 0),
+//   --light-samples N (mg-render), --memory SIZE (every stage), --estimate E and
+//   --edge-correction (mg-layer level 0; the coarser layers follow it),
 //   --seed S, --threads T, --keep-photons, --quiet, --allow-missing-textures (mg-emit and
 //   mg-render). The scene's notes (unmodelled features) come from mg-emit only.
 //   --force            redo every step, even those steps.json shows finished
@@ -59,7 +59,8 @@ const char kHelp[] =
     "                     layers, i.e. in the layer modes and photons mode)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
     "  --memory SIZE      memory budget of each stage (default: each stage's)\n"
-    "  --edge-correction  mg-layer's layer-0 edge correction (off: the paper's estimate)\n"
+    "  --estimate E       mg-layer's estimate: area (default) or paper\n"
+    "  --edge-correction  mg-layer's layer-0 edge correction of the paper estimate\n"
     "  --seed S           random seed (default 1)\n"
     "  --threads T        worker threads per stage (default: all cores)\n"
     "  --keep-photons     keep OUTDIR/photons.mgph\n"
@@ -83,7 +84,7 @@ int main(int argc, char **argv) {
         std::vector<std::string> positional;
         std::string outDir, gather = "footprint", footprint, radius, width, spp = "1",
                             fgSamples = "200", height = "320", photons = "1000000", seed = "1",
-                            threads = "0", lightSamples, memory, gatherSampling;
+                            threads = "0", lightSamples, memory, gatherSampling, estimate;
         int maxLevels = 16;
         bool keepPhotons = false, quiet = false, edgeCorrection = false, force = false,
              allowMissingTextures = false;
@@ -107,6 +108,7 @@ int main(int argc, char **argv) {
         args.AddFlag("--keep-photons", &keepPhotons);
         args.AddFlag("--edge-correction", &edgeCorrection);
         args.AddFlag("--force", &force);
+        args.AddOption("--estimate", &estimate);
         args.AddFlag("--quiet", &quiet);
         args.AddFlag("--allow-missing-textures", &allowMissingTextures);
         if (!args.Parse(argc, argv)) return 0;
@@ -230,6 +232,7 @@ int main(int argc, char **argv) {
                                             "-o", out, "--stats", outDir + "/" + name + ".json"};
             if (level == 0 && !radius.empty()) cmd.insert(cmd.end(), {"--radius", radius});
             if (level == 0 && edgeCorrection) cmd.push_back("--edge-correction");
+            if (level == 0 && !estimate.empty()) cmd.insert(cmd.end(), {"--estimate", estimate});
             cmd = with(cmd, true);
             const uint64_t parentHash =
                 level == 0 ? hashOf(emitStep, parentName) : layerHashes.back().second;

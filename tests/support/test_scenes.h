@@ -20,6 +20,9 @@ uint32_t AddQuad(Scene *scene, const Vec3 &center, const Vec3 &u, const Vec3 &v,
 // `subdivisions` times (20·4^s triangles, vertices on the sphere, flat shading), every triangle
 // counter-clockwise seen from the centre, one material of the given albedo, no emission.
 Scene MakeSphereInterior(float radius, int subdivisions, const Rgb &albedo);
+// Adds a closed axis-aligned box (12 triangles, facing outward) centred at c with half extents
+// h, with a new material; returns the material index. Call FinishScene after.
+uint32_t AddBox(Scene *scene, const Vec3 &c, const Vec3 &h, const Rgb &albedo);
 
 // Recomputes bounds and the emissive-triangle list after edits.
 void FinishScene(Scene *scene);
