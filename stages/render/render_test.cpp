@@ -412,15 +412,12 @@ TEST_F(UniformBoxTest, GrazingViewsStayFinite) {
 // variation over the image). Photon-map noise moves a whole image together and is not in that
 // se; its spread over six photon seeds was measured (relative to the path indirect mean):
 // footprint 0.40 %, atlas 0.87 %, nearest 0.15 %, photons 0.15 %.
-// Bias: every disc estimate loses the part of its disc that leaves its face. To first order
-// the area-weighted deficit is 2 r P / (3 π A) (P, A: the faces' total perimeter and area;
-// 1 − 8r/(3πa) + r²/(2πa²) is the exact coverage of a square of side a): the room's walls,
-// the floor round the blocks and the blocks give P = 38.9, A = 6.86, so with r_0 = 0.052
-// D0 = 6.25 %. Layer modes may be low by up to 2.5 D0 (the factor measured in the uniform box
-// above for coarse layers), never high; photons may be high by 1/(k − 1) = 2.04 % (the k-NN
-// bias) and low by D0. Measured over six photon seeds (mean and spread, % of the indirect):
-// footprint −4.79 ± 0.40, atlas −4.09 ± 0.87, nearest −3.27 ± 0.15, photons +0.61 ± 0.15;
-// halving r_0 moved nearest from −2.2 % to −0.8 %, as a radius bias should.
+// Bias: with the paper's estimate every disc estimate lost the part of its disc that leaves its
+// face (to first order 2 r P / (3 pi A) = 6.25 % here, D0); layer modes were allowed -2.5 D0
+// and measured footprint -4.79 %, atlas -4.09 %, nearest -3.27 % (six photon seeds). The area
+// estimate (mg-layer's default) divides by the area that passes the same tests, so no mode is
+// allowed more than 1.5 % (issue 11) plus 4 sigma; the mapSpread values are the paper
+// estimate's, measured over six photon seeds.
 TEST(BundledScene, EveryModeAgreesWithPathTracing) {
     Rig rig(LoadScene(MG_SOURCE_DIR "/scenes/room-spot.gltf", LoadOptions{true}));
     rig.Attach(BuildChain(rig.scene, 200000, 1, "spot"));
@@ -435,15 +432,16 @@ TEST(BundledScene, EveryModeAgreesWithPathTracing) {
     }
     ASSERT_GT(pathMean, 0);
     std::printf("bundled path: direct %.5f, indirect %.5f\n", Mean(path[0].direct), pathMean);
-    const double d0 = 2 * (*rig.layers)[0].header().radius * 38.88 / (3 * kPiD * 6.864);
-    const double knnBias = 1.0 / (LookupOptions().knn - 1);
+    // Issue 11: no mode may be allowed more than 1.5 % (plus 4 sigma of noise). The paper's
+    // estimate needed -2.5 D0 = -15.6 % here (D0 below); the area estimate needs none of it.
+    const double kAllowed = 0.015;
     struct Expect {
         GatherMode mode;
         double mapSpread, lo, hi;  // relative to the path indirect mean
-    } expects[] = {{GatherMode::kFootprint, 0.0040, -2.5 * d0, 0},
-                   {GatherMode::kAtlas, 0.0087, -2.5 * d0, 0},
-                   {GatherMode::kNearest, 0.0015, -2.5 * d0, 0},
-                   {GatherMode::kPhotons, 0.0015, -d0, knnBias}};
+    } expects[] = {{GatherMode::kFootprint, 0.0040, -kAllowed, kAllowed},
+                   {GatherMode::kAtlas, 0.0087, -kAllowed, kAllowed},
+                   {GatherMode::kNearest, 0.0015, -kAllowed, kAllowed},
+                   {GatherMode::kPhotons, 0.0015, -kAllowed, kAllowed}};
     for (const Expect &e : expects) {
         std::vector<double> diff;
         for (int s = 0; s < 2; ++s) {
