@@ -3,11 +3,14 @@
 #include <sys/statvfs.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 #include <vector>
 
 #include "formats/photons/photon_layout.h"
+#include "formats/photons/photon_file.h"
+#include "stages/emit/photon_emitter.h"
 #include "stages/lights/light_distribution.h"
 #include "stages/scene/ray_tracer.h"
 
@@ -28,8 +31,8 @@ std::string Bytes(double b) {
 
 double PhotonFileBytes(uint64_t chunks, double stored) {
     namespace pl = photon_layout;
-    return double(pl::kFirstChunkOffsetV1) + double(chunks) * double(pl::kChunkHeaderBytes) +
-           stored * double(pl::kRecordBytes) + double(pl::kTrailerBytesV1);
+    return double(pl::kFirstChunkOffsetV2) + double(chunks) * double(pl::kChunkHeaderBytes) +
+           stored * double(pl::kRecordBytes) + double(pl::kTrailerBytesV2);
 }
 
 PhotonFileEstimate EstimatePhotonFile(const Scene &scene, const EmitOptions &options) {
@@ -48,6 +51,12 @@ PhotonFileEstimate EstimatePhotonFile(const Scene &scene, const EmitOptions &opt
         }
     }
     e.bytes = PhotonFileBytes(e.chunks, e.storedPerPath * double(e.paths));
+    // The surface samples after the photons (photon format 2.0): records and chunk headers, at
+    // most one record per side of each point.
+    const double samples = 2.0 * double(SurfaceSamplePoints(scene, options)),
+                 sampleChunks = std::ceil(samples / double(kMaxSampleChunk));
+    e.bytes += samples * double(photon_layout::kSampleRecordBytes) +
+               sampleChunks * double(photon_layout::kSampleChunkHeaderBytes);
     return e;
 }
 
