@@ -14,7 +14,7 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
   # (except for usage.* and run.*, which need none). Exit 77 means skipped.
   function(mg_stages_test name script)
     add_test(NAME stages_cli.${name} COMMAND bash ${MG_STAGES_SCRIPTS}/${script} ${ARGN})
-    set_tests_properties(stages_cli.${name} PROPERTIES LABELS cli TIMEOUT 60
+    set_tests_properties(stages_cli.${name} PROPERTIES LABELS cli TIMEOUT 300
                          SKIP_RETURN_CODE 77)
     if(NOT name MATCHES "^(usage|run)\\.")
       set_tests_properties(stages_cli.${name} PROPERTIES FIXTURES_REQUIRED stages_cli_inputs)

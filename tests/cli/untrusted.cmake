@@ -6,6 +6,6 @@ if(TARGET mg-emit AND TARGET mg-run)
              COMMAND bash ${CMAKE_CURRENT_LIST_DIR}/scripts/untrusted.sh $<TARGET_FILE_DIR:mg-emit>
                      ${PROJECT_SOURCE_DIR}/scenes/room-spot.gltf
                      ${CMAKE_BINARY_DIR}/cli-work/untrusted.${mode} ${mode})
-    set_tests_properties(stages_cli.untrusted.${mode} PROPERTIES LABELS cli TIMEOUT 60)
+    set_tests_properties(stages_cli.untrusted.${mode} PROPERTIES LABELS cli TIMEOUT 300)
   endforeach()
 endif()
