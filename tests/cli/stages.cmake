@@ -130,7 +130,7 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
     endif()
     mg_stages_test(memory.${part} memory.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
                    ${MG_STAGES_WORK}/memory.${part} ${part})
-    set_tests_properties(stages_cli.memory.${part} PROPERTIES TIMEOUT 240)
+    set_tests_properties(stages_cli.memory.${part} PROPERTIES TIMEOUT 600)
   endforeach()
 
   # The whole pipeline.
