@@ -35,6 +35,12 @@ double PhotonFileBytes(uint64_t chunks, double stored) {
            stored * double(pl::kRecordBytes) + double(pl::kTrailerBytesV2);
 }
 
+double SurfaceSampleBytes(double samples) {
+    const double chunks = std::ceil(samples / double(kMaxSampleChunk));
+    return samples * double(photon_layout::kSampleRecordBytes) +
+           chunks * double(photon_layout::kSampleChunkHeaderBytes);
+}
+
 PhotonFileEstimate EstimatePhotonFile(const Scene &scene, const EmitOptions &options) {
     PhotonFileEstimate e;
     e.paths = options.photons;
@@ -51,12 +57,9 @@ PhotonFileEstimate EstimatePhotonFile(const Scene &scene, const EmitOptions &opt
         }
     }
     e.bytes = PhotonFileBytes(e.chunks, e.storedPerPath * double(e.paths));
-    // The surface samples after the photons (photon format 2.0): records and chunk headers, at
-    // most one record per side of each point.
-    const double samples = 2.0 * double(SurfaceSamplePoints(scene, options)),
-                 sampleChunks = std::ceil(samples / double(kMaxSampleChunk));
-    e.bytes += samples * double(photon_layout::kSampleRecordBytes) +
-               sampleChunks * double(photon_layout::kSampleChunkHeaderBytes);
+    // The surface samples after the photons (photon format 2.0): at most one record per side
+    // of each point.
+    e.bytes += SurfaceSampleBytes(2.0 * double(SurfaceSamplePoints(scene, options)));
     return e;
 }
 

@@ -20,6 +20,8 @@ struct PhotonFileEstimate {
 // Bytes of a photon file (formats/photons/README.md) with `chunks` chunks holding `stored`
 // photons in all: header, chunk headers, records, trailer.
 double PhotonFileBytes(uint64_t chunks, double stored);
+// Bytes of `samples` surface-sample records and their chunk headers (photon format 2.0).
+double SurfaceSampleBytes(double samples);
 
 // Traces the first chunk of paths (the same paths EmitPhotons starts with) and extrapolates.
 PhotonFileEstimate EstimatePhotonFile(const Scene &scene, const EmitOptions &options);

@@ -39,6 +39,7 @@ TEST(OutputSize, FormulaGivesTheBytesOfWrittenFiles) {
         EmitOptions opt;
         opt.photons = n;
         opt.chunkPaths = chunk;
+        opt.surfaceSamples = 0;  // the photons' formula; samples: SurfaceSampleBytes
         const std::string path = testing::TempPath("size.mgph");
         PhotonWriter writer(path, MakePhotonHeader(box, opt));
         EmitPhotons(box, opt, &writer);
@@ -60,7 +61,8 @@ TEST(OutputSize, FirstChunkEstimateMatchesTheClosedForm) {
     EXPECT_EQ(e.chunks, 244140625u);  // 1e12 / 4096 exactly
     const double sigma = std::sqrt(rho) / (1 - rho) / std::sqrt(4096.0);
     EXPECT_NEAR(e.storedPerPath, 1 / (1 - rho), 4 * sigma);
-    EXPECT_DOUBLE_EQ(e.bytes, PhotonFileBytes(e.chunks, e.storedPerPath * 1e12));
+    EXPECT_DOUBLE_EQ(e.bytes, PhotonFileBytes(e.chunks, e.storedPerPath * 1e12) +
+                                  SurfaceSampleBytes(2.0 * double(SurfaceSamplePoints(LitBox(rho), opt))));
     EXPECT_GT(e.bytes, 4.8e13);  // 1e12 x 2 x 24 bytes at least, give or take 4 sigma
 }
 
