@@ -18,7 +18,7 @@ namespace {
 
 // Bytes one anchor can hold at most, and always holds (its empty vector and once flag).
 uint64_t AnchorOverhead() { return sizeof(std::vector<GuideRecord>) + sizeof(std::once_flag); }
-uint64_t AnchorMaxBytes() { return AnchorOverhead() + uint64_t(kMaxProbes) * sizeof(GuideRecord); }
+uint64_t AnchorBytes(int probes) { return AnchorOverhead() + uint64_t(probes) * sizeof(GuideRecord); }
 
 // CPU time of the calling thread (the build runs on loaded machines: wall time would count
 // the other processes).
@@ -35,8 +35,10 @@ GatherGuide::GatherGuide(const Scene &scene, const RayTracer &tracer, const Laye
     : scene_(scene), tracer_(tracer), layers_(layers), options_(options) {
     const int numLayers = int(layers.size());
     if (numLayers == 0) throw UsageError("guided gathering needs the layers (--layers)");
-    const uint64_t perAnchor = AnchorMaxBytes();
-    auto fits = [&](int k) { return layers[k].size() * perAnchor <= options.maxBytes; };
+    // The anchor layer never depends on the memory budget (the same inputs give the same
+    // image whatever --memory says). The budget is checked against what the records will
+    // take: every anchor's reservation for a lazy build (unplannedProbes), and what Plan asks
+    // for; only a budget too small for those lowers probe counts (and changes the image).
     if (options.level >= 0) {
         if (options.level >= numLayers)
             throw UsageError("--guide-level " + std::to_string(options.level) + ": the chain has " +
@@ -45,20 +47,26 @@ GatherGuide::GatherGuide(const Scene &scene, const RayTracer &tracer, const Laye
     } else {
         level_ = numLayers - 1;
         for (int k = 0; k < numLayers; ++k)
-            if (layers[k].size() <= uint64_t(std::max(options.maxAnchors, 1)) && fits(k)) {
+            if (layers[k].size() <= uint64_t(std::max(options.maxAnchors, 1))) {
                 level_ = k;
                 break;
             }
     }
-    if (!fits(level_))
-        throw UsageError("the guide's records for layer " + std::to_string(level_) + " (up to " +
-                         std::to_string(layers[level_].size() * perAnchor >> 20) +
+    const uint64_t anchors = std::max<uint64_t>(layers[level_].size(), 1);
+    const uint64_t perAnchor = options.maxBytes / anchors;
+    if (perAnchor < AnchorBytes(kMinProbes))
+        throw UsageError("the guide's records for layer " + std::to_string(level_) + " (at least " +
+                         std::to_string((anchors * AnchorBytes(kMinProbes)) >> 20) +
                          " MiB) exceed its memory share of " +
                          std::to_string(options.maxBytes >> 20) + " MiB");
+    unplannedProbes_ = int(std::min<uint64_t>(
+        uint64_t(std::clamp(options.unplannedProbes, kMinProbes, kMaxProbes)),
+        (perAnchor - AnchorOverhead()) / sizeof(GuideRecord)));
     // Probes are answered two layers finer than the anchors (measured: the probe layer hardly
     // matters; the number of probes does).
     probeLevel_ = std::max(0, level_ - 2);
     count_ = layers[level_].size();
+    reservedRecords_ = count_ * uint64_t(unplannedProbes_);
     anchorRecords_ = std::make_unique<std::vector<GuideRecord>[]>(count_);
     once_ = std::make_unique<std::once_flag[]>(count_);
 }
@@ -68,20 +76,42 @@ GatherGuide::~GatherGuide() = default;
 uint64_t GatherGuide::bytes() const {
     return count_ * AnchorOverhead() + records_.load() * sizeof(GuideRecord);
 }
-uint64_t GatherGuide::maxBytes() const { return count_ * AnchorMaxBytes(); }
+uint64_t GatherGuide::maxBytes() const {
+    return count_ * AnchorOverhead() + reservedRecords_ * sizeof(GuideRecord);
+}
 
 void GatherGuide::Plan(const std::vector<double> &usage) {
     std::vector<uint64_t> planned;
     for (uint64_t a = 0; a < count_ && a < usage.size(); ++a)
         if (usage[a] > 0) planned.push_back(a);
+    // What the plan asks for, and what the budget leaves it beside the other anchors' lazy
+    // reservations: scaled down (never below kMinProbes) only when it does not fit.
+    std::vector<int> probes(planned.size());
+    uint64_t asked = 0;
+    for (size_t i = 0; i < planned.size(); ++i) {
+        const double want = double(options_.probeShare) * usage[planned[i]];
+        probes[i] = int(std::clamp(want, double(kMinProbes), double(kMaxProbes)));
+        asked += uint64_t(probes[i]);
+    }
+    const uint64_t lazy = (count_ - planned.size()) * uint64_t(unplannedProbes_);
+    const uint64_t room =
+        (options_.maxBytes - count_ * AnchorOverhead()) / sizeof(GuideRecord) - lazy;
+    const uint64_t floor = planned.size() * uint64_t(kMinProbes);  // room >= floor (constructor)
+    if (asked > room) {
+        const double scale = double(room - floor) / double(asked - floor);
+        asked = 0;
+        for (int &p : probes) {
+            p = kMinProbes + int((p - kMinProbes) * scale);
+            asked += uint64_t(p);
+        }
+    }
+    reservedRecords_ = asked + lazy;
     tbb::task_arena arena(options_.threads > 0 ? options_.threads : tbb::task_arena::automatic);
     arena.execute([&] {
         tbb::parallel_for(size_t(0), planned.size(), [&](size_t i) {
             EnableFlushToZero();
             const uint64_t a = planned[i];
-            const double want = double(options_.probeShare) * usage[a];
-            const int probes = int(std::clamp(want, double(kMinProbes), double(kMaxProbes)));
-            std::call_once(once_[a], [&] { Build(a, probes); });
+            std::call_once(once_[a], [&] { Build(a, probes[i]); });
         });
     });
 }
@@ -186,7 +216,7 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
 }
 
 const std::vector<GuideRecord> &GatherGuide::AnchorRecords(uint64_t anchor) const {
-    std::call_once(once_[anchor], [&] { Build(anchor, options_.unplannedProbes); });
+    std::call_once(once_[anchor], [&] { Build(anchor, unplannedProbes_); });
     return anchorRecords_[anchor];
 }
 

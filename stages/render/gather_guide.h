@@ -68,7 +68,8 @@ struct LocalGuide {
 class GatherGuide {
    public:
     // Throws UsageError when the layers are missing, an explicit level is absent, or the chosen
-    // layer's records cannot fit maxBytes.
+    // layer's records cannot fit maxBytes even at kMinProbes each. The level does not depend
+    // on maxBytes: a budget lowers probe counts, and only when what is asked does not fit.
     GatherGuide(const Scene &scene, const RayTracer &tracer, const LayerStack &layers,
                 const GuideOptions &options);
     ~GatherGuide();
@@ -85,13 +86,17 @@ class GatherGuide {
     // Plans and builds the records of the anchors a render will use, in parallel: usage[a] is
     // the number of gather rays expected from anchor a's shading points (from a camera
     // pre-pass, PlanGuide in integrator.h); anchor a gets probeShare × usage[a] probes, within
-    // [kMinProbes, kMaxProbes]. Anchors with zero usage are left to be built on first use.
+    // [kMinProbes, kMaxProbes], all of them moved toward kMinProbes alike when the plan and the
+    // other anchors' lazy reservations exceed maxBytes. Anchors with zero usage are left to be
+    // built on first use.
     // Deterministic: each anchor's records depend on its probe count and its own stream only.
     void Plan(const std::vector<double> &usage);
 
     float mix() const { return options_.mix; }
     int anchorLevel() const { return level_; }
     int probeLevel() const { return probeLevel_; }
+    // Probes of an anchor Plan did not see: options().unplannedProbes, or less to fit maxBytes.
+    int unplannedProbes() const { return unplannedProbes_; }
     uint64_t anchors() const { return count_; }
     const GuideOptions &options() const { return options_; }
     // Records and tables so far: anchors built, their records, bytes held (records plus the
@@ -101,7 +106,8 @@ class GatherGuide {
     uint64_t bytes() const;
     uint64_t probeRays() const { return probeRays_.load(); }
     double buildSeconds() const { return buildNanos_.load() * 1e-9; }
-    // The most the records can take: every anchor built (what maxBytes is checked against).
+    // The most the records can take, every anchor built: the lazy reservations, and Plan's
+    // probes once planned (at most options().maxBytes).
     uint64_t maxBytes() const;
 
     // The records of one anchor (built on demand): for tests.
@@ -114,7 +120,8 @@ class GatherGuide {
     const RayTracer &tracer_;
     const LayerStack &layers_;
     GuideOptions options_;
-    int level_ = 0, probeLevel_ = 0;
+    int level_ = 0, probeLevel_ = 0, unplannedProbes_ = 0;
+    uint64_t reservedRecords_ = 0;  // the most records the anchors can take (maxBytes())
     uint64_t count_ = 0;
     mutable std::unique_ptr<std::vector<GuideRecord>[]> anchorRecords_;
     mutable std::unique_ptr<std::once_flag[]> once_;

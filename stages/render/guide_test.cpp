@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "stages/core/cli.h"
 #include "stages/core/math.h"
 #include "stages/render/gather_guide.h"
 #include "stages/render/integrator.h"
@@ -290,6 +291,50 @@ TEST_F(SphereTest, GuidedSameBytesForOneAndTwoThreadsAndMixZeroIsCosine) {
     RenderResult mixZero = rig_->Run(GatherMode::kFootprint, o);
     EXPECT_TRUE(cosine.rgb == mixZero.rgb);
     EXPECT_TRUE(cosine.layer == mixZero.layer);
+}
+
+// The memory share (--memory) never moves the anchor layer: it caps the probes per anchor, so
+// a render whose plan stays under the cap gives the same bytes whatever the budget, and the
+// records never exceed the share. Too small a share for kMinProbes each is refused.
+TEST_F(SphereTest, MemoryShareNeverMovesTheAnchorLayer) {
+    const uint64_t perRecord = sizeof(GuideRecord),
+                   overhead = sizeof(std::vector<GuideRecord>) + sizeof(std::once_flag);
+    GuideOptions big;
+    const uint64_t anchors = GatherGuide(rig_->scene, rig_->tracer, *rig_->layers, big).anchors();
+    // A plan asking for kMinProbes everywhere (a tiny render), and a share with room for that
+    // and the lazy reservations but far less than kMaxProbes an anchor.
+    GuideOptions small;
+    small.maxBytes = anchors * (overhead + uint64_t(big.unplannedProbes + kMinProbes) * perRecord);
+    ASSERT_LT(small.maxBytes, anchors * (overhead + kMaxProbes * perRecord));
+    GatherGuide a(rig_->scene, rig_->tracer, *rig_->layers, big),
+        b(rig_->scene, rig_->tracer, *rig_->layers, small);
+    EXPECT_EQ(a.anchorLevel(), b.anchorLevel());
+    EXPECT_EQ(b.unplannedProbes(), big.unplannedProbes);
+    RenderOptions o = Options(16, 4, 5);
+    PlanGuide(rig_->scene, rig_->tracer, &a, o);
+    PlanGuide(rig_->scene, rig_->tracer, &b, o);
+    o.guide = &a;
+    RenderResult ra = rig_->Run(GatherMode::kFootprint, o);
+    o.guide = &b;
+    RenderResult rb = rig_->Run(GatherMode::kFootprint, o);
+    EXPECT_TRUE(ra.rgb == rb.rgb);
+    EXPECT_EQ(a.records(), b.records());
+    // A plan asking for kMaxProbes everywhere under a share with room for 2.5 kMinProbes: moved
+    // toward kMinProbes, within the share, and the share used.
+    GuideOptions tight;
+    tight.maxBytes = anchors * (overhead + (5 * kMinProbes / 2) * perRecord);
+    GatherGuide c(rig_->scene, rig_->tracer, *rig_->layers, tight);
+    EXPECT_EQ(c.anchorLevel(), a.anchorLevel());
+    EXPECT_LE(c.maxBytes(), tight.maxBytes);
+    c.Plan(std::vector<double>(c.anchors(), 1e9));
+    EXPECT_EQ(c.built(), c.anchors());
+    EXPECT_LE(c.maxBytes(), tight.maxBytes);
+    EXPECT_LE(c.bytes(), tight.maxBytes);
+    EXPECT_GT(c.records(), c.anchors() * uint64_t(2 * kMinProbes));  // more than the minimum
+    // Too small for kMinProbes each: refused, naming the share.
+    GuideOptions tiny;
+    tiny.maxBytes = anchors * (overhead + kMinProbes * perRecord) - 1;
+    EXPECT_THROW(GatherGuide(rig_->scene, rig_->tracer, *rig_->layers, tiny), UsageError);
 }
 
 // Uniform Closed Box

@@ -300,23 +300,35 @@ class UniformBoxTest : public ::testing::Test {
         Chain chain = BuildChain(rig_->scene, 100000, 3, "box");
         storedPhotons_ = chain.photons.size();
         rig_->Attach(chain);
+        // The same photons under the paper's estimate (Φ / π r², ALGORITHM.md §2).
+        paperRig_ = new Rig(UniformBox());
+        paperRig_->Attach(BuildChain(paperRig_->scene, 100000, 3, "box-paper", 0,
+                                     EmitOptions().maxBounces, LayerEstimateKind::kPaper));
     }
     static void TearDownTestSuite() {
         delete rig_;
         rig_ = nullptr;
+        delete paperRig_;
+        paperRig_ = nullptr;
     }
-    static Rig *rig_;
+    static Rig *rig_, *paperRig_;
     static size_t storedPhotons_;
 };
 Rig *UniformBoxTest::rig_ = nullptr;
+Rig *UniformBoxTest::paperRig_ = nullptr;
 size_t UniformBoxTest::storedPhotons_ = 0;
 
-// Every gather mode against the closed form, part by part (the same seed gives every mode the
-// same camera hits, shadow rays and gather directions; only the lookups differ):
+// Every gather mode against the closed form, part by part, for both layer estimates (the same
+// seed gives every mode the same camera hits, shadow rays and gather directions; only the
+// lookups differ):
 //  - direct = ρ L_e exactly in expectation (shadow rays from the back wall's middle only:
 //    bounded variance), within 4 se;
 //  - indirect = ρ · ρ L (the gather hits reflect ρ L), with the lookup's bias:
-//    D0 = PredictedEdgeDeficit(r_0) = 2.46 % (independent, above) is the layer-0 deficit.
+//    area estimate (the default): the surface samples lose the same share of the disc off the
+//      wall as the photons do, so no layer mode has a deficit: 0 for nearest, footprint and
+//      atlas. Measured −0.09 %..+0.34 % (100k paths; the photon map's spread σ_map below).
+//    paper estimate: D0 = PredictedEdgeDeficit(r_0) = 2.46 % (independent, above) is the
+//      layer-0 deficit.
 //    nearest: D0, give or take 15 % of it (layer-0 sites are chosen greedily, so the edge strip
 //      holds ~10 % more of them than its area share: measured 11.4 % vs 10.4 %). Measured
 //      2.29 % ± 0.15 % over five photon seeds.
@@ -331,18 +343,27 @@ size_t UniformBoxTest::storedPhotons_ = 0;
 //      +1.00 % ± 0.09 %.
 //  σ = sqrt(se² + σ_map²): se across pixels, σ_map = 0.35 % the largest photon-map spread
 //  measured above (a different photon seed moves the whole image together).
+void CheckUniformBox(const Rig &rig, bool paper, size_t storedPhotons);
+
 TEST_F(UniformBoxTest, EveryModeMatchesTheClosedFormWithinItsBias) {
-    const float r0 = (*rig_->layers)[0].header().radius;
+    for (bool paper : {false, true}) {
+        SCOPED_TRACE(paper ? "paper estimate" : "area estimate");
+        CheckUniformBox(paper ? *paperRig_ : *rig_, paper, storedPhotons_);
+    }
+}
+
+void CheckUniformBox(const Rig &rig, bool paper, size_t storedPhotons) {
+    const float r0 = (*rig.layers)[0].header().radius;
     const double d0 = PredictedEdgeDeficit(r0, 20000), sigmaMap = 0.0035;
     EXPECT_NEAR(d0, 0.0246, 0.001);  // the prediction itself (20k samples: se ~ 0.03 %)
     const int k = LookupOptions().knn;
-    const double lambda = storedPhotons_ / (6 * 4 * kHalf * kHalf);
+    const double lambda = storedPhotons / (6 * 4 * kHalf * kHalf);
     const double rk = std::sqrt(k / (kPiD * lambda));
     RenderOptions o = SmallOptions(24, 16);
     o.lightSamples = 16;
     for (GatherMode m :
          {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest, GatherMode::kPhotons}) {
-        RenderResult r = rig_->Run(m, o);
+        RenderResult r = rig.Run(m, o);
         ASSERT_EQ(r.nonFinite, 0u);
         ASSERT_TRUE(AllFinite(r));
         EXPECT_EQ(r.counters.empty, 0u);  // every wall is lit: a lookup always finds something
@@ -350,7 +371,7 @@ TEST_F(UniformBoxTest, EveryModeMatchesTheClosedFormWithinItsBias) {
         double lo = 0, hi = 0;
         switch (m) {
             case GatherMode::kNearest:
-                lo = 0.85 * d0, hi = 1.15 * d0;
+                if (paper) lo = 0.85 * d0, hi = 1.15 * d0;
                 break;
             case GatherMode::kPhotons: {
                 const double edge = d0 * rk / r0, knnBias = 1.0 / (k - 1);
@@ -358,7 +379,7 @@ TEST_F(UniformBoxTest, EveryModeMatchesTheClosedFormWithinItsBias) {
                 break;
             }
             default:
-                lo = 0, hi = 2.5 * d0;
+                if (paper) hi = 2.5 * d0;
         }
         for (int c = 0; c < 3; ++c) {
             const double direct = kBoxRho[c] * kBoxLe[c],
@@ -369,9 +390,9 @@ TEST_F(UniformBoxTest, EveryModeMatchesTheClosedFormWithinItsBias) {
             const double deficit = 1 - si.mean / indirect;
             const double sigma = std::hypot(si.se / indirect, sigmaMap);
             std::printf(
-                "box %-9s channel %d: indirect deficit %+.2f%% (allowed %+.2f%%..%+.2f%%), "
+                "box %s %-9s channel %d: indirect deficit %+.2f%% (allowed %+.2f%%..%+.2f%%), "
                 "se %.2f%%\n",
-                GatherModeName(m), c, 100 * deficit, 100 * (lo - 4 * sigma), 100 * (hi + 4 * sigma),
+                paper ? "paper" : "area ", GatherModeName(m), c, 100 * deficit, 100 * (lo - 4 * sigma), 100 * (hi + 4 * sigma),
                 100 * si.se / indirect);
             EXPECT_GE(deficit, lo - 4 * sigma) << GatherModeName(m) << " channel " << c;
             EXPECT_LE(deficit, hi + 4 * sigma) << GatherModeName(m) << " channel " << c;
