@@ -114,6 +114,14 @@ class IrradianceLayer {
     };
     template <typename F>
     void ForEachCellWithin(const Vec3 &p, float radius, F &&f) const;
+    // The same cells, narrowed first by the caller's own bound on where its accepted estimates
+    // can lie: rowRange(y, z, &xlo, &xhi) may raise xlo and lower xhi (cell coordinates,
+    // inclusive) or return false to skip the row (y, z), so that cells outside a region
+    // smaller than the sphere are never probed. It must keep every cell that could hold an
+    // estimate the caller accepts; the visiting order of the cells kept is unchanged.
+    template <typename F, typename RowRange>
+    void ForEachCellWithin(const Vec3 &p, float radius, F &&f, RowRange &&rowRange) const;
+    // The box of cell (x, y, z) is gridOrigin + [x, x + 1] * cellSize (internal frame).
     const double *gridOrigin() const { return gridOrigin_; }
 
     // Index of the closest estimate within maxRadius of p for which pred(const LayerEstimate&)
@@ -244,6 +252,12 @@ void IrradianceLayer::ScanAllCells(const CellBox &box, V &&visit) const {
 
 template <typename F>
 void IrradianceLayer::ForEachCellWithin(const Vec3 &p, float radius, F &&f) const {
+    ForEachCellWithin(p, radius, f, [](int64_t, int64_t, int64_t *, int64_t *) { return true; });
+}
+
+template <typename F, typename RowRange>
+void IrradianceLayer::ForEachCellWithin(const Vec3 &p, float radius, F &&f,
+                                        RowRange &&rowRange) const {
     CellBox box;
     if (header_.count == 0 || !(radius >= 0) || !MakeBox(p, radius, &box)) return;
     auto visit = [&](const Cell &cell) {
@@ -267,8 +281,12 @@ void IrradianceLayer::ForEachCellWithin(const Vec3 &p, float radius, F &&f) cons
             const double dy = gap(box.g[1], y);
             const double dyz2 = dy * dy + dz * dz;
             if (dyz2 > rg2) continue;
+            int64_t xlo = box.lo[0], xhi = box.hi[0];
+            if (!rowRange(y, z, &xlo, &xhi)) continue;
+            xlo = std::max(xlo, box.lo[0]);
+            xhi = std::min(xhi, box.hi[0]);
             const uint64_t myz = mz | layer_detail::SpreadBits3(uint32_t(y)) << 1;
-            for (int64_t x = box.lo[0]; x <= box.hi[0]; ++x) {
+            for (int64_t x = xlo; x <= xhi; ++x) {
                 const double dx = gap(box.g[0], x);
                 if (dx * dx + dyz2 > rg2) continue;  // cell misses the sphere
                 if (const Cell *cell = FindCell(myz | layer_detail::SpreadBits3(uint32_t(x))))

@@ -60,6 +60,74 @@ const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const Ga
 
 namespace {
 
+// Where the estimates EllipseSum accepts can lie, as bounds on cells of a layer's grid: every
+// accepted offset d has |alpha|, |beta| <= 1 (the ellipse, whose least-squares coordinates are
+// linear in d) and |h| = |n.d| <= sqrt(cone) R (the tangent-plane cone inside the sphere), so a
+// cell whose box gives an interval of alpha, beta or h beyond those bounds, or whose nearest
+// (alpha, beta) lies outside the unit disc, holds none: skipping it leaves the sum unchanged.
+// The sphere alone visits cells across a thin footprint's whole radius, and above and below
+// the surface. Bounds in double, widened past the float tests' rounding (a few ulp of
+// |v| R for each linear form v).
+class FootprintRegion {
+   public:
+    FootprintRegion(const IrradianceLayer &layer, const Vec3 &p, float radius,
+                    const FootprintEllipse &ellipse, const Vec3 &n, float cone) {
+        const double cs = layer.cellSize(), *origin = layer.gridOrigin();
+        const double R = radius;
+        const Vec3 forms[3] = {ellipse.IsDisc() ? Vec3() : ellipse.DualA(),
+                               ellipse.IsDisc() ? Vec3() : ellipse.DualB(), n};
+        const double limits[3] = {1, 1, std::sqrt(double(cone)) * (1 + 1e-4) * R};
+        for (int f = 0; f < 3; ++f) {
+            const Vec3d v(forms[f]);
+            // v . (cell centre - p) = base + step . (x, y, z)
+            base_[f] = v.x * (origin[0] + 0.5 * cs - p.x) + v.y * (origin[1] + 0.5 * cs - p.y) +
+                       v.z * (origin[2] + 0.5 * cs - p.z);
+            step_[f] = v * cs;
+            const double norm = Length(v);
+            halfWidth_[f] = 0.5 * cs * (std::fabs(v.x) + std::fabs(v.y) + std::fabs(v.z));
+            bound_[f] = limits[f] + 1e-4 * (f < 2 ? 1.0 : 0.0) + 64e-7 * norm * R + 1e-30;
+        }
+    }
+
+    // Narrows row (y, z) to the cells whose intervals of alpha, beta and h can meet their
+    // bounds (one cell of slack on each side for the rounding of the division).
+    bool Row(int64_t y, int64_t z, int64_t *xlo, int64_t *xhi) {
+        double lo = double(*xlo), hi = double(*xhi);
+        for (int f = 0; f < 3; ++f) {
+            row_[f] = base_[f] + step_[f].y * double(y) + step_[f].z * double(z);
+            const double b = bound_[f] + halfWidth_[f], s = step_[f].x;
+            if (s == 0) {
+                if (std::fabs(row_[f]) > b) return false;
+                continue;
+            }
+            double a0 = (-b - row_[f]) / s, a1 = (b - row_[f]) / s;
+            if (a0 > a1) std::swap(a0, a1);
+            if (std::isnan(a0) || std::isnan(a1)) continue;  // no narrowing by this form
+            lo = std::max(lo, std::floor(a0) - 1);
+            hi = std::min(hi, std::ceil(a1) + 1);
+            if (lo > hi) return false;
+        }
+        *xlo = int64_t(lo);
+        *xhi = int64_t(hi);
+        return true;
+    }
+
+    // Whether cell x of the last row given to Row can hold an accepted estimate.
+    bool Cell(int64_t x) const {
+        double gap[3];
+        for (int f = 0; f < 3; ++f) {
+            const double centre = row_[f] + step_[f].x * double(x);
+            gap[f] = std::max(0.0, std::fabs(centre) - halfWidth_[f]);
+            if (gap[f] > bound_[f]) return false;
+        }
+        return !(gap[0] * gap[0] + gap[1] * gap[1] > bound_[0] * bound_[0]);
+    }
+
+   private:
+    double base_[3], halfWidth_[3], bound_[3], row_[3] = {0, 0, 0};
+    Vec3d step_[3];
+};
+
 // FootprintLookup's per-estimate test: within R of y (|d|² ≤ R² in float, as ForEachWithin),
 // inside the ellipse (FootprintEllipse::Contains), and on the hit's surface as OnHitSurface
 // defines it (facing the ray, related normal, offset within the tangent-plane cone), summing the
@@ -316,9 +384,33 @@ class FootprintLookup : public IrradianceLookup {
         const FootprintEllipse ellipse(fp);
         EllipseSum acc(hit.p, fp.radius, ellipse, hit.direction, hit.n,
                        layers_.normalThreshold(choice.layer), byArea);
-        layer.ForEachCellWithin(hit.p, fp.radius, [&](const IrradianceLayer::CellRange &cell) {
-            acc.Cell(cell.estimates, cell.count);
-        });
+
+        const float threshold = layers_.normalThreshold(choice.layer);
+        FootprintRegion region(layer, hit.p, fp.radius, ellipse, hit.n,
+                               1 - threshold * threshold);
+        int64_t rowY = -1, rowZ = -1;
+        bool rowKept = false;
+        layer.ForEachCellWithin(
+            hit.p, fp.radius,
+            [&](const IrradianceLayer::CellRange &cell) {
+                // The full-table scan (a radius far above the cell size) skips Row: set it here.
+                if (int64_t(cell.y) != rowY || int64_t(cell.z) != rowZ) {
+                    int64_t lo = -(int64_t(1) << 40), hi = int64_t(1) << 40;
+                    rowY = cell.y;
+                    rowZ = cell.z;
+                    rowKept = region.Row(rowY, rowZ, &lo, &hi);
+                }
+                if (!rowKept || !region.Cell(cell.x)) return;
+                acc.Cell(cell.estimates, cell.count);
+                c->estimatesScanned += cell.count;
+                ++c->cellsVisited;
+            },
+            [&](int64_t y, int64_t z, int64_t *xlo, int64_t *xhi) {
+                rowY = y;
+                rowZ = z;
+                rowKept = region.Row(y, z, xlo, xhi);
+                return rowKept;
+            });
         const uint64_t count = acc.count;
         c->layerSum += choice.layer;
         if (count > 0) {

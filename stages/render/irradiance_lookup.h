@@ -28,6 +28,10 @@ struct GatherHit {
 struct LookupCounters {
     uint64_t lookups = 0;
     uint64_t estimatesAveraged = 0;  // summed over lookups
+    // Footprint lookups: the estimates whose tests ran (those of the cells visited) and the
+    // cells visited, summed over lookups; what a lookup costs next to what it keeps.
+    uint64_t estimatesScanned = 0;
+    uint64_t cellsVisited = 0;
     uint64_t fallbacks = 0;    // the primary rule found nothing; a nearer/other estimate was used
     uint64_t empty = 0;        // nothing at all: contribution zero
     uint64_t nearestOnly = 0;  // footprint smaller than r_0
@@ -36,6 +40,8 @@ struct LookupCounters {
     void Add(const LookupCounters &o) {
         lookups += o.lookups;
         estimatesAveraged += o.estimatesAveraged;
+        estimatesScanned += o.estimatesScanned;
+        cellsVisited += o.cellsVisited;
         fallbacks += o.fallbacks;
         empty += o.empty;
         nearestOnly += o.nearestOnly;

@@ -415,6 +415,8 @@ int main(int argc, char **argv) {
                 .Set("path_rays", result.pathRays)
                 .Set("lookups", c.lookups)
                 .Set("estimates_averaged", c.estimatesAveraged)
+                .Set("estimates_scanned", c.estimatesScanned)
+                .Set("cells_visited", c.cellsVisited)
                 .Set("fallbacks", c.fallbacks)
                 .Set("empty", c.empty)
                 .Set("nearest_only", c.nearestOnly)
