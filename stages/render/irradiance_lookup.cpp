@@ -2,8 +2,13 @@
 
 #include <algorithm>
 
+#include <atomic>
+
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#endif
+#if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__) && !defined(__clang__)
+#include <immintrin.h>
 #endif
 
 namespace mg {
@@ -132,155 +137,279 @@ class FootprintRegion {
 // inside the ellipse (FootprintEllipse::Contains), and on the hit's surface as OnHitSurface
 // defines it (facing the ray, related normal, offset within the tangent-plane cone), summing the
 // irradiance of those that pass in index order, in double -- and, for area layers, the
-// irradiance times the estimate's area and the areas. The SSE2 path tests four estimates at a
-// time with the same float operations in the same order as the scalar tests, so exactly the
-// same estimates pass and the sums are the same.
-class EllipseSum {
-   public:
-    EllipseSum(const Vec3 &p, float radius, const FootprintEllipse &ellipse, const Vec3 &dir,
-               const Vec3 &n, float normalThreshold, bool weighted)
-        : p_(p), dir_(dir), n_(n), ellipse_(ellipse), r2_(radius * radius),
-          cone_(1 - normalThreshold * normalThreshold), weighted_(weighted) {}
-
-    void Cell(const LayerEstimate *e, uint32_t n) {
-#if defined(__SSE2__)
-        const __m128 px = _mm_set1_ps(p_.x), py = _mm_set1_ps(p_.y), pz = _mm_set1_ps(p_.z);
-        const __m128 r2 = _mm_set1_ps(r2_), one = _mm_set1_ps(1.0f);
-        const bool disc = ellipse_.IsDisc();
-        const Vec3 &a = ellipse_.DualA(), &b = ellipse_.DualB();
-        const __m128 ax = _mm_set1_ps(a.x), ay = _mm_set1_ps(a.y), az = _mm_set1_ps(a.z);
-        const __m128 bx = _mm_set1_ps(b.x), by = _mm_set1_ps(b.y), bz = _mm_set1_ps(b.z);
-        const __m128 discR2 = _mm_set1_ps(ellipse_.Radius2());
-        const __m128 dirX = _mm_set1_ps(dir_.x), dirY = _mm_set1_ps(dir_.y),
-                     dirZ = _mm_set1_ps(dir_.z);
-        const __m128 nX = _mm_set1_ps(n_.x), nY = _mm_set1_ps(n_.y), nZ = _mm_set1_ps(n_.z);
-        const __m128 cone = _mm_set1_ps(cone_), thr2 = _mm_set1_ps(1 - cone_);
-        const __m128i k32767 = _mm_set1_epi32(32767), zeroI = _mm_setzero_si128();
-        const __m128i lane = _mm_set_epi32(3, 2, 1, 0);
-        // The running sum continues across cells (a per-cell partial sum would round
-        // differently).
-        __m128d sumRG = _mm_set_pd(sum.y, sum.x), sumB = _mm_set_sd(sum.z);
-        __m128d areaRG = _mm_set_pd(weightedSum.y, weightedSum.x),
-                areaB = _mm_set_sd(weightedSum.z), areaSum = _mm_set_sd(weight);
-        // Four estimates e0..e3; lanes at or past `valid` are masked off (the tail of a cell
-        // repeats its last estimate).
-        auto group = [&](const LayerEstimate *e0, const LayerEstimate *e1, const LayerEstimate *e2,
-                         const LayerEstimate *e3, const __m128 valid) {
-            __m128 x = _mm_loadu_ps(e0->position), y = _mm_loadu_ps(e1->position),
-                   z = _mm_loadu_ps(e2->position), nrm = _mm_loadu_ps(e3->position);
-            _MM_TRANSPOSE4_PS(x, y, z, nrm);  // x, y, z, packed normal of 4 estimates
-            const __m128 dx = _mm_sub_ps(x, px), dy = _mm_sub_ps(y, py), dz = _mm_sub_ps(z, pz);
-            const __m128 d2 =
-                _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-            __m128 in = _mm_cmple_ps(d2, r2);
-            if (disc) {
-                in = _mm_and_ps(in, _mm_cmple_ps(d2, discR2));
-            } else {
-                const __m128 alpha = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ax, dx), _mm_mul_ps(ay, dy)),
-                                                _mm_mul_ps(az, dz));
-                const __m128 beta = _mm_add_ps(_mm_add_ps(_mm_mul_ps(bx, dx), _mm_mul_ps(by, dy)),
-                                               _mm_mul_ps(bz, dz));
-                const __m128 q = _mm_add_ps(_mm_mul_ps(alpha, alpha), _mm_mul_ps(beta, beta));
-                in = _mm_and_ps(in, _mm_cmple_ps(q, one));
-            }
-            // On the hit's surface: the offset lies within the tangent-plane cone that normal
-            // relatedness allows, h^2 <= (1 - t^2) |d|^2 (estimates across a corner or on a
-            // parallel surface nearby do not belong to this footprint).
-            const __m128 h = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nX, dx), _mm_mul_ps(nY, dy)),
-                                        _mm_mul_ps(nZ, dz));
-            in = _mm_and_ps(in, _mm_cmple_ps(_mm_mul_ps(h, h), _mm_mul_ps(cone, d2)));
-            in = _mm_and_ps(in, valid);
-            if (!_mm_movemask_ps(in)) return;
-            // DecodeOct16Unnormalized, four at a time: the int16 pair sits in the fourth float.
-            const __m128i v = _mm_castps_si128(nrm);
-            __m128i ox = _mm_srai_epi32(_mm_slli_epi32(v, 16), 16), oy = _mm_srai_epi32(v, 16);
-            const __m128i sx = _mm_srai_epi32(ox, 31), sy = _mm_srai_epi32(oy, 31);
-            const __m128i absX = _mm_sub_epi32(_mm_xor_si128(ox, sx), sx),
-                          absY = _mm_sub_epi32(_mm_xor_si128(oy, sy), sy);
-            const __m128i oz = _mm_sub_epi32(_mm_sub_epi32(k32767, absX), absY);
-            const __m128i fold = _mm_cmpgt_epi32(zeroI, oz);  // z < 0: the lower hemisphere
-            // (32767 - |y|) · sign(x) and (32767 - |x|) · sign(y), sign(0) = +1.
-            const __m128i fx = _mm_sub_epi32(_mm_xor_si128(_mm_sub_epi32(k32767, absY), sx), sx);
-            const __m128i fy = _mm_sub_epi32(_mm_xor_si128(_mm_sub_epi32(k32767, absX), sy), sy);
-            ox = _mm_or_si128(_mm_and_si128(fold, fx), _mm_andnot_si128(fold, ox));
-            oy = _mm_or_si128(_mm_and_si128(fold, fy), _mm_andnot_si128(fold, oy));
-            const __m128 facing = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dirX, _mm_cvtepi32_ps(ox)),
-                                                        _mm_mul_ps(dirY, _mm_cvtepi32_ps(oy))),
-                                             _mm_mul_ps(dirZ, _mm_cvtepi32_ps(oz)));
-            in = _mm_and_ps(in, _mm_cmplt_ps(facing, _mm_setzero_ps()));
-            // Related normal (RelatedOct16): n.v >= 0 and (n.v)^2 >= t^2 |v|^2.
-            const __m128 fx4 = _mm_cvtepi32_ps(ox), fy4 = _mm_cvtepi32_ps(oy),
-                         fz4 = _mm_cvtepi32_ps(oz);
-            const __m128 nv = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nX, fx4), _mm_mul_ps(nY, fy4)),
-                                         _mm_mul_ps(nZ, fz4));
-            const __m128 vv = _mm_add_ps(_mm_add_ps(_mm_mul_ps(fx4, fx4), _mm_mul_ps(fy4, fy4)),
-                                         _mm_mul_ps(fz4, fz4));
-            in = _mm_and_ps(in, _mm_cmpge_ps(nv, _mm_setzero_ps()));
-            in = _mm_and_ps(in, _mm_cmpge_ps(_mm_mul_ps(nv, nv), _mm_mul_ps(thr2, vv)));
-            static constexpr uint8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
-            count += kBits[_mm_movemask_ps(in)];  // no popcnt in baseline x86-64
-            // Every lane is added in index order, those that fail as +0, which leaves a double
-            // sum unchanged: the same sum as adding only the passing estimates, without the
-            // branches. (A repeated tail lane is masked, so nothing is counted twice.)
-            auto add = [&](const LayerEstimate *est, __m128 laneMask) {
-                // r, g, b and the area: the fourth float after the irradiance.
-                const __m128 rgba = _mm_and_ps(_mm_loadu_ps(est->irradiance), laneMask);
-                const __m128d rg = _mm_cvtps_pd(rgba), ba = _mm_cvtps_pd(_mm_movehl_ps(rgba, rgba));
-                sumRG = _mm_add_pd(sumRG, rg);
-                sumB = _mm_add_sd(sumB, ba);
-                if (weighted_) {
-                    const __m128d area = _mm_unpackhi_pd(ba, ba);
-                    areaRG = _mm_add_pd(areaRG, _mm_mul_pd(rg, area));
-                    areaB = _mm_add_sd(areaB, _mm_mul_sd(ba, area));
-                    areaSum = _mm_add_sd(areaSum, area);
-                }
-            };
-            add(e0, _mm_shuffle_ps(in, in, _MM_SHUFFLE(0, 0, 0, 0)));
-            add(e1, _mm_shuffle_ps(in, in, _MM_SHUFFLE(1, 1, 1, 1)));
-            add(e2, _mm_shuffle_ps(in, in, _MM_SHUFFLE(2, 2, 2, 2)));
-            add(e3, _mm_shuffle_ps(in, in, _MM_SHUFFLE(3, 3, 3, 3)));
-        };
-        const __m128 all = _mm_castsi128_ps(_mm_set1_epi32(-1));
-        uint32_t i = 0;
-        for (; i + 4 <= n; i += 4) group(e + i, e + i + 1, e + i + 2, e + i + 3, all);
-        if (i < n) {
-            const uint32_t last = n - 1;
-            group(e + i, e + std::min(i + 1, last), e + std::min(i + 2, last), e + last,
-                  _mm_castsi128_ps(_mm_cmpgt_epi32(_mm_set1_epi32(int(n - i)), lane)));
+// irradiance times the estimate's area and the areas. Three kernels run it: a scalar one (the
+// definition), SSE2 four estimates at a time and AVX2 eight at a time, chosen at run time
+// (FootprintKernel). All three do the same float operations in the same order, so the same
+// estimates pass, and only passing estimates are added, in index order, so the sums are
+// bit-identical (tests compare them).
+struct EllipseTest {
+    EllipseTest(const Vec3 &p_, float radius, const FootprintEllipse &ellipse, const Vec3 &dir_,
+                const Vec3 &n_, float normalThreshold, bool weighted_)
+        : p(p_), dir(dir_), n(n_), r2(radius * radius), discR2(ellipse.Radius2()),
+          cone(1 - normalThreshold * normalThreshold), thr2(1 - cone), disc(ellipse.IsDisc()),
+          weighted(weighted_) {
+        if (!disc) {
+            a = ellipse.DualA();
+            b = ellipse.DualB();
         }
-        double rg[2];
-        _mm_storeu_pd(rg, sumRG);
-        sum = Vec3d(rg[0], rg[1], _mm_cvtsd_f64(sumB));
-        _mm_storeu_pd(rg, areaRG);
-        weightedSum = Vec3d(rg[0], rg[1], _mm_cvtsd_f64(areaB));
-        weight = _mm_cvtsd_f64(areaSum);
-#else
-        for (uint32_t i = 0; i < n; ++i) {
-            const Vec3 d = e[i].Position() - p_;
-            const float d2 = d.x * d.x + d.y * d.y + d.z * d.z, h = Dot(n_, d);
-            if (!(d2 <= r2_) || !ellipse_.Contains(d) || !(h * h <= cone_ * d2)) continue;
-            if (Dot(dir_, DecodeOct16Unnormalized(e[i].normal)) >= 0) continue;
-            if (!RelatedOct16(e[i].normal, n_, std::sqrt(1 - cone_))) continue;
-            sum += Vec3d(e[i].Irradiance());
-            if (weighted_) {
-                weightedSum += Vec3d(e[i].Irradiance()) * double(e[i].area);
-                weight += double(e[i].area);
-            }
-            ++count;
-        }
-#endif
     }
+    Vec3 p, dir, n, a, b;
+    float r2, discR2, cone, thr2;
+    bool disc, weighted;
+};
 
+struct EllipseSums {
     Vec3d sum, weightedSum;
     double weight = 0;
     uint64_t count = 0;
-
-   private:
-    Vec3 p_, dir_, n_;
-    const FootprintEllipse &ellipse_;
-    float r2_, cone_;
-    bool weighted_;
+    // One passing estimate (the running sums continue across cells: a per-cell partial sum
+    // would round differently).
+    void Add(const LayerEstimate &e, bool weighted) {
+        const Vec3d irradiance(double(e.irradiance[0]), double(e.irradiance[1]),
+                               double(e.irradiance[2]));
+        sum += irradiance;
+        if (weighted) {
+            const double area = double(e.area);
+            weightedSum += irradiance * area;
+            weight += area;
+        }
+        ++count;
+    }
+    // The estimates e[i] whose bit i is set in mask, in index order.
+    void AddMasked(const LayerEstimate *e, unsigned mask, bool weighted) {
+        for (; mask; mask &= mask - 1) Add(e[__builtin_ctz(mask)], weighted);
+    }
 };
+
+void SumCellScalar(const EllipseTest &t, const LayerEstimate *e, uint32_t n, EllipseSums *s) {
+    for (uint32_t i = 0; i < n; ++i) {
+        const float dx = e[i].position[0] - t.p.x, dy = e[i].position[1] - t.p.y,
+                    dz = e[i].position[2] - t.p.z;
+        const float d2 = dx * dx + dy * dy + dz * dz;
+        if (!(d2 <= t.r2)) continue;
+        if (t.disc) {
+            if (!(d2 <= t.discR2)) continue;
+        } else {
+            const float alpha = t.a.x * dx + t.a.y * dy + t.a.z * dz,
+                        beta = t.b.x * dx + t.b.y * dy + t.b.z * dz;
+            if (!(alpha * alpha + beta * beta <= 1.0f)) continue;
+        }
+        const float h = t.n.x * dx + t.n.y * dy + t.n.z * dz;
+        if (!(h * h <= t.cone * d2)) continue;
+        const Vec3 v = DecodeOct16Unnormalized(e[i].normal);
+        if (!(t.dir.x * v.x + t.dir.y * v.y + t.dir.z * v.z < 0)) continue;
+        const float nv = t.n.x * v.x + t.n.y * v.y + t.n.z * v.z,
+                    vv = v.x * v.x + v.y * v.y + v.z * v.z;
+        if (!(nv >= 0) || !(nv * nv >= t.thr2 * vv)) continue;
+        s->Add(e[i], t.weighted);
+    }
+}
+
+#if defined(__SSE2__)
+void SumCellSse2(const EllipseTest &t, const LayerEstimate *e, uint32_t n, EllipseSums *s) {
+    const __m128 px = _mm_set1_ps(t.p.x), py = _mm_set1_ps(t.p.y), pz = _mm_set1_ps(t.p.z);
+    const __m128 r2 = _mm_set1_ps(t.r2), one = _mm_set1_ps(1.0f);
+    const __m128 ax = _mm_set1_ps(t.a.x), ay = _mm_set1_ps(t.a.y), az = _mm_set1_ps(t.a.z);
+    const __m128 bx = _mm_set1_ps(t.b.x), by = _mm_set1_ps(t.b.y), bz = _mm_set1_ps(t.b.z);
+    const __m128 discR2 = _mm_set1_ps(t.discR2);
+    const __m128 dirX = _mm_set1_ps(t.dir.x), dirY = _mm_set1_ps(t.dir.y),
+                 dirZ = _mm_set1_ps(t.dir.z);
+    const __m128 nX = _mm_set1_ps(t.n.x), nY = _mm_set1_ps(t.n.y), nZ = _mm_set1_ps(t.n.z);
+    const __m128 cone = _mm_set1_ps(t.cone), thr2 = _mm_set1_ps(t.thr2);
+    const __m128i k32767 = _mm_set1_epi32(32767), zeroI = _mm_setzero_si128();
+    // The mask of e0..e3 that pass (bit i for e_i); the caller drops bits past the cell's end.
+    auto group = [&](const LayerEstimate *e0, const LayerEstimate *e1, const LayerEstimate *e2,
+                     const LayerEstimate *e3) -> unsigned {
+        __m128 x = _mm_loadu_ps(e0->position), y = _mm_loadu_ps(e1->position),
+               z = _mm_loadu_ps(e2->position), nrm = _mm_loadu_ps(e3->position);
+        _MM_TRANSPOSE4_PS(x, y, z, nrm);  // x, y, z, packed normal of 4 estimates
+        const __m128 dx = _mm_sub_ps(x, px), dy = _mm_sub_ps(y, py), dz = _mm_sub_ps(z, pz);
+        const __m128 d2 =
+            _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+        __m128 in = _mm_cmple_ps(d2, r2);
+        if (t.disc) {
+            in = _mm_and_ps(in, _mm_cmple_ps(d2, discR2));
+        } else {
+            const __m128 alpha = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ax, dx), _mm_mul_ps(ay, dy)),
+                                            _mm_mul_ps(az, dz));
+            const __m128 beta = _mm_add_ps(_mm_add_ps(_mm_mul_ps(bx, dx), _mm_mul_ps(by, dy)),
+                                           _mm_mul_ps(bz, dz));
+            const __m128 q = _mm_add_ps(_mm_mul_ps(alpha, alpha), _mm_mul_ps(beta, beta));
+            in = _mm_and_ps(in, _mm_cmple_ps(q, one));
+        }
+        const __m128 h = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nX, dx), _mm_mul_ps(nY, dy)),
+                                    _mm_mul_ps(nZ, dz));
+        in = _mm_and_ps(in, _mm_cmple_ps(_mm_mul_ps(h, h), _mm_mul_ps(cone, d2)));
+        if (!_mm_movemask_ps(in)) return 0;
+        // DecodeOct16Unnormalized, four at a time: the int16 pair sits in the fourth float.
+        const __m128i v = _mm_castps_si128(nrm);
+        __m128i ox = _mm_srai_epi32(_mm_slli_epi32(v, 16), 16), oy = _mm_srai_epi32(v, 16);
+        const __m128i sx = _mm_srai_epi32(ox, 31), sy = _mm_srai_epi32(oy, 31);
+        const __m128i absX = _mm_sub_epi32(_mm_xor_si128(ox, sx), sx),
+                      absY = _mm_sub_epi32(_mm_xor_si128(oy, sy), sy);
+        const __m128i oz = _mm_sub_epi32(_mm_sub_epi32(k32767, absX), absY);
+        const __m128i fold = _mm_cmpgt_epi32(zeroI, oz);  // z < 0: the lower hemisphere
+        // (32767 - |y|) · sign(x) and (32767 - |x|) · sign(y), sign(0) = +1.
+        const __m128i fx = _mm_sub_epi32(_mm_xor_si128(_mm_sub_epi32(k32767, absY), sx), sx);
+        const __m128i fy = _mm_sub_epi32(_mm_xor_si128(_mm_sub_epi32(k32767, absX), sy), sy);
+        ox = _mm_or_si128(_mm_and_si128(fold, fx), _mm_andnot_si128(fold, ox));
+        oy = _mm_or_si128(_mm_and_si128(fold, fy), _mm_andnot_si128(fold, oy));
+        const __m128 fx4 = _mm_cvtepi32_ps(ox), fy4 = _mm_cvtepi32_ps(oy),
+                     fz4 = _mm_cvtepi32_ps(oz);
+        const __m128 facing = _mm_add_ps(
+            _mm_add_ps(_mm_mul_ps(dirX, fx4), _mm_mul_ps(dirY, fy4)), _mm_mul_ps(dirZ, fz4));
+        in = _mm_and_ps(in, _mm_cmplt_ps(facing, _mm_setzero_ps()));
+        // Related normal (RelatedOct16): n.v >= 0 and (n.v)^2 >= t^2 |v|^2.
+        const __m128 nv = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nX, fx4), _mm_mul_ps(nY, fy4)),
+                                     _mm_mul_ps(nZ, fz4));
+        const __m128 vv = _mm_add_ps(_mm_add_ps(_mm_mul_ps(fx4, fx4), _mm_mul_ps(fy4, fy4)),
+                                     _mm_mul_ps(fz4, fz4));
+        in = _mm_and_ps(in, _mm_cmpge_ps(nv, _mm_setzero_ps()));
+        in = _mm_and_ps(in, _mm_cmpge_ps(_mm_mul_ps(nv, nv), _mm_mul_ps(thr2, vv)));
+        return unsigned(_mm_movemask_ps(in));
+    };
+    uint32_t i = 0;
+    for (; i + 4 <= n; i += 4)
+        if (unsigned m = group(e + i, e + i + 1, e + i + 2, e + i + 3))
+            s->AddMasked(e + i, m, t.weighted);
+    if (i < n) {  // the tail repeats the cell's last estimate; its extra lanes are dropped
+        const uint32_t last = n - 1;
+        const unsigned m = group(e + i, e + std::min(i + 1, last), e + std::min(i + 2, last),
+                                 e + last) &
+                           ((1u << (n - i)) - 1);
+        s->AddMasked(e + i, m, t.weighted);
+    }
+}
+#endif
+
+#if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__) && !defined(__clang__)
+#define MG_HAVE_AVX2_KERNEL 1
+// The SSE2 kernel's operations on eight lanes (no FMA: the target is avx2 alone, so no
+// multiply-add is fused and every lane rounds as the scalar code does). The pragma, unlike a
+// function attribute, also covers the lambdas inside.
+#pragma GCC push_options
+#pragma GCC target("avx2")
+void SumCellAvx2(const EllipseTest &t, const LayerEstimate *e,
+                                                 uint32_t n, EllipseSums *s) {
+    const __m256 px = _mm256_set1_ps(t.p.x), py = _mm256_set1_ps(t.p.y),
+                 pz = _mm256_set1_ps(t.p.z);
+    const __m256 r2 = _mm256_set1_ps(t.r2), one = _mm256_set1_ps(1.0f);
+    const __m256 ax = _mm256_set1_ps(t.a.x), ay = _mm256_set1_ps(t.a.y),
+                 az = _mm256_set1_ps(t.a.z);
+    const __m256 bx = _mm256_set1_ps(t.b.x), by = _mm256_set1_ps(t.b.y),
+                 bz = _mm256_set1_ps(t.b.z);
+    const __m256 discR2 = _mm256_set1_ps(t.discR2);
+    const __m256 dirX = _mm256_set1_ps(t.dir.x), dirY = _mm256_set1_ps(t.dir.y),
+                 dirZ = _mm256_set1_ps(t.dir.z);
+    const __m256 nX = _mm256_set1_ps(t.n.x), nY = _mm256_set1_ps(t.n.y),
+                 nZ = _mm256_set1_ps(t.n.z);
+    const __m256 cone = _mm256_set1_ps(t.cone), thr2 = _mm256_set1_ps(t.thr2);
+    const __m256 zero = _mm256_setzero_ps();
+    const __m256i k32767 = _mm256_set1_epi32(32767), zeroI = _mm256_setzero_si256();
+    // Lanes 0-3 hold e[0..3], lanes 4-7 e[4..7]: the 4x4 transpose runs in each 128-bit half.
+    auto group = [&](const LayerEstimate *const q[8]) -> unsigned {
+        auto row = [&](int j) {
+            return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(q[j]->position)),
+                                        _mm_loadu_ps(q[j + 4]->position), 1);
+        };
+        const __m256 r0 = row(0), r1 = row(1), r2v = row(2), r3 = row(3);
+        const __m256 t0 = _mm256_unpacklo_ps(r0, r1), t1 = _mm256_unpacklo_ps(r2v, r3),
+                     t2 = _mm256_unpackhi_ps(r0, r1), t3 = _mm256_unpackhi_ps(r2v, r3);
+        const __m256 x = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0)),
+                     y = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2)),
+                     z = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0)),
+                     nrm = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2));
+        const __m256 dx = _mm256_sub_ps(x, px), dy = _mm256_sub_ps(y, py),
+                     dz = _mm256_sub_ps(z, pz);
+        const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                                        _mm256_mul_ps(dz, dz));
+        __m256 in = _mm256_cmp_ps(d2, r2, _CMP_LE_OQ);
+        if (t.disc) {
+            in = _mm256_and_ps(in, _mm256_cmp_ps(d2, discR2, _CMP_LE_OQ));
+        } else {
+            const __m256 alpha = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(ax, dx), _mm256_mul_ps(ay, dy)), _mm256_mul_ps(az, dz));
+            const __m256 beta = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(bx, dx), _mm256_mul_ps(by, dy)), _mm256_mul_ps(bz, dz));
+            const __m256 qq =
+                _mm256_add_ps(_mm256_mul_ps(alpha, alpha), _mm256_mul_ps(beta, beta));
+            in = _mm256_and_ps(in, _mm256_cmp_ps(qq, one, _CMP_LE_OQ));
+        }
+        const __m256 h = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(nX, dx), _mm256_mul_ps(nY, dy)),
+                                       _mm256_mul_ps(nZ, dz));
+        in = _mm256_and_ps(in,
+                           _mm256_cmp_ps(_mm256_mul_ps(h, h), _mm256_mul_ps(cone, d2), _CMP_LE_OQ));
+        if (!_mm256_movemask_ps(in)) return 0;
+        const __m256i v = _mm256_castps_si256(nrm);
+        __m256i ox = _mm256_srai_epi32(_mm256_slli_epi32(v, 16), 16), oy = _mm256_srai_epi32(v, 16);
+        const __m256i sx = _mm256_srai_epi32(ox, 31), sy = _mm256_srai_epi32(oy, 31);
+        const __m256i absX = _mm256_sub_epi32(_mm256_xor_si256(ox, sx), sx),
+                      absY = _mm256_sub_epi32(_mm256_xor_si256(oy, sy), sy);
+        const __m256i oz = _mm256_sub_epi32(_mm256_sub_epi32(k32767, absX), absY);
+        const __m256i fold = _mm256_cmpgt_epi32(zeroI, oz);
+        const __m256i fx = _mm256_sub_epi32(_mm256_xor_si256(_mm256_sub_epi32(k32767, absY), sx), sx);
+        const __m256i fy = _mm256_sub_epi32(_mm256_xor_si256(_mm256_sub_epi32(k32767, absX), sy), sy);
+        ox = _mm256_blendv_epi8(ox, fx, fold);
+        oy = _mm256_blendv_epi8(oy, fy, fold);
+        const __m256 fx8 = _mm256_cvtepi32_ps(ox), fy8 = _mm256_cvtepi32_ps(oy),
+                     fz8 = _mm256_cvtepi32_ps(oz);
+        const __m256 facing = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(dirX, fx8), _mm256_mul_ps(dirY, fy8)), _mm256_mul_ps(dirZ, fz8));
+        in = _mm256_and_ps(in, _mm256_cmp_ps(facing, zero, _CMP_LT_OQ));
+        const __m256 nv = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(nX, fx8), _mm256_mul_ps(nY, fy8)), _mm256_mul_ps(nZ, fz8));
+        const __m256 vv = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(fx8, fx8), _mm256_mul_ps(fy8, fy8)), _mm256_mul_ps(fz8, fz8));
+        in = _mm256_and_ps(in, _mm256_cmp_ps(nv, zero, _CMP_GE_OQ));
+        in = _mm256_and_ps(in, _mm256_cmp_ps(_mm256_mul_ps(nv, nv), _mm256_mul_ps(thr2, vv),
+                                             _CMP_GE_OQ));
+        return unsigned(_mm256_movemask_ps(in));
+    };
+    const LayerEstimate *q[8];
+    uint32_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+        for (int j = 0; j < 8; ++j) q[j] = e + i + j;
+        if (unsigned m = group(q)) s->AddMasked(e + i, m, t.weighted);
+    }
+    if (i < n) {  // the tail repeats the cell's last estimate; its extra lanes are dropped
+        for (uint32_t j = 0; j < 8; ++j) q[j] = e + std::min(i + j, n - 1);
+        const unsigned m = group(q) & ((1u << (n - i)) - 1);
+        s->AddMasked(e + i, m, t.weighted);
+    }
+}
+#pragma GCC pop_options
+#endif
+
+using SumCellFn = void (*)(const EllipseTest &, const LayerEstimate *, uint32_t, EllipseSums *);
+
+SumCellFn KernelFunction(FootprintKernel k) {
+    switch (k) {
+#if defined(MG_HAVE_AVX2_KERNEL)
+        case FootprintKernel::kAvx2:
+            return SumCellAvx2;
+#endif
+#if defined(__SSE2__)
+        case FootprintKernel::kSse2:
+            return SumCellSse2;
+#endif
+        default:
+            return SumCellScalar;
+    }
+}
+
+FootprintKernel BestKernel() {
+#if defined(MG_HAVE_AVX2_KERNEL)
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("avx2")) return FootprintKernel::kAvx2;
+#endif
+#if defined(__SSE2__)
+    return FootprintKernel::kSse2;
+#else
+    return FootprintKernel::kScalar;
+#endif
+}
+
+std::atomic<FootprintKernel> gKernel{BestKernel()};
 
 // A single estimate's answer (nearest lookups, fallbacks), tallied: one estimate used, or
 // none at all (empty, zero contribution).
@@ -382,8 +511,10 @@ class FootprintLookup : public IrradianceLookup {
         }
         const IrradianceLayer &layer = layers_[choice.layer];
         const FootprintEllipse ellipse(fp);
-        EllipseSum acc(hit.p, fp.radius, ellipse, hit.direction, hit.n,
-                       layers_.normalThreshold(choice.layer), byArea);
+        const EllipseTest test(hit.p, fp.radius, ellipse, hit.direction, hit.n,
+                               layers_.normalThreshold(choice.layer), byArea);
+        const SumCellFn sumCell = KernelFunction(gKernel.load(std::memory_order_relaxed));
+        EllipseSums acc;
 
         const float threshold = layers_.normalThreshold(choice.layer);
         FootprintRegion region(layer, hit.p, fp.radius, ellipse, hit.n,
@@ -401,7 +532,7 @@ class FootprintLookup : public IrradianceLookup {
                     rowKept = region.Row(rowY, rowZ, &lo, &hi);
                 }
                 if (!rowKept || !region.Cell(cell.x)) return;
-                acc.Cell(cell.estimates, cell.count);
+                sumCell(test, cell.estimates, cell.count, &acc);
                 c->estimatesScanned += cell.count;
                 ++c->cellsVisited;
             },
@@ -456,6 +587,33 @@ class RaysOnlyLookup : public IrradianceLookup {
 };
 
 }  // namespace
+
+const char *FootprintKernelName(FootprintKernel kernel) {
+    switch (kernel) {
+        case FootprintKernel::kScalar:
+            return "scalar";
+        case FootprintKernel::kSse2:
+            return "sse2";
+        case FootprintKernel::kAvx2:
+            return "avx2";
+    }
+    return "?";
+}
+
+FootprintKernel ActiveFootprintKernel() { return gKernel.load(); }
+
+bool SetFootprintKernel(FootprintKernel kernel) {
+    bool available = kernel == FootprintKernel::kScalar;
+#if defined(__SSE2__)
+    available = available || kernel == FootprintKernel::kSse2;
+#endif
+#if defined(MG_HAVE_AVX2_KERNEL)
+    __builtin_cpu_init();
+    available = available || (kernel == FootprintKernel::kAvx2 && __builtin_cpu_supports("avx2"));
+#endif
+    if (available) gKernel.store(kernel);
+    return available;
+}
 
 std::unique_ptr<IrradianceLookup> MakeLookup(GatherMode mode, const LookupOptions &options,
                                              const LayerStack *layers, const PhotonKnn *photons) {

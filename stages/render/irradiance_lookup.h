@@ -77,6 +77,16 @@ struct LookupOptions {
 std::unique_ptr<IrradianceLookup> MakeLookup(GatherMode mode, const LookupOptions &options,
                                              const LayerStack *layers, const PhotonKnn *photons);
 
+// The footprint average's inner loop (the ellipse, cone, facing and normal tests over a cell's
+// estimates): chosen at run time from what the CPU has (AVX2, else SSE2). Every kernel does the
+// same float operations in the same order and adds only the estimates that pass, in index
+// order, so the images are bit-identical whichever runs. Set* is for tests and benchmarks; it
+// returns false (and changes nothing) when the CPU or the build lacks the kernel.
+enum class FootprintKernel { kScalar, kSse2, kAvx2 };
+const char *FootprintKernelName(FootprintKernel kernel);  // "scalar", "sse2", "avx2"
+FootprintKernel ActiveFootprintKernel();
+bool SetFootprintKernel(FootprintKernel kernel);
+
 // Whether an estimate can stand for the irradiance at a gather hit: it faces the ray, its
 // normal is related to the hit's (n.n >= t) and its offset lies within the same cone of the
 // hit's tangent plane (h^2 <= (1 - t^2)|d|^2), so it lies on the hit's surface, not across a
