@@ -175,16 +175,33 @@ struct EllipseSums {
         }
         ++count;
     }
-    // The estimates e[i] whose bit i is set in mask, in index order.
-    void AddMasked(const LayerEstimate *e, unsigned mask, bool weighted) {
-        for (; mask; mask &= mask - 1) Add(e[__builtin_ctz(mask)], weighted);
+    // The estimates *q[i] whose bit i is set in mask, in index order.
+    void AddMasked(const LayerEstimate *const *q, unsigned mask, bool weighted) {
+        for (; mask; mask &= mask - 1) Add(*q[__builtin_ctz(mask)], weighted);
     }
 };
 
-void SumCellScalar(const EllipseTest &t, const LayerEstimate *e, uint32_t n, EllipseSums *s) {
-    for (uint32_t i = 0; i < n; ++i) {
-        const float dx = e[i].position[0] - t.p.x, dy = e[i].position[1] - t.p.y,
-                    dz = e[i].position[2] - t.p.z;
+// The estimates a kernel tests in one cell: e[first], e[first + stride], ... below count
+// (stride 1, first 0: all of them; FootprintLookup's thinning of dense layers otherwise).
+struct CellRun {
+    const LayerEstimate *e;
+    uint32_t count, first, stride;
+    uint32_t Tested() const { return first < count ? (count - 1 - first) / stride + 1 : 0; }
+    // The k-th tested estimate, k < Tested().
+    const LayerEstimate *At(uint32_t k) const { return e + first + k * stride; }
+    // Pointers to tested estimates k0 .. k0 + W - 1; past the last, the last again.
+    template <int W>
+    void Group(uint32_t k0, const LayerEstimate *q[W]) const {
+        const uint32_t last = Tested() - 1;
+        for (int j = 0; j < W; ++j) q[j] = At(std::min(k0 + uint32_t(j), last));
+    }
+};
+
+void SumCellScalar(const EllipseTest &t, const CellRun &run, EllipseSums *s) {
+    for (uint32_t k = 0, n = run.Tested(); k < n; ++k) {
+        const LayerEstimate &e = *run.At(k);
+        const float dx = e.position[0] - t.p.x, dy = e.position[1] - t.p.y,
+                    dz = e.position[2] - t.p.z;
         const float d2 = dx * dx + dy * dy + dz * dz;
         if (!(d2 <= t.r2)) continue;
         if (t.disc) {
@@ -196,17 +213,17 @@ void SumCellScalar(const EllipseTest &t, const LayerEstimate *e, uint32_t n, Ell
         }
         const float h = t.n.x * dx + t.n.y * dy + t.n.z * dz;
         if (!(h * h <= t.cone * d2)) continue;
-        const Vec3 v = DecodeOct16Unnormalized(e[i].normal);
+        const Vec3 v = DecodeOct16Unnormalized(e.normal);
         if (!(t.dir.x * v.x + t.dir.y * v.y + t.dir.z * v.z < 0)) continue;
         const float nv = t.n.x * v.x + t.n.y * v.y + t.n.z * v.z,
                     vv = v.x * v.x + v.y * v.y + v.z * v.z;
         if (!(nv >= 0) || !(nv * nv >= t.thr2 * vv)) continue;
-        s->Add(e[i], t.weighted);
+        s->Add(e, t.weighted);
     }
 }
 
 #if defined(__SSE2__)
-void SumCellSse2(const EllipseTest &t, const LayerEstimate *e, uint32_t n, EllipseSums *s) {
+void SumCellSse2(const EllipseTest &t, const CellRun &run, EllipseSums *s) {
     const __m128 px = _mm_set1_ps(t.p.x), py = _mm_set1_ps(t.p.y), pz = _mm_set1_ps(t.p.z);
     const __m128 r2 = _mm_set1_ps(t.r2), one = _mm_set1_ps(1.0f);
     const __m128 ax = _mm_set1_ps(t.a.x), ay = _mm_set1_ps(t.a.y), az = _mm_set1_ps(t.a.z);
@@ -268,16 +285,13 @@ void SumCellSse2(const EllipseTest &t, const LayerEstimate *e, uint32_t n, Ellip
         in = _mm_and_ps(in, _mm_cmpge_ps(_mm_mul_ps(nv, nv), _mm_mul_ps(thr2, vv)));
         return unsigned(_mm_movemask_ps(in));
     };
-    uint32_t i = 0;
-    for (; i + 4 <= n; i += 4)
-        if (unsigned m = group(e + i, e + i + 1, e + i + 2, e + i + 3))
-            s->AddMasked(e + i, m, t.weighted);
-    if (i < n) {  // the tail repeats the cell's last estimate; its extra lanes are dropped
-        const uint32_t last = n - 1;
-        const unsigned m = group(e + i, e + std::min(i + 1, last), e + std::min(i + 2, last),
-                                 e + last) &
-                           ((1u << (n - i)) - 1);
-        s->AddMasked(e + i, m, t.weighted);
+    // The tail repeats the run's last estimate; its extra lanes are dropped.
+    const LayerEstimate *q[4];
+    for (uint32_t k = 0, n = run.Tested(); k < n; k += 4) {
+        run.Group<4>(k, q);
+        unsigned m = group(q[0], q[1], q[2], q[3]);
+        if (n - k < 4) m &= (1u << (n - k)) - 1;
+        if (m) s->AddMasked(q, m, t.weighted);
     }
 }
 #endif
@@ -289,8 +303,7 @@ void SumCellSse2(const EllipseTest &t, const LayerEstimate *e, uint32_t n, Ellip
 // function attribute, also covers the lambdas inside.
 #pragma GCC push_options
 #pragma GCC target("avx2")
-void SumCellAvx2(const EllipseTest &t, const LayerEstimate *e,
-                                                 uint32_t n, EllipseSums *s) {
+void SumCellAvx2(const EllipseTest &t, const CellRun &run, EllipseSums *s) {
     const __m256 px = _mm256_set1_ps(t.p.x), py = _mm256_set1_ps(t.p.y),
                  pz = _mm256_set1_ps(t.p.z);
     const __m256 r2 = _mm256_set1_ps(t.r2), one = _mm256_set1_ps(1.0f);
@@ -365,22 +378,19 @@ void SumCellAvx2(const EllipseTest &t, const LayerEstimate *e,
                                              _CMP_GE_OQ));
         return unsigned(_mm256_movemask_ps(in));
     };
+    // The tail repeats the run's last estimate; its extra lanes are dropped.
     const LayerEstimate *q[8];
-    uint32_t i = 0;
-    for (; i + 8 <= n; i += 8) {
-        for (int j = 0; j < 8; ++j) q[j] = e + i + j;
-        if (unsigned m = group(q)) s->AddMasked(e + i, m, t.weighted);
-    }
-    if (i < n) {  // the tail repeats the cell's last estimate; its extra lanes are dropped
-        for (uint32_t j = 0; j < 8; ++j) q[j] = e + std::min(i + j, n - 1);
-        const unsigned m = group(q) & ((1u << (n - i)) - 1);
-        s->AddMasked(e + i, m, t.weighted);
+    for (uint32_t k = 0, n = run.Tested(); k < n; k += 8) {
+        run.Group<8>(k, q);
+        unsigned m = group(q);
+        if (n - k < 8) m &= (1u << (n - k)) - 1;
+        if (m) s->AddMasked(q, m, t.weighted);
     }
 }
 #pragma GCC pop_options
 #endif
 
-using SumCellFn = void (*)(const EllipseTest &, const LayerEstimate *, uint32_t, EllipseSums *);
+using SumCellFn = void (*)(const EllipseTest &, const CellRun &, EllipseSums *);
 
 SumCellFn KernelFunction(FootprintKernel k) {
     switch (k) {
@@ -483,7 +493,10 @@ class NearestLookup : public IrradianceLookup {
 class FootprintLookup : public IrradianceLookup {
    public:
     FootprintLookup(const LayerStack &layers, const LookupOptions &o)
-        : layers_(layers), options_(o) {}
+        : layers_(layers), options_(o) {
+        for (size_t k = 0; k < layers.size(); ++k)
+            strides_.push_back(ThinningStride(o.thinningSpacing, layers[k].header().spacing));
+    }
 
     Rgb Irradiance(const GatherHit &hit, LookupCounters *c) const override {
         ++c->lookups;
@@ -521,6 +534,8 @@ class FootprintLookup : public IrradianceLookup {
                                1 - threshold * threshold);
         int64_t rowY = -1, rowZ = -1;
         bool rowKept = false;
+        const uint32_t stride = strides_[size_t(choice.layer)];
+        uint32_t skip = 0;
         layer.ForEachCellWithin(
             hit.p, fp.radius,
             [&](const IrradianceLayer::CellRange &cell) {
@@ -532,8 +547,12 @@ class FootprintLookup : public IrradianceLookup {
                     rowKept = region.Row(rowY, rowZ, &lo, &hi);
                 }
                 if (!rowKept || !region.Cell(cell.x)) return;
-                sumCell(test, cell.estimates, cell.count, &acc);
-                c->estimatesScanned += cell.count;
+                // Thinning: every stride-th estimate of the cells' runs taken in visiting order.
+                const CellRun run{cell.estimates, cell.count, skip, stride};
+                const uint32_t tested = run.Tested();
+                sumCell(test, run, &acc);
+                skip = skip + tested * stride - cell.count;
+                c->estimatesScanned += tested;
                 ++c->cellsVisited;
             },
             [&](int64_t y, int64_t z, int64_t *xlo, int64_t *xhi) {
@@ -558,6 +577,7 @@ class FootprintLookup : public IrradianceLookup {
    private:
     const LayerStack &layers_;
     LookupOptions options_;
+    std::vector<uint32_t> strides_;  // per layer (ThinningStride)
 };
 
 class PhotonLookup : public IrradianceLookup {
@@ -587,6 +607,12 @@ class RaysOnlyLookup : public IrradianceLookup {
 };
 
 }  // namespace
+
+uint32_t ThinningStride(float thinningSpacing, float layerSpacing) {
+    if (!(thinningSpacing > 0) || !(layerSpacing > 0)) return 1;
+    const double ratio = double(thinningSpacing) / double(layerSpacing);
+    return uint32_t(std::clamp(std::floor(ratio * ratio + 1e-6), 1.0, 1e6));
+}
 
 const char *FootprintKernelName(FootprintKernel kernel) {
     switch (kernel) {

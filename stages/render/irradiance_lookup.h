@@ -60,6 +60,10 @@ class IrradianceLookup {
 // is widened (pbrt's EWA rule). Measured in stages/render/README.md ("Layer choice").
 constexpr float kDefaultMaxAnisotropy = 8;
 
+// Footprint mode's thinning of dense layers (LookupOptions::thinningSpacing): read every layer
+// at the coarser layers' spacing at most. Measured in stages/render/README.md ("Thinning").
+constexpr float kDefaultThinningSpacing = 0;
+
 struct LookupOptions {
     FootprintFormula formula = FootprintFormula::kSolidAngle;
     int gatherSamples = 200;  // M, sizes the initial differentials
@@ -68,6 +72,11 @@ struct LookupOptions {
     // Area layers choose the level from the footprint's minor axis, clamped to this anisotropy
     // (0: the paper's rule, R = the larger differential, as for paper layers).
     float maxAnisotropy = kDefaultMaxAnisotropy;
+    // Footprint mode: a layer built denser than this fraction of its radius (layer 0's spacing
+    // is 0.25 r_0, the coarser layers' 0.75 r_k) is read at every s-th estimate,
+    // s = ThinningStride(thinningSpacing, the layer's spacing), so that an ellipse averages
+    // about as many estimates in layer 0 as in the others; 0 reads every estimate.
+    float thinningSpacing = kDefaultThinningSpacing;
     float maxFootprint = 1;  // cap on R: the scene diagonal
     int knn = 50;            // photons mode
     float knnRadius = 0;     // photons mode cap
@@ -86,6 +95,11 @@ enum class FootprintKernel { kScalar, kSse2, kAvx2 };
 const char *FootprintKernelName(FootprintKernel kernel);  // "scalar", "sse2", "avx2"
 FootprintKernel ActiveFootprintKernel();
 bool SetFootprintKernel(FootprintKernel kernel);
+
+// floor((thinning / layer spacing)^2), at least 1 (1 when either is not > 0): the footprint
+// average of a layer built at `layerSpacing` (a fraction of its radius) reads every s-th
+// estimate of its cells, in visiting order, as if the layer had been built at `thinning`.
+uint32_t ThinningStride(float thinningSpacing, float layerSpacing);
 
 // Whether an estimate can stand for the irradiance at a gather hit: it faces the ray, its
 // normal is related to the hit's (n.n >= t) and its offset lies within the same cone of the

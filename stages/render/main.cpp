@@ -24,6 +24,9 @@
 //   --max-anisotropy A   area layers: the footprint's level comes from its minor axis, widened
 //                        to major / A when the ellipse is longer (default 8; 0 = the paper's
 //                        rule, the larger differential); stages/render/README.md
+//   --footprint-thinning F  footprint mode: a layer built denser than F r_k (layer 0: 0.25 r_0)
+//                        is averaged over every s-th estimate of its cells, s = floor((F / its
+//                        spacing)^2) (default 0: every estimate); stages/render/README.md
 //   --seed S, --threads T, --crop X0,Y0,X1,Y1, --png OUT.png, --exposure E (0 = auto),
 //   --no-verify-layers (skip estimate checksums at open), --memory SIZE (default half of
 //   physical memory; photons mode refuses a map that does not fit; layer pages are dropped
@@ -85,6 +88,9 @@ const char kHelp[] =
     "  --max-depth D        path mode: path length cap (default 64)\n"
     "  --max-anisotropy A   area layers: level from the minor axis, anisotropy at most A\n"
     "                       (default 8; 0 = the paper's rule, the larger differential)\n"
+    "  --footprint-thinning F  footprint mode: a layer built denser than F r_k (layer 0:\n"
+    "                       0.25 r_0) is averaged over every s-th estimate, s =\n"
+    "                       floor((F / its spacing)^2) (default 0: every estimate)\n"
     "  --seed S             random seed (default 1)\n"
     "  --camera-seed C      seed of the camera samples' positions in the pixels (default: S);\n"
     "                       renders sharing it share them whatever M, mode or sampling\n"
@@ -119,7 +125,8 @@ int main(int argc, char **argv) {
                             statsPath;
         mg::RenderOptions opt;
         int height = 0, width = 0, knn = 50;
-        double knnRadius = 0, exposure = 0, maxAnisotropy = mg::kDefaultMaxAnisotropy;
+        double knnRadius = 0, exposure = 0, maxAnisotropy = mg::kDefaultMaxAnisotropy,
+               thinning = mg::kDefaultThinningSpacing;
         bool quiet = false, noVerify = false, allowMissingTextures = false, noSceneNotes = false;
         std::string memoryText, sampling;
         uint64_t cameraSeed = ~0ull;  // not given: --seed
@@ -148,6 +155,7 @@ int main(int argc, char **argv) {
         args.AddOption("--knn-radius", &knnRadius);
         args.AddOption("--max-depth", &opt.maxDepth);
         args.AddOption("--max-anisotropy", &maxAnisotropy);
+        args.AddOption("--footprint-thinning", &thinning);
         args.AddOption("--seed", &opt.seed);
         args.AddOption("--camera-seed", &cameraSeed);
         args.AddOption("--threads", &opt.threads);
@@ -185,6 +193,8 @@ int main(int argc, char **argv) {
             throw mg::UsageError("--knn-radius and --exposure must be >= 0");
         if (!(maxAnisotropy == 0 || (maxAnisotropy >= 1 && maxAnisotropy <= 1e4)))
             throw mg::UsageError("--max-anisotropy must be 0 or in [1, 10000]");
+        if (!(thinning >= 0 && thinning <= 100))
+            throw mg::UsageError("--footprint-thinning must be in [0, 100]");
         bool needLayers = opt.mode == mg::GatherMode::kFootprint ||
                           opt.mode == mg::GatherMode::kAtlas ||
                           opt.mode == mg::GatherMode::kNearest;
@@ -248,6 +258,7 @@ int main(int argc, char **argv) {
         lookupOptions.maxFootprint = std::max(scene.Diagonal(), 1e-30f);
         lookupOptions.knn = knn;
         lookupOptions.maxAnisotropy = float(maxAnisotropy);
+        lookupOptions.thinningSpacing = float(thinning);
         lookupOptions.knnRadius =
             knnRadius > 0 ? float(knnRadius) : mg::kDefaultRadiusFraction * scene.Diagonal();
         if (!layerPaths.empty())
@@ -366,6 +377,7 @@ int main(int argc, char **argv) {
         attr("knn_radius", std::to_string(lookupOptions.knnRadius));
         attr("max_depth", std::to_string(opt.maxDepth));
         attr("max_anisotropy", std::to_string(maxAnisotropy));
+        attr("footprint_thinning", std::to_string(thinning));
         attr("crop", crop.empty() ? "none" : crop);
         attr("scene", positional[0]);
         attr("scene_hash", mg::HashToHex(scene.contentHash));
@@ -404,6 +416,8 @@ int main(int argc, char **argv) {
                 .Set("knn", knn)
                 .Set("knn_radius", double(lookupOptions.knnRadius))
                 .Set("max_anisotropy", maxAnisotropy)
+                .Set("footprint_thinning", thinning)
+                .Set("footprint_kernel", mg::FootprintKernelName(mg::ActiveFootprintKernel()))
                 .Set("layer_estimate",
                      layers ? mg::LayerEstimateKindName(layers->estimate()) : "none")
                 .Set("layers", layerPaths)
