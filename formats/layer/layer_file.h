@@ -286,10 +286,13 @@ void IrradianceLayer::ForEachCellWithin(const Vec3 &p, float radius, F &&f,
             xlo = std::max(xlo, box.lo[0]);
             xhi = std::min(xhi, box.hi[0]);
             const uint64_t myz = mz | layer_detail::SpreadBits3(uint32_t(y)) << 1;
-            for (int64_t x = xlo; x <= xhi; ++x) {
+            // x's spread bits, stepped: filling the gaps with ones carries the +1 across them.
+            constexpr uint64_t kXBits = 0x1249249249249249ull;
+            uint64_t mx = xlo <= xhi ? layer_detail::SpreadBits3(uint32_t(xlo)) : 0;
+            for (int64_t x = xlo; x <= xhi; ++x, mx = ((mx | ~kXBits) + 1) & kXBits) {
                 const double dx = gap(box.g[0], x);
                 if (dx * dx + dyz2 > rg2) continue;  // cell misses the sphere
-                if (const Cell *cell = FindCell(myz | layer_detail::SpreadBits3(uint32_t(x))))
+                if (const Cell *cell = FindCell(myz | mx))
                     f(CellRange{estimates_ + cell->begin, cell->begin, cell->count, uint32_t(x),
                                 uint32_t(y), uint32_t(z)});
             }

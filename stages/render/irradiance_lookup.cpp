@@ -92,12 +92,37 @@ class FootprintRegion {
             halfWidth_[f] = 0.5 * cs * (std::fabs(v.x) + std::fabs(v.y) + std::fabs(v.z));
             bound_[f] = limits[f] + 1e-4 * (f < 2 ? 1.0 : 0.0) + 64e-7 * norm * R + 1e-30;
         }
+        // The bounding box of the parallelepiped |alpha|, |beta|, |h| <= bound (rows of M:
+        // the three forms; d = M^-1 w): half-extent_i = sum_j |M^-1_ij| bound_j, capped by
+        // the sphere, as inclusive cell ranges (padded as MakeBox pads). A disc's forms are
+        // zero: then the box is the sphere's, and only the slab narrows the rows.
+        const Vec3d m0(forms[0]), m1(forms[1]), m2(forms[2]);
+        const Vec3d c0 = Cross(m1, m2), c1 = Cross(m2, m0), c2 = Cross(m0, m1);
+        const double det = Dot(m0, c0);
+        const double inv[3][3] = {{c0.x, c1.x, c2.x}, {c0.y, c1.y, c2.y}, {c0.z, c1.z, c2.z}};
+        const double reach = R * (1 + 1e-5) + 1e-30;
+        for (int a = 0; a < 3; ++a) {
+            double half = reach;
+            if (std::isfinite(det) && std::fabs(det) > 0) {
+                double e = 0;
+                for (int j = 0; j < 3; ++j) e += std::fabs(inv[a][j]) * bound_[j];
+                e = e / std::fabs(det) * (1 + 1e-9);
+                if (e < half) half = e;
+            }
+            const double g = (double(p[a]) - origin[a]) / cs, hg = half / cs,
+                         pad = 1e-9 * (std::fabs(g) + hg + 1);
+            // Clamped before the conversion; -2 and +1 cover the truncation toward zero.
+            lo_[a] = int64_t(std::clamp(g - hg - pad, -4.0, 4e18)) - 2;
+            hi_[a] = int64_t(std::clamp(g + hg + pad, -4.0, 4e18)) + 1;
+        }
     }
 
     // Narrows row (y, z) to the cells whose intervals of alpha, beta and h can meet their
     // bounds (one cell of slack on each side for the rounding of the division).
     bool Row(int64_t y, int64_t z, int64_t *xlo, int64_t *xhi) {
-        double lo = double(*xlo), hi = double(*xhi);
+        if (y < lo_[1] || y > hi_[1] || z < lo_[2] || z > hi_[2]) return false;
+        double lo = double(std::max(*xlo, lo_[0])), hi = double(std::min(*xhi, hi_[0]));
+        if (lo > hi) return false;
         for (int f = 0; f < 3; ++f) {
             row_[f] = base_[f] + step_[f].y * double(y) + step_[f].z * double(z);
             const double b = bound_[f] + halfWidth_[f], s = step_[f].x;
@@ -108,8 +133,9 @@ class FootprintRegion {
             double a0 = (-b - row_[f]) / s, a1 = (b - row_[f]) / s;
             if (a0 > a1) std::swap(a0, a1);
             if (std::isnan(a0) || std::isnan(a1)) continue;  // no narrowing by this form
-            lo = std::max(lo, std::floor(a0) - 1);
-            hi = std::min(hi, std::ceil(a1) + 1);
+            // Conservative integer bounds without floor/ceil: truncation is within 1 of both.
+            lo = std::max(lo, double(int64_t(std::clamp(a0, lo - 1, hi + 1))) - 2);
+            hi = std::min(hi, double(int64_t(std::clamp(a1, lo - 1, hi + 1))) + 2);
             if (lo > hi) return false;
         }
         *xlo = int64_t(lo);
@@ -130,6 +156,7 @@ class FootprintRegion {
 
    private:
     double base_[3], halfWidth_[3], bound_[3], row_[3] = {0, 0, 0};
+    int64_t lo_[3], hi_[3];  // cell ranges of the region's bounding box
     Vec3d step_[3];
 };
 
@@ -137,8 +164,8 @@ class FootprintRegion {
 // inside the ellipse (FootprintEllipse::Contains), and on the hit's surface as OnHitSurface
 // defines it (facing the ray, related normal, offset within the tangent-plane cone), summing the
 // irradiance of those that pass in index order, in double -- and, for area layers, the
-// irradiance times the estimate's area and the areas. Three kernels run it: a scalar one (the
-// definition), SSE2 four estimates at a time and AVX2 eight at a time, chosen at run time
+// irradiance times the estimate's area and the areas. Three kernels run it over a list of
+// estimates: a scalar one (the definition), SSE2 four at a time and AVX2 eight at a time, chosen at run time
 // (FootprintKernel). All three do the same float operations in the same order, so the same
 // estimates pass, and only passing estimates are added, in index order, so the sums are
 // bit-identical (tests compare them).
@@ -181,25 +208,18 @@ struct EllipseSums {
     }
 };
 
-// The estimates a kernel tests in one cell: e[first], e[first + stride], ... below count
-// (stride 1, first 0: all of them; FootprintLookup's thinning of dense layers otherwise).
-struct CellRun {
-    const LayerEstimate *e;
-    uint32_t count, first, stride;
-    uint32_t Tested() const { return first < count ? (count - 1 - first) / stride + 1 : 0; }
-    // The k-th tested estimate, k < Tested().
-    const LayerEstimate *At(uint32_t k) const { return e + first + k * stride; }
-    // Pointers to tested estimates k0 .. k0 + W - 1; past the last, the last again.
-    template <int W>
-    void Group(uint32_t k0, const LayerEstimate *q[W]) const {
-        const uint32_t last = Tested() - 1;
-        for (int j = 0; j < W; ++j) q[j] = At(std::min(k0 + uint32_t(j), last));
-    }
+// The estimates a kernel tests, in the order their sums take them: the cells' estimates (every
+// stride-th with thinning) in visiting order, collected by FootprintLookup into one list so
+// that a kernel runs over full groups across cells.
+struct EstimateList {
+    static constexpr uint32_t kCapacity = 256;  // flushed to the kernel when full
+    const LayerEstimate *e[kCapacity];
+    uint32_t size = 0;
 };
 
-void SumCellScalar(const EllipseTest &t, const CellRun &run, EllipseSums *s) {
-    for (uint32_t k = 0, n = run.Tested(); k < n; ++k) {
-        const LayerEstimate &e = *run.At(k);
+void SumScalar(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
+    for (uint32_t k = 0; k < list.size; ++k) {
+        const LayerEstimate &e = *list.e[k];
         const float dx = e.position[0] - t.p.x, dy = e.position[1] - t.p.y,
                     dz = e.position[2] - t.p.z;
         const float d2 = dx * dx + dy * dy + dz * dz;
@@ -223,7 +243,7 @@ void SumCellScalar(const EllipseTest &t, const CellRun &run, EllipseSums *s) {
 }
 
 #if defined(__SSE2__)
-void SumCellSse2(const EllipseTest &t, const CellRun &run, EllipseSums *s) {
+void SumSse2(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
     const __m128 px = _mm_set1_ps(t.p.x), py = _mm_set1_ps(t.p.y), pz = _mm_set1_ps(t.p.z);
     const __m128 r2 = _mm_set1_ps(t.r2), one = _mm_set1_ps(1.0f);
     const __m128 ax = _mm_set1_ps(t.a.x), ay = _mm_set1_ps(t.a.y), az = _mm_set1_ps(t.a.z);
@@ -285,13 +305,16 @@ void SumCellSse2(const EllipseTest &t, const CellRun &run, EllipseSums *s) {
         in = _mm_and_ps(in, _mm_cmpge_ps(_mm_mul_ps(nv, nv), _mm_mul_ps(thr2, vv)));
         return unsigned(_mm_movemask_ps(in));
     };
-    // The tail repeats the run's last estimate; its extra lanes are dropped.
-    const LayerEstimate *q[4];
-    for (uint32_t k = 0, n = run.Tested(); k < n; k += 4) {
-        run.Group<4>(k, q);
-        unsigned m = group(q[0], q[1], q[2], q[3]);
-        if (n - k < 4) m &= (1u << (n - k)) - 1;
-        if (m) s->AddMasked(q, m, t.weighted);
+    const uint32_t n = list.size;
+    uint32_t k = 0;
+    for (; k + 4 <= n; k += 4)
+        if (unsigned m = group(list.e[k], list.e[k + 1], list.e[k + 2], list.e[k + 3]))
+            s->AddMasked(list.e + k, m, t.weighted);
+    if (k < n) {  // the tail repeats the last estimate; its extra lanes are dropped
+        const LayerEstimate *q[4];
+        for (uint32_t j = 0; j < 4; ++j) q[j] = list.e[std::min(k + j, n - 1)];
+        if (unsigned m = group(q[0], q[1], q[2], q[3]) & ((1u << (n - k)) - 1))
+            s->AddMasked(q, m, t.weighted);
     }
 }
 #endif
@@ -303,7 +326,7 @@ void SumCellSse2(const EllipseTest &t, const CellRun &run, EllipseSums *s) {
 // function attribute, also covers the lambdas inside.
 #pragma GCC push_options
 #pragma GCC target("avx2")
-void SumCellAvx2(const EllipseTest &t, const CellRun &run, EllipseSums *s) {
+void SumAvx2(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
     const __m256 px = _mm256_set1_ps(t.p.x), py = _mm256_set1_ps(t.p.y),
                  pz = _mm256_set1_ps(t.p.z);
     const __m256 r2 = _mm256_set1_ps(t.r2), one = _mm256_set1_ps(1.0f);
@@ -320,7 +343,7 @@ void SumCellAvx2(const EllipseTest &t, const CellRun &run, EllipseSums *s) {
     const __m256 zero = _mm256_setzero_ps();
     const __m256i k32767 = _mm256_set1_epi32(32767), zeroI = _mm256_setzero_si256();
     // Lanes 0-3 hold e[0..3], lanes 4-7 e[4..7]: the 4x4 transpose runs in each 128-bit half.
-    auto group = [&](const LayerEstimate *const q[8]) -> unsigned {
+    auto group = [&](const LayerEstimate *const *q) -> unsigned {
         auto row = [&](int j) {
             return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(q[j]->position)),
                                         _mm_loadu_ps(q[j + 4]->position), 1);
@@ -378,32 +401,33 @@ void SumCellAvx2(const EllipseTest &t, const CellRun &run, EllipseSums *s) {
                                              _CMP_GE_OQ));
         return unsigned(_mm256_movemask_ps(in));
     };
-    // The tail repeats the run's last estimate; its extra lanes are dropped.
-    const LayerEstimate *q[8];
-    for (uint32_t k = 0, n = run.Tested(); k < n; k += 8) {
-        run.Group<8>(k, q);
-        unsigned m = group(q);
-        if (n - k < 8) m &= (1u << (n - k)) - 1;
-        if (m) s->AddMasked(q, m, t.weighted);
+    const uint32_t n = list.size;
+    uint32_t k = 0;
+    for (; k + 8 <= n; k += 8)
+        if (unsigned m = group(list.e + k)) s->AddMasked(list.e + k, m, t.weighted);
+    if (k < n) {  // the tail repeats the last estimate; its extra lanes are dropped
+        const LayerEstimate *q[8];
+        for (uint32_t j = 0; j < 8; ++j) q[j] = list.e[std::min(k + j, n - 1)];
+        if (unsigned m = group(q) & ((1u << (n - k)) - 1)) s->AddMasked(q, m, t.weighted);
     }
 }
 #pragma GCC pop_options
 #endif
 
-using SumCellFn = void (*)(const EllipseTest &, const CellRun &, EllipseSums *);
+using SumFn = void (*)(const EllipseTest &, const EstimateList &, EllipseSums *);
 
-SumCellFn KernelFunction(FootprintKernel k) {
+SumFn KernelFunction(FootprintKernel k) {
     switch (k) {
 #if defined(MG_HAVE_AVX2_KERNEL)
         case FootprintKernel::kAvx2:
-            return SumCellAvx2;
+            return SumAvx2;
 #endif
 #if defined(__SSE2__)
         case FootprintKernel::kSse2:
-            return SumCellSse2;
+            return SumSse2;
 #endif
         default:
-            return SumCellScalar;
+            return SumScalar;
     }
 }
 
@@ -526,8 +550,9 @@ class FootprintLookup : public IrradianceLookup {
         const FootprintEllipse ellipse(fp);
         const EllipseTest test(hit.p, fp.radius, ellipse, hit.direction, hit.n,
                                layers_.normalThreshold(choice.layer), byArea);
-        const SumCellFn sumCell = KernelFunction(gKernel.load(std::memory_order_relaxed));
+        const SumFn sum = KernelFunction(gKernel.load(std::memory_order_relaxed));
         EllipseSums acc;
+        EstimateList list;
 
         const float threshold = layers_.normalThreshold(choice.layer);
         FootprintRegion region(layer, hit.p, fp.radius, ellipse, hit.n,
@@ -536,6 +561,7 @@ class FootprintLookup : public IrradianceLookup {
         bool rowKept = false;
         const uint32_t stride = strides_[size_t(choice.layer)];
         uint32_t skip = 0;
+        uint64_t scanned = 0, cells = 0;
         layer.ForEachCellWithin(
             hit.p, fp.radius,
             [&](const IrradianceLayer::CellRange &cell) {
@@ -547,13 +573,23 @@ class FootprintLookup : public IrradianceLookup {
                     rowKept = region.Row(rowY, rowZ, &lo, &hi);
                 }
                 if (!rowKept || !region.Cell(cell.x)) return;
-                // Thinning: every stride-th estimate of the cells' runs taken in visiting order.
-                const CellRun run{cell.estimates, cell.count, skip, stride};
-                const uint32_t tested = run.Tested();
-                sumCell(test, run, &acc);
-                skip = skip + tested * stride - cell.count;
-                c->estimatesScanned += tested;
-                ++c->cellsVisited;
+                // Thinning: every stride-th estimate of the cells taken in visiting order.
+                uint32_t i = skip;
+                while (i < cell.count) {
+                    if (list.size == EstimateList::kCapacity) {
+                        sum(test, list, &acc);
+                        list.size = 0;
+                    }
+                    const uint32_t n = std::min(EstimateList::kCapacity - list.size,
+                                                (cell.count - i + stride - 1) / stride);
+                    const LayerEstimate **out = list.e + list.size;
+                    for (uint32_t j = 0; j < n; ++j) out[j] = cell.estimates + i + j * stride;
+                    list.size += n;
+                    i += n * stride;
+                    scanned += n;
+                }
+                skip = i - cell.count;
+                ++cells;
             },
             [&](int64_t y, int64_t z, int64_t *xlo, int64_t *xhi) {
                 rowY = y;
@@ -561,6 +597,9 @@ class FootprintLookup : public IrradianceLookup {
                 rowKept = region.Row(y, z, xlo, xhi);
                 return rowKept;
             });
+        sum(test, list, &acc);
+        c->estimatesScanned += scanned;
+        c->cellsVisited += cells;
         const uint64_t count = acc.count;
         c->layerSum += choice.layer;
         if (count > 0) {

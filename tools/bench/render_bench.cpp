@@ -7,6 +7,7 @@
 #include "stages/run/pipeline.h"
 #include "tools/bench/bench_util.h"
 #include "tools/bench/benches.h"
+#include "tools/bench/bias_common.h"
 #include "tools/bench/maps.h"
 
 namespace mg::bench {
@@ -15,16 +16,26 @@ namespace {
 
 const char kHelp[] =
     "usage: mg-bench render [options]\n"
-    "  --scene S            scene (default: the bundled scenes/room-spot.gltf)\n"
+    "Per mode against rays-only (the same rays without lookups), one thread by default:\n"
+    "  --scenes LIST        scene names (default cornell-box,room-spot; names as mg-bench bias)\n"
+    "  --scene S            one scene file instead (also the paper and RSS parts' scene;\n"
+    "                       default there: the bundled scenes/room-spot.gltf)\n"
+    "  --modes LIST         modes besides rays-only (default footprint,atlas,nearest,photons;\n"
+    "                       path too if named)\n"
     "  --photons N          photons for the per-mode table (default 1e6)\n"
-    "  --fg-samples M       gather rays per camera hit (default 200)\n"
+    "  --fg-samples LIST    gather rays per camera hit (default 32,200)\n"
+    "  --spp S              camera samples per pixel (default 4)\n"
+    "  --sampling LIST      gather sampling, each a table of its own (default cosine,guided:\n"
+    "                       cosine separates the lookup's cost from the guide's)\n"
     "  --height H           image height (default 128)\n"
+    "  --mode-threads T     threads of the per-mode renders (default 1)\n"
+    "The paper's comparison and footprint's peak RSS:\n"
     "  --paper-photons LIST the paper's comparison: photon counts (default 5e5,1e6)\n"
     "  --paper-samples LIST ... and gather samples (default 200,800,1800)\n"
     "  --paper-height H     ... image height (default 32)\n"
     "  --rss-photons LIST   footprint peak RSS for layers from these counts (default 1e5,1e6,1e7)\n"
     "  --skip LIST          parts to skip: modes, paper, rss\n"
-    "  --threads T          threads per stage (default: all cores)\n"
+    "  --threads T          threads per stage outside the per-mode renders (default: all cores)\n"
     "  --out DIR            render_modes.csv, render_paper.csv, render_rss.csv (default\n"
     "                       mg-bench-out)\n"
     "  --verbose            echo each stage's command line\n";
@@ -32,16 +43,23 @@ const char kHelp[] =
 }  // namespace
 
 int RenderBench(int argc, char **argv) {
-    std::string scene, out = "mg-bench-out", paperPhotons = "5e5,1e6",
-                       paperSamples = "200,800,1800", rssPhotons = "1e5,1e6,1e7", skip;
+    std::string scene, scenesText = "cornell-box,room-spot", out = "mg-bench-out",
+                       paperPhotons = "5e5,1e6", paperSamples = "200,800,1800",
+                       rssPhotons = "1e5,1e6,1e7", skip, samplesText = "32,200",
+                       modesText = "footprint,atlas,nearest,photons", samplingText = "cosine,guided";
     uint64_t photons = 1000000;
-    int samples = 200, height = 128, paperHeight = 32, threads = 0;
+    int height = 128, paperHeight = 32, threads = 0, modeThreads = 1, spp = 4;
     bool verbose = false;
     ArgParser args("mg-bench render", kHelp);
     args.AddOption("--scene", &scene);
+    args.AddOption("--scenes", &scenesText);
+    args.AddOption("--modes", &modesText);
     args.AddOption("--photons", &photons);
-    args.AddOption("--fg-samples", &samples);
+    args.AddOption("--fg-samples", &samplesText);
+    args.AddOption("--spp", &spp);
+    args.AddOption("--sampling", &samplingText);
     args.AddOption("--height", &height);
+    args.AddOption("--mode-threads", &modeThreads);
     args.AddOption("--paper-photons", &paperPhotons);
     args.AddOption("--paper-samples", &paperSamples);
     args.AddOption("--paper-height", &paperHeight);
@@ -51,57 +69,103 @@ int RenderBench(int argc, char **argv) {
     args.AddOption("--out", &out);
     args.AddFlag("--verbose", &verbose);
     if (!args.Parse(argc, argv)) return 0;
-    if (samples < 1 || height < 1 || paperHeight < 1 || threads < 0 || photons < 1)
+    if (height < 1 || paperHeight < 1 || threads < 0 || modeThreads < 0 || photons < 1 || spp < 1)
         throw UsageError("a count option is out of range (see --help)");
-    for (size_t s = 0; s <= skip.size() && !skip.empty();) {
-        size_t c = skip.find(',', s);
-        std::string part = skip.substr(s, c == std::string::npos ? std::string::npos : c - s);
+    for (const std::string &part : SplitList(skip))
         if (part != "modes" && part != "paper" && part != "rss")
             throw UsageError("--skip takes modes, paper, rss");
-        if (c == std::string::npos) break;
-        s = c + 1;
-    }
+    const std::vector<std::string> modes = SplitList(modesText), samplings = SplitList(samplingText);
+    for (const std::string &m : modes)
+        if (m != "footprint" && m != "atlas" && m != "nearest" && m != "photons" && m != "path")
+            throw UsageError("--modes takes footprint, atlas, nearest, photons, path");
+    for (const std::string &m : samplings)
+        if (m != "cosine" && m != "guided") throw UsageError("--sampling takes cosine, guided");
     auto skipped = [&](const std::string &part) {
         return ("," + skip + ",").find("," + part + ",") != std::string::npos;
     };
     const std::vector<uint64_t> paperN = ParseCounts(paperPhotons, "--paper-photons"),
                                 paperM = ParseCounts(paperSamples, "--paper-samples"),
-                                rssN = ParseCounts(rssPhotons, "--rss-photons");
+                                rssN = ParseCounts(rssPhotons, "--rss-photons"),
+                                modeM = ParseCounts(samplesText, "--fg-samples");
     StageRunner runner(ExecutableDir(), threads, verbose);
+    // The per-mode table's scenes: --scene, else the named ones.
+    std::vector<BiasScene> modeScenes;
+    if (!scene.empty())
+        modeScenes.push_back({scene, scene, 0, 0});
+    else
+        modeScenes = SelectScenes(std::string(MG_BENCH_SOURCE_DIR) + "/../shared/scenes",
+                                  SplitList(scenesText));
     if (scene.empty()) scene = DefaultScene(runner.binDir());
     MakeDirs(out);
     const std::string scratch = MakeScratchDir("mg-bench-render");
-    MapCache maps(runner, scene, scratch);
-    std::printf("mg-bench render: %s, threads %d (0 = all cores)\n", scene.c_str(), threads);
+    std::printf("mg-bench render: per-mode renders on %d thread(s) (0 = all cores), the rest %d\n",
+                modeThreads, threads);
     try {
-        // Per mode, against rays-only.
+        // Per mode, against rays-only: the same rays (the same directions, guided or not), no
+        // lookup. The guided rays-only render builds the guide's tables too, so its ratio is
+        // the lookup's cost alone; the cosine tables show the lookup without any guide.
         if (!skipped("modes")) {
-            const PreparedMaps &m = maps.Get(photons);
-            const char *modes[] = {"rays-only", "footprint", "atlas", "nearest", "photons", "path"};
-            Table t({"mode", "render_s", "wall_s", "gather_rays", "gather_Mrays/s",
-                     "render/rays-only", "lookups", "fallbacks", "peak_rss_MB"});
-            double raysOnly = 0, footprint = 0;
-            for (const char *mode : modes) {
-                StageRun r = RenderWith(runner, scene, mode, samples, height, &m,
-                                        scratch + "/" + mode + ".exr");
-                const JsonValue &s = r.stats;
-                double renderS = s.Number("times.render_s");
-                if (std::string(mode) == "rays-only") raysOnly = renderS;
-                if (std::string(mode) == "footprint") footprint = renderS;
-                t.AddRow({mode, Fmt(renderS, "%.3f"), Fmt(r.wallSeconds, "%.3f"),
-                          Fmt(s.Number("counts.gather_rays"), "%.0f"),
-                          Fmt(s.Number("times.gather_rays_per_s") / 1e6, "%.3f"),
-                          Fmt(renderS / raysOnly, "%.2f"), Fmt(s.Number("counts.lookups"), "%.0f"),
-                          Fmt(s.Number("counts.fallbacks"), "%.0f"),
-                          Mb(uint64_t(s.Number("peak_rss_bytes")))});
+            StageRunner modeRunner(ExecutableDir(), modeThreads, verbose);
+            Table csv({"scene", "sampling", "M", "mode", "render_s", "render/rays-only",
+                       "gather_Mrays/s", "lookups", "Mlookups/s", "lookup_us", "scanned/lookup",
+                       "kept/lookup", "fallbacks", "peak_rss_MB"});
+            for (const BiasScene &sc : modeScenes) {
+                MapCache maps(runner, sc.path, scratch + "/" + std::to_string(&sc - &modeScenes[0]));
+                const PreparedMaps &m = maps.Get(photons);
+                std::vector<std::string> layerArgs = {"--layers"};
+                layerArgs.insert(layerArgs.end(), m.chain.files.begin(), m.chain.files.end());
+                for (const std::string &sampling : samplings)
+                    for (uint64_t M : modeM) {
+                        Table t({"mode", "render_s", "render/rays-only", "gather_Mrays/s",
+                                 "lookups", "Mlookups/s", "lookup_us", "scanned/lookup",
+                                 "kept/lookup", "fallbacks", "peak_rss_MB"});
+                        double raysOnly = 0;
+                        std::vector<std::string> all = {"rays-only"};
+                        all.insert(all.end(), modes.begin(), modes.end());
+                        for (const std::string &mode : all) {
+                            std::vector<std::string> extra = {"--spp", std::to_string(spp),
+                                                              "--gather-sampling", sampling};
+                            // Layers for the guide (every mode) or the lookup.
+                            const bool lookupLayers =
+                                mode == "footprint" || mode == "atlas" || mode == "nearest";
+                            if (sampling == "guided" && !lookupLayers)
+                                extra.insert(extra.end(), layerArgs.begin(), layerArgs.end());
+                            StageRun r = RenderWith(modeRunner, sc.path, mode, int(M), height, &m,
+                                                    scratch + "/" + mode + ".exr", extra);
+                            const JsonValue &s = r.stats;
+                            const double renderS = s.Number("times.render_s");
+                            const double lookups = s.Number("counts.lookups");
+                            if (mode == "rays-only") raysOnly = renderS;
+                            const double net = renderS - raysOnly;
+                            std::vector<std::string> row = {
+                                mode,
+                                Fmt(renderS, "%.3f"),
+                                Fmt(renderS / raysOnly, "%.2f"),
+                                Fmt(s.Number("times.gather_rays_per_s") / 1e6, "%.3f"),
+                                Fmt(lookups, "%.0f"),
+                                Fmt(lookups / std::max(renderS, 1e-9) / 1e6, "%.3f"),
+                                mode == "rays-only" ? "-" : Fmt(1e6 * net / std::max(lookups, 1.0), "%.3f"),
+                                Fmt(s.Number("counts.estimates_scanned") / std::max(lookups, 1.0), "%.1f"),
+                                Fmt(s.Number("counts.estimates_averaged") / std::max(lookups, 1.0), "%.1f"),
+                                Fmt(s.Number("counts.fallbacks"), "%.0f"),
+                                Mb(uint64_t(s.Number("peak_rss_bytes")))};
+                            t.AddRow(row);
+                            row.insert(row.begin(), {sc.name, sampling, std::to_string(M)});
+                            csv.AddRow(row);
+                        }
+                        std::printf("\n== %s, %s gathering, %s photons, %d spp x M = %d, height %d ==\n%s",
+                                    sc.name.c_str(), sampling.c_str(), CountLabel(photons).c_str(),
+                                    spp, int(M), height, t.Format().c_str());
+                        std::printf("target (issue 15): footprint <= 2.0x, atlas and nearest <= 1.3x "
+                                    "rays-only; lookup_us = (render_s - rays-only) / lookups; "
+                                    "scanned = estimates tested (footprint)\n");
+                        std::fflush(stdout);
+                    }
             }
-            std::printf("\n== gather modes: %s photons, M = %d, height %d ==\n%s",
-                        CountLabel(photons).c_str(), samples, height, t.Format().c_str());
-            std::printf("footprint / rays-only = %.2f (target <= 1.5: %s)\n", footprint / raysOnly,
-                        footprint <= 1.5 * raysOnly ? "met" : "NOT met");
-            std::fflush(stdout);
-            t.WriteCsv(out + "/render_modes.csv");
+            csv.WriteCsv(out + "/render_modes.csv");
         }
+        MapCache maps(runner, scene, scratch + "/paper");
+        const int samples = int(modeM.back());  // the RSS part's M
 
         // The paper's benchmark: total time, photons (emit + render) against footprint
         // (emit + layers + render), each stage's whole process wall time.
