@@ -583,7 +583,11 @@ class FootprintLookup : public IrradianceLookup {
                     const uint32_t n = std::min(EstimateList::kCapacity - list.size,
                                                 (cell.count - i + stride - 1) / stride);
                     const LayerEstimate **out = list.e + list.size;
-                    for (uint32_t j = 0; j < n; ++j) out[j] = cell.estimates + i + j * stride;
+                    const LayerEstimate *first = cell.estimates + i;
+                    if (stride == 1)
+                        for (uint32_t j = 0; j < n; ++j) out[j] = first + j;
+                    else
+                        for (uint32_t j = 0; j < n; ++j) out[j] = first + j * stride;
                     list.size += n;
                     i += n * stride;
                     scanned += n;

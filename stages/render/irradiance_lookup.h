@@ -62,7 +62,7 @@ constexpr float kDefaultMaxAnisotropy = 8;
 
 // Footprint mode's thinning of dense layers (LookupOptions::thinningSpacing): read every layer
 // at the coarser layers' spacing at most. Measured in stages/render/README.md ("Thinning").
-constexpr float kDefaultThinningSpacing = 0;
+constexpr float kDefaultThinningSpacing = 0.75f;
 
 struct LookupOptions {
     FootprintFormula formula = FootprintFormula::kSolidAngle;
