@@ -60,8 +60,9 @@ class IrradianceLookup {
 // is widened (pbrt's EWA rule). Measured in stages/render/README.md ("Layer choice").
 constexpr float kDefaultMaxAnisotropy = 8;
 
-// Footprint mode's thinning of dense layers (LookupOptions::thinningSpacing): read every layer
-// at the coarser layers' spacing at most. Measured in stages/render/README.md ("Thinning").
+// mg-render's default thinning of dense layers (LookupOptions::thinningSpacing): every layer
+// read at the coarser layers' spacing at most. Measured in stages/render/README.md
+// ("Thinning"). LookupOptions itself defaults to none, the method as ALGORITHM.md states it.
 constexpr float kDefaultThinningSpacing = 0.75f;
 
 struct LookupOptions {
@@ -76,7 +77,7 @@ struct LookupOptions {
     // is 0.25 r_0, the coarser layers' 0.75 r_k) is read at every s-th estimate,
     // s = ThinningStride(thinningSpacing, the layer's spacing), so that an ellipse averages
     // about as many estimates in layer 0 as in the others; 0 reads every estimate.
-    float thinningSpacing = kDefaultThinningSpacing;
+    float thinningSpacing = 0;
     float maxFootprint = 1;  // cap on R: the scene diagonal
     int knn = 50;            // photons mode
     float knnRadius = 0;     // photons mode cap

@@ -4,12 +4,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <string>
 #include <vector>
 
 #include "formats/common/format_error.h"
 #include "formats/layer/layer_file.h"
 #include "stages/render/irradiance_lookup.h"
+#include "stages/core/rng.h"
 #include "stages/render/layer_stack.h"
 #include "tests/support/test_scenes.h"
 
@@ -439,6 +442,142 @@ TEST_F(LookupTest, AreaFootprintChoosesTheLevelFromTheClampedMinorAxis) {
 // Lookups relate normals with the threshold each layer was built with (the layers' header),
 // not a fixed 0.9: an estimate tilted 40 degrees from the hit's normal stands for it in layers
 // built with --normal-threshold 0.7, and not in layers built with 0.9.
+// The hot loop: a box corner (a floor and two walls) of estimates with jittered positions,
+// tilted normals, values and areas, and gather hits of every angle and length on all three
+// faces. The footprint average must keep exactly the estimates a brute-force pass over the
+// whole layer keeps (so the cells skipped by the ellipse, the slab and the bounding box held
+// none of them), and the scalar, SSE2 and AVX2 kernels must give the same bits.
+std::vector<LayerEstimate> CornerEstimates(float spacing, int n, uint64_t seed) {
+    std::vector<LayerEstimate> out;
+    Rng rng(seed, 0);
+    const Vec3 normals[3] = {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}};
+    for (int face = 0; face < 3; ++face)
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; j < n; ++j) {
+                const float u = (i + 0.8f * rng.Uniform()) * spacing,
+                            v = (j + 0.8f * rng.Uniform()) * spacing;
+                const Vec3 p = face == 0 ? Vec3(u, v, 0) : face == 1 ? Vec3(0, u, v) : Vec3(u, 0, v);
+                const Vec3 tilt(0.3f * (rng.Uniform() - 0.5f), 0.3f * (rng.Uniform() - 0.5f),
+                                0.3f * (rng.Uniform() - 0.5f));
+                LayerEstimate e = Estimate(p, Normalize(normals[face] + tilt), 1 + rng.Uniform(), 0.1f);
+                e.irradiance[1] = 3 * rng.Uniform();
+                e.area = rng.Uniform() * 0.01f;
+                out.push_back(e);
+            }
+    return out;
+}
+
+// OnHitSurface's tests with EllipseSum's arithmetic (d2 <= R^2 and the ellipse in float):
+// the set the lookup must average, summed here in double in index order.
+struct BruteForce {
+    uint64_t n = 0;
+    double weighted = 0, weight = 0;
+};
+BruteForce BruteForceFootprint(const IrradianceLayer &layer, const GatherHit &hit,
+                               const Footprint &fp, float threshold) {
+    const FootprintEllipse ellipse(fp);
+    BruteForce b;
+    for (uint64_t i = 0; i < layer.size(); ++i) {
+        const LayerEstimate &e = layer[i];
+        const Vec3 d = e.Position() - hit.p;
+        if (!(d.x * d.x + d.y * d.y + d.z * d.z <= fp.radius * fp.radius)) continue;
+        if (!ellipse.Contains(d) || !OnHitSurface(e, hit, threshold)) continue;
+        ++b.n;
+        b.weighted += double(e.irradiance[0]) * e.area;
+        b.weight += e.area;
+    }
+    return b;
+}
+
+TEST_F(LookupTest, FootprintKernelsAndCellBoundsKeepExactlyTheBruteForceSet) {
+    const std::vector<float> radii = {0.05f, 0.1f, 0.2f, 0.4f};
+    std::vector<std::vector<LayerEstimate>> layers;
+    for (size_t k = 0; k < radii.size(); ++k)
+        layers.push_back(CornerEstimates(radii[k] * 0.3f, int(1.2f / (radii[k] * 0.3f)), k + 1));
+    auto paths = WriteChain("kernels", layers, radii, LayerEstimateKind::kArea);
+    LayerStack stack(paths, scene_);
+    const FootprintKernel original = ActiveFootprintKernel();
+    std::vector<FootprintKernel> kernels;
+    for (FootprintKernel k : {FootprintKernel::kScalar, FootprintKernel::kSse2, FootprintKernel::kAvx2})
+        if (SetFootprintKernel(k)) kernels.push_back(k);
+    ASSERT_GE(kernels.size(), 1u);
+    std::printf("footprint kernels on this machine: %zu (best %s)\n", kernels.size(),
+                FootprintKernelName(original));
+    Rng rng(7, 7);
+    uint64_t averaged = 0, compared = 0;
+    for (int q = 0; q < 400; ++q) {
+        const int face = q % 3;
+        const Vec3 n = face == 0 ? kUp : face == 1 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
+        const float u = 0.02f + 0.6f * rng.Uniform(), v = 0.02f + 0.6f * rng.Uniform();
+        const Vec3 p = face == 0 ? Vec3(u, v, 0) : face == 1 ? Vec3(0, u, v) : Vec3(u, 0, v);
+        // Arrival from above the face, from steep to grazing.
+        Vec3 t1, t2;
+        OrthonormalBasis(n, &t1, &t2);
+        const float cosIn = 0.05f + 0.95f * rng.Uniform(), phi = 2 * kPi * rng.Uniform();
+        const float sinIn = std::sqrt(1 - cosIn * cosIn);
+        const Vec3 dir = -(n * cosIn + t1 * (sinIn * std::cos(phi)) + t2 * (sinIn * std::sin(phi)));
+        const GatherHit hit{p, n, dir, 0.2f + 2 * rng.Uniform(), 0.1f + rng.Uniform()};
+        LookupOptions o = Options(64);
+        Footprint fp = ClampAnisotropy(GatherRayFootprint(o.formula, o.gatherSamples, hit.direction,
+                                                          hit.cosTheta, hit.t, hit.n, o.maxFootprint),
+                                       hit.n, o.maxAnisotropy);
+        const LayerChoice choice = ChooseFootprintLayer(fp, radii);
+        if (choice.nearestOnly) continue;
+        const BruteForce want =
+            BruteForceFootprint(stack[size_t(choice.layer)], hit, fp, stack.normalThreshold(0));
+        Rgb first;
+        for (size_t k = 0; k < kernels.size(); ++k) {
+            ASSERT_TRUE(SetFootprintKernel(kernels[k]));
+            LookupCounters c;
+            const Rgb e = MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit, &c);
+            if (want.n == 0) {
+                EXPECT_EQ(c.fallbacks, 1u) << "query " << q;
+                continue;
+            }
+            ASSERT_EQ(c.estimatesAveraged, want.n) << "query " << q << " kernel "
+                                                   << FootprintKernelName(kernels[k]);
+            EXPECT_NEAR(e.x, want.weighted / want.weight, 1e-5 * e.x) << "query " << q;
+            if (k == 0) first = e;
+            // Bit for bit across kernels.
+            EXPECT_EQ(std::memcmp(&e, &first, sizeof(Rgb)), 0)
+                << "query " << q << " kernel " << FootprintKernelName(kernels[k]);
+            ++compared;
+        }
+        averaged += want.n;
+    }
+    SetFootprintKernel(original);
+    EXPECT_GT(averaged, 4000u);  // the queries did average something
+    EXPECT_GT(compared, 300u);
+}
+
+TEST(FootprintThinning, StrideFollowsTheSpacingRatio) {
+    EXPECT_EQ(ThinningStride(0.75f, 0.25f), 9u);
+    EXPECT_EQ(ThinningStride(0.75f, 0.75f), 1u);
+    EXPECT_EQ(ThinningStride(0.5f, 0.25f), 4u);
+    EXPECT_EQ(ThinningStride(0.75f, 1.0f), 1u);  // never below 1
+    EXPECT_EQ(ThinningStride(0, 0.25f), 1u);     // off
+    EXPECT_EQ(ThinningStride(0.75f, 0), 1u);     // no spacing recorded
+}
+
+// With thinning, a layer built at spacing 0.25 r is read at every 9th estimate of its cells:
+// about a ninth scanned and kept, the same mean within the grid's smooth gradient.
+TEST_F(LookupTest, ThinningReadsEveryNinthEstimateOfADenseLayer) {
+    LookupOptions o = Options(100);
+    GatherHit hit = DownHit({0.003f, 0.001f, 0}, 2.0f);  // R = 0.2: layer 0, ~200 estimates
+    ASSERT_EQ(ChooseLayer(Radius(o, hit), kRadii).layer, 0);
+    LookupCounters full, thin;
+    const Rgb a = MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit, &full);
+    o.thinningSpacing = 0.75f;  // the header's spacing is 0.25: stride 9
+    const Rgb b = MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit, &thin);
+    ASSERT_GE(full.estimatesAveraged, 150u);
+    EXPECT_LE(thin.estimatesScanned, full.estimatesScanned / 9 + full.cellsVisited);
+    EXPECT_GE(thin.estimatesScanned, full.estimatesScanned / 9 - full.cellsVisited);
+    EXPECT_NEAR(double(thin.estimatesAveraged), full.estimatesAveraged / 9.0,
+                0.35 * full.estimatesAveraged / 9.0);
+    EXPECT_EQ(thin.cellsVisited, full.cellsVisited);
+    EXPECT_NEAR(b.x, a.x, 0.02);  // values 0 + x over |x| < 0.3: the mean stays near 0
+}
+
 TEST_F(LookupTest, LookupsUseTheLayersNormalThreshold) {
     const Vec3 tilted = Normalize(Vec3(std::sin(0.7f), 0, std::cos(0.7f)));  // 40 degrees
     for (float threshold : {0.7f, 0.9f}) {
