@@ -3,6 +3,7 @@
 // surface samples (layout: README.md here). Written by mg-emit, read once by mg-layer to build
 // layer 0 (and by mg-render --gather photons).
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -142,11 +143,13 @@ class PhotonReader {
     std::unique_ptr<Impl> impl_;
 };
 
-// Reads every photon (the photons gather mode and tests); returns the trailer too, and the
-// surface samples when `samples` is given.
+// Reads every photon (layer 0 in memory, the photons gather mode, tests); returns the trailer
+// too, and the surface samples when `samples` is given. `progress` is called with each chunk's
+// record count (photons, then samples) as it is read.
 std::vector<Photon> ReadAllPhotons(const std::string &path, PhotonHeader *header = nullptr,
                                    PhotonTrailer *trailer = nullptr,
-                                   std::vector<SurfaceSample> *samples = nullptr);
+                                   std::vector<SurfaceSample> *samples = nullptr,
+                                   const std::function<void(uint64_t)> &progress = {});
 
 // Reads the header and, by seeking to the end, the trailer of a regular file without reading
 // the chunks: checks the header, the trailer's CRC and its file size, but not the counts or the

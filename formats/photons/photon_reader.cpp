@@ -387,14 +387,21 @@ void PhotonReader::Impl::ReadTrailer(uint64_t at) {
 // Whole-file helpers
 
 std::vector<Photon> ReadAllPhotons(const std::string &path, PhotonHeader *header,
-                                   PhotonTrailer *trailer, std::vector<SurfaceSample> *samples) {
+                                   PhotonTrailer *trailer, std::vector<SurfaceSample> *samples,
+                                   const std::function<void(uint64_t)> &progress) {
     PhotonReader reader(path);
     std::vector<Photon> all, chunk;
-    while (reader.NextChunk(&chunk)) all.insert(all.end(), chunk.begin(), chunk.end());
+    while (reader.NextChunk(&chunk)) {
+        all.insert(all.end(), chunk.begin(), chunk.end());
+        if (progress) progress(chunk.size());
+    }
     if (samples) {
         samples->clear();
         std::vector<SurfaceSample> part;
-        while (reader.NextSampleChunk(&part)) samples->insert(samples->end(), part.begin(), part.end());
+        while (reader.NextSampleChunk(&part)) {
+            samples->insert(samples->end(), part.begin(), part.end());
+            if (progress) progress(part.size());
+        }
     }
     const PhotonTrailer &t = reader.trailer();  // reads and checks the rest of the file
     if (header) *header = reader.header();

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 
 namespace mg {
@@ -34,16 +35,34 @@ void Progress::Finish() {
 void Progress::Draw(uint64_t done, bool final) {
     double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     double frac = total_ ? std::min(1.0, double(done) / double(total_)) : 1.0;
-    const int width = 30;
+    // Longer labels take from the bar: the line stays at 74 columns (wrapping would turn each
+    // redraw into a new line on an 80-column terminal).
+    constexpr int kMaxWidth = 30;
+    const int width = std::clamp(kMaxWidth + 12 - int(label_.size()), 10, kMaxWidth);
     int filled = int(frac * width);
-    char bar[width + 1];
+    char bar[kMaxWidth + 1];
     for (int i = 0; i < width; ++i) bar[i] = i < filled ? '#' : '.';
     bar[width] = 0;
-    double eta = frac > 0 ? elapsed * (1 - frac) / frac : 0;
-    std::fprintf(stderr, "\r%-12s [%s] %5.1f%%  %6.1fs  ETA %6.1fs", label_.c_str(), bar,
-                 100 * frac, elapsed, final ? 0.0 : eta);
+    // Nothing done yet: no rate, so no ETA ("?"), rather than a 0.0 s that would be a promise.
+    char eta[24] = "      ?";
+    if (final || frac > 0)
+        std::snprintf(eta, sizeof eta, "%6.1fs", final ? 0.0 : elapsed * (1 - frac) / frac);
+    std::fprintf(stderr, "\r%-12s [%s] %5.1f%%  %6.1fs  ETA %s", label_.c_str(), bar, 100 * frac,
+                 elapsed, eta);
     if (final) std::fputc('\n', stderr);
     std::fflush(stderr);
+}
+
+PassProgress::PassProgress(std::string stage, bool quiet) : stage_(std::move(stage)), quiet_(quiet) {}
+
+void PassProgress::Begin(const std::string &pass, uint64_t total) {
+    Finish();
+    bar_ = std::make_unique<Progress>(stage_ + ": " + pass, total, quiet_);
+    bar_->Add(0);  // the first Add draws: the pass is named at once
+}
+
+void PassProgress::Finish() {
+    if (bar_) bar_->Finish();
 }
 
 }  // namespace mg

@@ -58,15 +58,18 @@ struct SortedPhotons {
     size_t size() const { return positions.size(); }
 };
 // Sorts `in` (given in input order); returns the permutation: sorted i came from in[order[i]].
+// Adds kSortUnits per photon to `progress`: kSortIndexUnits over the Morton sort, the rest
+// over the reordering (their shares of the time, measured on room-spot).
+constexpr uint64_t kSortUnits = 28, kSortIndexUnits = 16;
 std::vector<uint32_t> SortPhotons(const std::vector<Photon> &in, const Grid &grid,
-                                  SortedPhotons *out);
+                                  SortedPhotons *out, PassProgress *progress = nullptr);
 // What the out-of-core pruning spills and loads of a photon: all that pruning reads.
 struct PrunePoint {
     Vec3 position, normal;
 };
 // The same order for pruning only: dirs and power stay empty.
 std::vector<uint32_t> SortPrunePoints(const std::vector<PrunePoint> &in, const Grid &grid,
-                                      SortedPhotons *out);
+                                      SortedPhotons *out, PassProgress *progress = nullptr);
 
 // Site `site` marks the related photons within the spacing (what a site does in PruneSites).
 void MarkAround(const SortedPhotons &set, const Grid &grid, uint32_t site,
@@ -74,6 +77,11 @@ void MarkAround(const SortedPhotons &set, const Grid &grid, uint32_t site,
 // Visits [begin, end) in order: an unmarked photon becomes a site (appended) and marks around.
 void VisitRange(const SortedPhotons &set, const Grid &grid, size_t begin, size_t end,
                 std::vector<uint8_t> *marked, std::vector<uint32_t> *sites);
+// The same visits in slices of kVisitSlice, adding each slice's size to `progress`.
+constexpr size_t kVisitSlice = size_t(1) << 14;
+void VisitRange(const SortedPhotons &set, const Grid &grid, size_t begin, size_t end,
+                std::vector<uint8_t> *marked, std::vector<uint32_t> *sites,
+                PassProgress &progress);
 // ---- The estimate: the same terms for the in-memory gather and the out-of-core scatter ----
 // Whether a photon adds to the estimate of site x with normal n: within r_0, related normal,
 // arriving on the front side (Christensen's estimate, ALGORITHM.md §2).
@@ -157,7 +165,7 @@ class SiteIndex {
 };
 // Counts every sample into per-thread copies and adds them (the thread count cannot matter).
 SampleCounts CountSamples(const SiteIndex &index, const std::vector<SurfaceSample> &samples,
-                          tbb::task_arena &arena);
+                          tbb::task_arena &arena, PassProgress &progress);
 
 // The layer estimate at site x. Paper: E = sum / (pi r_0^2), divided by the covered fraction
 // when the edge correction is on (maxExtent is then the largest ExtentToward(MissingSide)),
@@ -166,11 +174,14 @@ SampleCounts CountSamples(const SiteIndex &index, const std::vector<SurfaceSampl
 LayerEstimate FinishEstimate(const Grid &g, const Vec3 &x, const Vec3 &n, const SiteSums &sums,
                              double maxExtent, uint32_t acceptedSamples, uint32_t cellSamples);
 
+// The candidates SumSites will visit: its progress units (binary searches only).
+uint64_t CountSiteCandidates(const SortedPhotons &set, const Grid &grid,
+                             const std::vector<uint32_t> &sites, tbb::task_arena &arena);
 // The photon sums (and, with the edge correction, the largest extents) of each site,
-// gathering from `set`; returns the contributor count.
+// gathering from `set`; returns the contributor count. Adds each visited candidate to `progress`.
 uint64_t SumSites(const SortedPhotons &set, const Grid &grid, const std::vector<uint32_t> &sites,
                   SiteSums *sums, double *maxExtent, tbb::task_arena &arena,
-                  const ProgressFn &progress);
+                  PassProgress &progress);
 
 // The estimates from the sums and the sample counts (both builds), in visiting order; fills
 // the sample statistics of *stats.

@@ -61,10 +61,6 @@ PartitionOptions PartitionOptionsForBudget(uint64_t budgetBytes, uint64_t baseli
     return o;
 }
 
-uint64_t Layer0PartitionedWork(uint64_t photons, const LayerOptions &options) {
-    return photons * (options.edgeCorrection ? 3 : 2);
-}
-
 namespace {
 
 // All runs go to one records file, one after another, and their span tables (one span per
@@ -310,7 +306,7 @@ struct StreamChunk {
 template <typename State, typename F, typename G>
 void StreamPhotons(const std::string &path, uint64_t expected, tbb::task_arena &arena,
                    tbb::enumerable_thread_specific<State> &states, F &&f, bool samples, G &&g,
-                   const ProgressFn &progress) {
+                   PassProgress &progress) {
     using Chunk = std::shared_ptr<StreamChunk>;
     PhotonReader reader(path);
     uint64_t seen = 0;
@@ -338,7 +334,7 @@ void StreamPhotons(const std::string &path, uint64_t expected, tbb::task_arena &
                     State &state = states.local();
                     for (const Photon &p : chunk->photons) f(p, state);
                     for (const SurfaceSample &x : chunk->samples) g(x, state);
-                    if (progress) progress(chunk->photons.size());
+                    progress.Add(chunk->photons.size() + chunk->samples.size());
                 }));
     });
     if (samples) reader.trailer();  // the rest of the file, checked
@@ -353,7 +349,9 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
                                                   const PartitionOptions &partition,
                                                   LayerBuildStats *stats,
                                                   PartitionStats *partitionStats,
-                                                  const ProgressFn &progress) {
+                                                  PassProgress *progressOrNull) {
+    PassProgress quiet("", true);
+    PassProgress &progress = progressOrNull ? *progressOrNull : quiet;
     PartitionStats ps;
     double t0 = NowSeconds();
     // Pass 1: the photons' extent fixes the grid and the units of the sums; the whole file
@@ -363,9 +361,16 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     double sampleArea = 0;
     uint64_t sampleCount = 0;
     {
+        // The counts the trailer claims size the bars (the reads check them).
+        const PhotonTrailer claimed = PeekPhotonTrailer(photonPath);
+        progress.Begin("extent", claimed.storedCount + claimed.sampleCount);
         PhotonReader reader(photonPath);
-        while (reader.NextChunk(&chunk))
+        while (reader.NextChunk(&chunk)) {
             for (const Photon &p : chunk) extent.Add(p);
+            progress.Add(chunk.size());
+        }
+        std::vector<SurfaceSample> samples;
+        while (reader.NextSampleChunk(&samples)) progress.Add(samples.size());
         sampleArea = reader.header().sampleArea;
         sampleCount = reader.trailer().sampleCount;
     }
@@ -388,6 +393,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     ps.boundsSeconds = t1 - t0;
 
     // Pass 2: runs spilled in bucket order.
+    progress.Begin("runs", total);
     Spill spill;
     spill.records = std::make_unique<SpillFile>(partition.spillDirectory);
     spill.spans = std::make_unique<SpillFile>(partition.spillDirectory);
@@ -410,6 +416,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
                 }
             }
             seen += chunk.size();
+            progress.Add(chunk.size());
         }
         SpillRun(buf, buckets, &spill);
         if (seen != total)
@@ -433,6 +440,8 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     std::vector<Vec3> sitePositions, siteNormals;  // in visiting order
     std::vector<uint64_t> siteFirst(table.size() + 1, 0);
     std::vector<size_t> nbrs, halo;
+    // Progress: a unit per own photon once its range is loaded and sorted, one as it is visited.
+    progress.Begin("pruning", 2 * total);
     for (size_t k = 0; k < table.size();) {
         // Grow the range [i0, k) while its photons and the halo's sites fit.
         const size_t i0 = k;
@@ -477,12 +486,13 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         layer0::SortedPhotons set;
         layer0::SortPrunePoints(loaded, grid, &set);
         std::vector<PrunePoint>().swap(loaded);
+        progress.Add(own);
         std::vector<uint8_t> marked(set.size(), 0);
         // The halo's sites were visited already; their marks reach into the range.
         std::fill(marked.begin(), marked.begin() + ownBegin, 1);
         for (size_t i = 0; i < ownBegin; ++i) layer0::MarkAround(set, grid, uint32_t(i), &marked);
         std::vector<uint32_t> sites;
-        layer0::VisitRange(set, grid, ownBegin, set.size(), &marked, &sites);
+        layer0::VisitRange(set, grid, ownBegin, set.size(), &marked, &sites, progress);
         // Sites in visiting order, numbered per bucket (their fine codes ascend with them).
         size_t b = i0;
         for (uint32_t s : sites) {
@@ -492,7 +502,6 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
             siteNormals.push_back(set.normals[s]);
         }
         while (b < i1) siteFirst[++b] = sitePositions.size();
-        if (progress) progress(own);
     }
     cursors.clear();
     spill = Spill();  // closes (and so frees) the scratch files
@@ -502,6 +511,9 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     // Pass 4: scatter the photons into the sites' sums. Each thread adds into its own copy of
     // the sums (integers: the combined sums do not depend on how photons were shared out); the
     // copies that fit the budget decide how many threads run.
+    // The candidate lists and the sample index first (a pass of their own: the estimates'
+    // rate is the stream's).
+    progress.Begin("site lists", 1);
     const size_t nSites = sitePositions.size();
     const uint64_t perCopy =
         nSites * (sizeof(layer0::SiteSums) + sizeof(double) + (area ? 2 * sizeof(uint32_t) : 0));
@@ -523,6 +535,8 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         partition.siteBytes > held ? (partition.siteBytes - held) / std::max<uint64_t>(perCopy, 1) : 1,
         1, uint64_t(threads)));
     ps.scatterThreads = threads;
+    progress.Add(1);
+    progress.Begin("estimates", total + (area ? sampleCount : 0));
     tbb::task_arena arena(threads);
     using Sums = std::vector<layer0::SiteSums>;
     struct ScatterState {
@@ -554,6 +568,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     if (grid.edgeCorrection) {
         std::vector<Vec3d> side(nSites);
         for (size_t j = 0; j < nSites; ++j) side[j] = layer0::MissingSide(grid, sums[j]);
+        progress.Begin("extents", total);
         using Extents = std::vector<double>;
         tbb::enumerable_thread_specific<Extents> partialMax([&] { return Extents(nSites, -1); });
         StreamPhotons(photonPath, total, arena, partialMax,

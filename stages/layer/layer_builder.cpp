@@ -38,6 +38,7 @@ void PruneLoop(const std::vector<Vec3> &positions, const std::vector<Vec3> &norm
     }
 }
 
+
 // Smallest grid level whose cell is at least `r`, given a fine cell size.
 int LevelFor(float fineCell, float r) {
     int level = 0;
@@ -98,38 +99,45 @@ Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &opt
 namespace {
 template <typename Record, bool kFull>
 std::vector<uint32_t> SortRecords(const std::vector<Record> &in, const Grid &grid,
-                                  SortedPhotons *out) {
+                                  SortedPhotons *out, PassProgress *progress) {
     // Spatially coherent, deterministic visiting order: Morton order of a fine grid, input
-    // order within a cell.
+    // order within a cell. Progress: kSortUnits per record.
     out->positions.resize(in.size());
     for (size_t i = 0; i < in.size(); ++i) out->positions[i] = in[i].position;
-    std::vector<uint32_t> order = out->index.Build(out->positions, grid.origin, grid.fine);
+    std::vector<uint32_t> order = out->index.Build(
+        out->positions, grid.origin, grid.fine, [&](uint64_t k) {
+            if (progress) progress->Add(k * kSortIndexUnits);
+        });
     out->normals.resize(in.size());
     if constexpr (kFull) {
         out->dirs.resize(in.size());
         out->power.resize(in.size());
     }
-    for (size_t i = 0; i < order.size(); ++i) {
-        const Record &p = in[order[i]];
-        out->positions[i] = p.position;
-        out->normals[i] = p.normal;
-        if constexpr (kFull) {
-            out->dirs[i] = p.direction;
-            out->power[i] = p.power;
+    for (size_t b = 0; b < order.size(); b += kVisitSlice) {
+        const size_t e = std::min(order.size(), b + kVisitSlice);
+        for (size_t i = b; i < e; ++i) {
+            const Record &p = in[order[i]];
+            out->positions[i] = p.position;
+            out->normals[i] = p.normal;
+            if constexpr (kFull) {
+                out->dirs[i] = p.direction;
+                out->power[i] = p.power;
+            }
         }
+        if (progress) progress->Add((e - b) * (kSortUnits - kSortIndexUnits));
     }
     return order;
 }
 }  // namespace
 
 std::vector<uint32_t> SortPhotons(const std::vector<Photon> &in, const Grid &grid,
-                                  SortedPhotons *out) {
-    return SortRecords<Photon, true>(in, grid, out);
+                                  SortedPhotons *out, PassProgress *progress) {
+    return SortRecords<Photon, true>(in, grid, out, progress);
 }
 
 std::vector<uint32_t> SortPrunePoints(const std::vector<PrunePoint> &in, const Grid &grid,
-                                      SortedPhotons *out) {
-    return SortRecords<PrunePoint, false>(in, grid, out);
+                                      SortedPhotons *out, PassProgress *progress) {
+    return SortRecords<PrunePoint, false>(in, grid, out, progress);
 }
 
 void MarkAround(const SortedPhotons &set, const Grid &grid, uint32_t site,
@@ -148,6 +156,16 @@ void VisitRange(const SortedPhotons &set, const Grid &grid, size_t begin, size_t
               [&](uint32_t i, auto &&f) {
                   set.index.ForEachCandidate(set.positions[i], grid.spacing, grid.pruneLevel, f);
               });
+}
+
+void VisitRange(const SortedPhotons &set, const Grid &grid, size_t begin, size_t end,
+                std::vector<uint8_t> *marked, std::vector<uint32_t> *sites,
+                PassProgress &progress) {
+    for (size_t b = begin; b < end; b += kVisitSlice) {
+        const size_t e = std::min(end, b + kVisitSlice);
+        VisitRange(set, grid, b, e, marked, sites);
+        progress.Add(e - b);
+    }
 }
 
 FixedPower ToFixed(const Grid &g, const Rgb &power) {
@@ -212,17 +230,19 @@ LayerEstimate FinishEstimate(const Grid &g, const Vec3 &x, const Vec3 &n, const 
 
 uint64_t SumSites(const SortedPhotons &set, const Grid &grid, const std::vector<uint32_t> &sites,
                   SiteSums *sumsOut, double *maxExtentOut, tbb::task_arena &arena,
-                  const ProgressFn &progress) {
+                  PassProgress &progress) {
     std::atomic<uint64_t> contributors{0};
     const auto &positions = set.positions, &normals = set.normals, &dirs = set.dirs;
     const auto &power = set.power;
     const bool correct = grid.edgeCorrection;
+    // Progress counts the candidates each site visits (CountSiteCandidates): sites in bright
+    // regions cost many times the mean.
     // The accepted photons of the current site, for the edge correction's second pass (no second
     // spatial query).
     tbb::enumerable_thread_specific<std::vector<uint32_t>> acceptedPerThread;
     arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<size_t>(0, sites.size(), 256), [&](auto range) {
-            uint64_t localCount = 0;
+            uint64_t localCount = 0, visited = 0;
             std::vector<uint32_t> &accepted = acceptedPerThread.local();
             for (size_t s = range.begin(); s != range.end(); ++s) {
                 const uint32_t i = sites[s];
@@ -230,6 +250,7 @@ uint64_t SumSites(const SortedPhotons &set, const Grid &grid, const std::vector<
                 SiteSums sums;
                 accepted.clear();
                 set.index.ForEachCandidate(x, grid.gatherQuery, grid.gatherLevel, [&](uint32_t j) {
+                    ++visited;
                     if (!Contributes(grid, positions[j], normals[j], dirs[j], x, n)) return;
                     AddPhoton(grid, positions[j], ToFixed(grid, power[j]), x, n, &sums);
                     if (correct) accepted.push_back(j);
@@ -245,10 +266,25 @@ uint64_t SumSites(const SortedPhotons &set, const Grid &grid, const std::vector<
                 localCount += sums.count;
             }
             contributors += localCount;
-            if (progress) progress(range.size());
+            progress.Add(visited);
         });
     });
     return contributors;
+}
+
+uint64_t CountSiteCandidates(const SortedPhotons &set, const Grid &grid,
+                             const std::vector<uint32_t> &sites, tbb::task_arena &arena) {
+    std::atomic<uint64_t> total{0};
+    arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, sites.size(), 1024), [&](auto range) {
+            uint64_t local = 0;
+            for (size_t s = range.begin(); s != range.end(); ++s)
+                local += set.index.CountCandidates(set.positions[sites[s]], grid.gatherQuery,
+                                                   grid.gatherLevel);
+            total += local;
+        });
+    });
+    return total;
 }
 
 SiteIndex::SiteIndex(const Grid &grid, const std::vector<Vec3> &positions,
@@ -281,12 +317,13 @@ void SiteIndex::AddSample(const SurfaceSample &s, SampleCounts *counts) const {
 }
 
 SampleCounts CountSamples(const SiteIndex &index, const std::vector<SurfaceSample> &samples,
-                          tbb::task_arena &arena) {
+                          tbb::task_arena &arena, PassProgress &progress) {
     tbb::enumerable_thread_specific<SampleCounts> partial([&] { return SampleCounts(index.size()); });
     arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<size_t>(0, samples.size(), 4096), [&](auto range) {
             SampleCounts &local = partial.local();
             for (size_t i = range.begin(); i != range.end(); ++i) index.AddSample(samples[i], &local);
+            progress.Add(range.size());
         });
     });
     SampleCounts total(index.size());
@@ -352,7 +389,9 @@ LayerHeader NextLayerHeader(const LayerHeader &parent, const LayerOptions &optio
 
 std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, const SampleSet &samples,
                                        float radius0, const LayerOptions &options,
-                                       LayerBuildStats *stats, const ProgressFn &progress) {
+                                       LayerBuildStats *stats, PassProgress *progressOrNull) {
+    PassProgress quiet("", true);
+    PassProgress &progress = progressOrNull ? *progressOrNull : quiet;
     const bool area = options.estimate == LayerEstimateKind::kArea;
     if (area && !(samples.area > 0))
         throw std::invalid_argument("the area estimate needs surface samples (mg-emit writes them; "
@@ -360,19 +399,27 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, const S
     if (area && options.edgeCorrection)
         throw std::invalid_argument("the edge correction applies to the paper estimate only");
     double t0 = NowSeconds();
+    const uint64_t n = input.size();
+    // Sorting: the extent (one unit per photon), then the Morton order and the reordered arrays
+    // (layer0::kSortUnits per photon).
+    progress.Begin("sorting", n * (1 + layer0::kSortUnits));
     layer0::PhotonExtent extent;
-    for (const Photon &p : input) extent.Add(p);
+    for (size_t b = 0; b < n; b += layer0::kVisitSlice) {
+        const size_t e = std::min<size_t>(n, b + layer0::kVisitSlice);
+        for (size_t i = b; i < e; ++i) extent.Add(input[i]);
+        progress.Add(e - b);
+    }
     const layer0::Grid grid = layer0::MakeGrid(extent, radius0, options, samples.area);
     layer0::SortedPhotons set;
-    layer0::SortPhotons(input, grid, &set);
+    layer0::SortPhotons(input, grid, &set, &progress);
+    progress.Begin("pruning", n);
     std::vector<uint8_t> marked(set.size(), 0);
     std::vector<uint32_t> sites;
-    layer0::VisitRange(set, grid, 0, set.size(), &marked, &sites);
+    layer0::VisitRange(set, grid, 0, set.size(), &marked, &sites, progress);
     double t1 = NowSeconds();
-    // Progress counts candidates: the pruned ones are done now, the sites as they are estimated.
-    if (progress) progress(set.size() - sites.size());
 
     tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+    progress.Begin("estimates", layer0::CountSiteCandidates(set, grid, sites, arena));
     std::vector<layer0::SiteSums> sums(sites.size());
     std::vector<double> maxExtent(sites.size(), -1);
     const uint64_t contributors =
@@ -383,8 +430,11 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, const S
         normals[s] = set.normals[sites[s]];
     }
     layer0::SampleCounts counts(sites.size());
-    if (area) counts = layer0::CountSamples(layer0::SiteIndex(grid, positions, normals),
-                                            samples.samples, arena);
+    if (area) {
+        progress.Begin("areas", samples.samples.size());
+        counts = layer0::CountSamples(layer0::SiteIndex(grid, positions, normals), samples.samples,
+                                      arena, progress);
+    }
     std::vector<LayerEstimate> out = layer0::FinishSites(
         grid, positions, normals, sums, maxExtent, counts, samples.samples.size(), stats);
     if (stats) {
@@ -399,7 +449,9 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, const S
 
 std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float radius,
                                           const LayerOptions &options, LayerBuildStats *stats,
-                                          const ProgressFn &progress) {
+                                          PassProgress *progressOrNull) {
+    PassProgress quiet("", true);
+    PassProgress &progress = progressOrNull ? *progressOrNull : quiet;
     const float spacing = radius * (options.spacing >= 0 ? options.spacing : kDefaultSpacingK);
     const float thr = options.normalThreshold;
     const float parentRadius = parent.header().radius;
@@ -412,16 +464,23 @@ std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float r
         positions[i] = parent[i].Position();
         normals[i] = parent[i].Normal();
     }
-    std::vector<uint32_t> sites = PruneSites(
-        positions, normals, spacing, thr, [&](uint32_t i, const std::function<void(uint32_t)> &f) {
+    // PruneSites in slices, each reported.
+    progress.Begin("pruning", n);
+    std::vector<uint8_t> marked(n, 0);
+    std::vector<uint32_t> sites;
+    for (uint64_t b = 0; b < n; b += layer0::kVisitSlice) {
+        const uint64_t e = std::min<uint64_t>(n, b + layer0::kVisitSlice);
+        PruneLoop(positions, normals, spacing, thr, b, e, &marked, &sites, [&](uint32_t i, auto &&f) {
             parent.ForEachWithin(positions[i], spacing,
                                  [&](const LayerEstimate &, uint64_t j) { f(uint32_t(j)); });
         });
+        progress.Add(e - b);
+    }
     double t1 = NowSeconds();
-    if (progress) progress(n - sites.size());
 
     // Values: the mean of the parent estimates entirely inside the new disc, with related
     // normals (the site itself always counts), weighted by their areas for the area estimate.
+    progress.Begin("estimates", sites.size());
     std::vector<LayerEstimate> out(sites.size());
     std::atomic<uint64_t> contributors{0}, zeroArea{0};
     tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
@@ -455,7 +514,7 @@ std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float r
             }
             contributors += localCount;
             zeroArea += localZero;
-            if (progress) progress(range.size());
+            progress.Add(range.size());
         });
     });
 
@@ -463,6 +522,7 @@ std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float r
     // Pruning marked every parent from a related site within the spacing, so one is in reach.
     uint64_t unassigned = 0;
     if (byArea) {
+        progress.Begin("areas", n);
         Vec3 origin = positions.empty() ? Vec3() : parent.header().bounds.lower;
         const float extent = positions.empty() ? 0 : MaxComponent(parent.header().bounds.Diagonal());
         float maxAbs = 0;
@@ -491,6 +551,7 @@ std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float r
                     });
                     owner[j] = best;
                 }
+                progress.Add(range.size());
             });
         });
         std::vector<double> area(sites.size(), 0);

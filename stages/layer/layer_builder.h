@@ -9,6 +9,7 @@
 #include "formats/layer/layer_file.h"
 #include "formats/photons/photon_file.h"
 #include "stages/core/defaults.h"
+#include "stages/core/progress.h"
 
 namespace mg {
 
@@ -53,8 +54,6 @@ struct SampleSet {
     double area = 0;  // PhotonHeader::sampleArea
 };
 
-using ProgressFn = std::function<void(uint64_t)>;
-
 // Prunes candidates visited in the given order: an unmarked one becomes a site and marks
 // every related candidate within `spacing`. Returns site indices in visiting order.
 // `neighbours(i, f)` must call f(j) for every j within `spacing` of i (a superset is fine,
@@ -72,9 +71,11 @@ LayerHeader NextLayerHeader(const LayerHeader &parent, const LayerOptions &optio
 
 // Layer 0 from photons and surface samples (all in memory). Returns the estimates (in
 // visiting order); fills stats. The area estimate throws std::invalid_argument without samples.
+// Progress: the passes "sorting", "pruning", "estimates" and (area estimate) "areas"; the
+// caller reports reading before and writing after.
 std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &photons, const SampleSet &samples,
                                        float radius0, const LayerOptions &options,
-                                       LayerBuildStats *stats, const ProgressFn &progress = {});
+                                       LayerBuildStats *stats, PassProgress *progress = nullptr);
 
 // ---- Layer 0 out of core ----
 // Peak bytes per stored photon of the in-memory layer-0 build (ReadAllPhotons, then the sorted
@@ -125,22 +126,23 @@ struct PartitionStats {
 // pass 4 streams the photon file again and scatters each photon into the sums of the sites
 // within r_0 (a fifth pass finds the extents of the edge correction). The estimates are
 // bit-identical to BuildLayer0 on the same photons (ALGORITHM.md §2; README.md here explains why).
+// Progress: the passes "extent", "runs", "pruning", "estimates" and (edge correction)
+// "extents"; the caller reports writing after.
 std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath, float radius0,
                                                   const LayerOptions &options,
                                                   const PartitionOptions &partition,
                                                   LayerBuildStats *stats,
                                                   PartitionStats *partitionStats = nullptr,
-                                                  const ProgressFn &progress = {});
-// The progress units BuildLayer0Partitioned reports: one per photon and pass over the photons.
-uint64_t Layer0PartitionedWork(uint64_t photons, const LayerOptions &options);
+                                                  PassProgress *progress = nullptr);
 
 // Peak bytes per parent estimate of a layer-k build: the parent's mapped 32, positions and
 // normals 24, the new estimates and the writer's sort (at most 32 + 80 per parent).
 constexpr uint64_t kNextLayerBytesPerParent = 168;
 
-// Layer k from layer k-1 only.
+// Layer k from layer k-1 only. Progress: the passes "pruning", "estimates" and (area
+// estimate) "areas"; the caller reports writing after.
 std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float radius,
                                           const LayerOptions &options, LayerBuildStats *stats,
-                                          const ProgressFn &progress = {});
+                                          PassProgress *progress = nullptr);
 
 }  // namespace mg

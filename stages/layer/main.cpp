@@ -203,6 +203,8 @@ int main(int argc, char **argv) {
         std::vector<mg::LayerEstimate> estimates;
         double t0 = mg::NowSeconds(), readSeconds = 0;
         bool partitioned = false;
+        // One bar per pass, "layer N: <pass>" (README.md here, "Progress").
+        std::unique_ptr<mg::PassProgress> progress;
         mg::PartitionStats partitionStats;
         if (IsLayerFile(input)) {
             if (args.Given("--radius")) throw mg::UsageError("--radius applies to layer 0 only");
@@ -230,9 +232,8 @@ int main(int argc, char **argv) {
                 throw mg::UsageError("--memory: level " + std::to_string(h.level) + " from " +
                                      std::to_string(parent.size()) + " estimates needs about " +
                                      std::to_string(need >> 20) + " MiB");
-            mg::Progress progress("layer " + std::to_string(h.level), parent.size(), quiet);
-            estimates = mg::BuildNextLayer(parent, h.radius, opt, &stats,
-                                           [&](uint64_t k) { progress.Add(k); });
+            progress = std::make_unique<mg::PassProgress>("layer " + std::to_string(h.level), quiet);
+            estimates = mg::BuildNextLayer(parent, h.radius, opt, &stats, progress.get());
         } else try {
             const std::string spillDir = mg::SpillDirectoryFor(tempDir, output);
             std::unique_ptr<StdinCopy> stdinCopy;
@@ -256,11 +257,7 @@ int main(int argc, char **argv) {
             if (!(h.radius > 0))
                 throw mg::FormatError(input, mg::FormatError::kNoOffset,
                                       "the scene bounds are empty: give --radius");
-            mg::Progress progress(
-                "layer 0",
-                partitioned ? mg::Layer0PartitionedWork(trailer.storedCount, opt)
-                            : trailer.storedCount,
-                quiet);
+            progress = std::make_unique<mg::PassProgress>("layer 0", quiet);
             if (partitioned) {
                 // The reader checks every chunk and the content hash on both passes.
                 mg::PartitionOptions po;
@@ -271,17 +268,17 @@ int main(int argc, char **argv) {
                 }
                 po.spillDirectory = spillDir;
                 estimates = mg::BuildLayer0Partitioned(photonPath, h.radius, opt, po, &stats,
-                                                       &partitionStats,
-                                                       [&](uint64_t k) { progress.Add(k); });
+                                                       &partitionStats, progress.get());
             } else {
                 mg::SampleSet samples;
                 samples.area = photonHeader.sampleArea;
-                std::vector<mg::Photon> photons = mg::ReadAllPhotons(
-                    photonPath, nullptr, &trailer,
-                    opt.estimate == mg::LayerEstimateKind::kArea ? &samples.samples : nullptr);
+                const bool area = opt.estimate == mg::LayerEstimateKind::kArea;
+                progress->Begin("reading", trailer.storedCount + (area ? trailer.sampleCount : 0));
+                std::vector<mg::Photon> photons =
+                    mg::ReadAllPhotons(photonPath, nullptr, &trailer, area ? &samples.samples : nullptr,
+                                       [&](uint64_t k) { progress->Add(k); });
                 readSeconds = mg::NowSeconds() - t0;
-                estimates = mg::BuildLayer0(photons, samples, h.radius, opt, &stats,
-                                            [&](uint64_t k) { progress.Add(k); });
+                estimates = mg::BuildLayer0(photons, samples, h.radius, opt, &stats, progress.get());
             }
             h.parentHash = trailer.contentHash;
         } catch (const mg::FormatError &e) {
@@ -290,7 +287,12 @@ int main(int argc, char **argv) {
                 throw mg::FormatError("-", e.offset(), e.detail());
             throw;
         }
+        // Sorting, the cell table, the checksums and the write: one step, short beside the build.
+        const uint64_t estimateCount = estimates.size();
+        progress->Begin("writing", estimateCount);
         uint64_t hash = mg::WriteLayerFile(output, h, std::move(estimates));
+        progress->Add(estimateCount);
+        progress->Finish();
         double total = mg::NowSeconds() - t0;
         if (!statsPath.empty()) {
             mg::JsonObject params, counts, times;

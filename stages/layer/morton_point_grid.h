@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "stages/core/math.h"
@@ -20,19 +21,30 @@ class MortonPointGrid {
     std::vector<uint32_t> Build(const std::vector<Vec3> &points, const Bounds3 &bounds,
                                 float fineCell);
     // The same with the grid origin given (the out-of-core build loads subsets of the photons
-    // but must index them on the grid of the whole set).
+    // but must index them on the grid of the whole set). A stable LSD radix sort of the codes;
+    // `progress` receives points.size() units in all, spread over its passes.
     std::vector<uint32_t> Build(const std::vector<Vec3> &points, const Vec3 &origin,
-                                float fineCell);
+                                float fineCell,
+                                const std::function<void(uint64_t)> &progress = {});
 
     float fineCell() const { return fineCell_; }
     // Calls f(sortedIndex) for points (in sorted order) within cells overlapping the box of
     // radius r around p, at grid level l (cell = fineCell * 2^l). The caller tests distance.
     template <typename F>
     void ForEachCandidate(const Vec3 &p, float r, int level, F &&f) const;
+    // How many candidates ForEachCandidate(p, r, level) visits (binary searches only).
+    uint64_t CountCandidates(const Vec3 &p, float r, int level) const {
+        uint64_t count = 0;
+        ForEachCandidateSpan(p, r, level, [&](size_t b, size_t e) { count += e - b; });
+        return count;
+    }
 
     static constexpr uint32_t kMaxCoord = (1u << 21) - 1;
 
    private:
+    // Calls f(begin, end) for each cell's run [begin, end) of sorted indices.
+    template <typename F>
+    void ForEachCandidateSpan(const Vec3 &p, float r, int level, F &&f) const;
     std::vector<uint64_t> codes_;  // sorted
     Vec3 origin_;
     float fineCell_ = 1;
@@ -51,6 +63,13 @@ inline uint64_t FineCellCode(const Vec3 &p, const Vec3 &origin, float fineCell) 
 
 template <typename F>
 void MortonPointGrid::ForEachCandidate(const Vec3 &p, float r, int level, F &&f) const {
+    ForEachCandidateSpan(p, r, level, [&](size_t b, size_t e) {
+        for (size_t i = b; i != e; ++i) f(uint32_t(i));
+    });
+}
+
+template <typename F>
+void MortonPointGrid::ForEachCandidateSpan(const Vec3 &p, float r, int level, F &&f) const {
     if (codes_.empty()) return;
     const float cell = fineCell_ * float(1u << level);
     const uint32_t maxCoord = kMaxCoord >> level;
@@ -71,7 +90,7 @@ void MortonPointGrid::ForEachCandidate(const Vec3 &p, float r, int level, F &&f)
                 uint64_t first = code << shift, last = (code + 1) << shift;
                 auto b = std::lower_bound(codes_.begin(), codes_.end(), first);
                 auto e = std::lower_bound(b, codes_.end(), last);
-                for (auto it = b; it != e; ++it) f(uint32_t(it - codes_.begin()));
+                if (b != e) f(size_t(b - codes_.begin()), size_t(e - codes_.begin()));
             }
 }
 
