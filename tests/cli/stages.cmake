@@ -118,7 +118,7 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
   endforeach()
 
   # Progress only on a terminal.
-  foreach(stage emit layer0 layer1 render)
+  foreach(stage emit layer0 layer0-ooc layer1 render)
     mg_stages_test(progress.${stage} progress.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
                    ${MG_STAGES_INPUTS} ${MG_STAGES_WORK}/progress.${stage} ${stage})
   endforeach()
