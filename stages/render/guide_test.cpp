@@ -225,6 +225,7 @@ TEST_F(SphereTest, FootprintsCoverTheHemisphereAndWeightsAverageToOne) {
             RenderOptions o = Options(32, M);
             o.mode = GatherMode::kFootprint;
             o.guide = guided ? guide.get() : nullptr;
+            o.footprintFollowsPdf = true;  // the footprints' tiling holds for the pdf's sizes
             RecordingLookup lookup(M);
             RenderResult r = Render(rig_->scene, rig_->tracer, rig_->lights, &lookup, o);
             ASSERT_EQ(r.cameraRays, uint64_t(32 * 32));

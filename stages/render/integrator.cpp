@@ -253,7 +253,8 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                     double layerBefore = counters.layerSum;
                                     // The footprint follows the density: cosTheta carries pi p.
                                     GatherHit gh{ys.p, ys.ng, dirs[j], g.t,
-                                                 rays.equivalentCos[j]};
+                                                 o.footprintFollowsPdf ? rays.equivalentCos[j]
+                                                                       : rays.cosTheta[j]};
                                     l = ys.albedo * lookup->Irradiance(gh, &counters) / kPi;
                                     if (o.afterLookup) o.afterLookup();
                                     acc.estimates += counters.estimatesAveraged - before;

@@ -20,6 +20,11 @@ struct RenderOptions {
     // Guided gather directions (gather_guide.h) when set, in every mode: the mixture of the
     // guide and the cosine, with weight guide->mix(). Cosine-weighted when null.
     const GatherGuide *guide = nullptr;
+    // A guided ray's footprint: from the density it was drawn with (1/(M p), ALGORITHM.md §3)
+    // when true; as if it had been drawn by cosine sampling when false (the default: the
+    // lookup is then the same function of the direction whichever technique drew it, and the
+    // MIS estimate stays unbiased for it; sized by p it measured +0.3 to +0.6 % too bright).
+    bool footprintFollowsPdf = false;
     int lightSamples = 4;     // emissive-area shadow rays per shading point
     int maxDepth = 64;        // path mode: a safety cap; Russian roulette ends paths first
     uint64_t seed = 1;

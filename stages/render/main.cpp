@@ -71,6 +71,8 @@ const char kHelp[] =
     "  --width W            image width (default: height x camera aspect)\n"
     "  --height H           image height (default 256)\n"
     "  --footprint F        paper|solid-angle initial differentials (default solid-angle)\n"
+    "  --guided-footprint G pdf|cosine: a guided ray's footprint from the density it was\n"
+    "                       drawn with, or as if drawn by cosine sampling (default cosine)\n"
     "  --gather-sampling S  cosine|guided gather directions (default: guided when --layers\n"
     "                       are given, else cosine); guided in photons or path mode needs\n"
     "                       --layers too (the guide is built from them)\n"
@@ -115,6 +117,7 @@ std::string ExtensionOf(const std::string &path) {
 int main(int argc, char **argv) {
     return mg::RunMain("mg-render", [&] {
         std::vector<std::string> positional, layerPaths;
+        std::string guidedFootprint = "cosine";
         std::string output, gather = "footprint", photonPath, footprint = "solid-angle", crop, png,
                             statsPath;
         mg::RenderOptions opt;
@@ -139,6 +142,7 @@ int main(int argc, char **argv) {
         args.AddOption("--width", &width);
         args.AddOption("--height", &height);
         args.AddOption("--footprint", &footprint);
+        args.AddOption("--guided-footprint", &guidedFootprint);
         args.AddOption("--gather-sampling", &sampling);
         args.AddOption("--guide-mix", &guideMix);
         args.AddOption("--guide-level", &guideLevel);
@@ -176,6 +180,9 @@ int main(int argc, char **argv) {
         if (!mg::ParseGatherMode(gather, &opt.mode))
             throw mg::UsageError("unknown --gather mode '" + gather + "'");
         mg::FootprintFormula formula;
+        if (guidedFootprint != "pdf" && guidedFootprint != "cosine")
+            throw mg::UsageError("--guided-footprint must be pdf or cosine");
+        opt.footprintFollowsPdf = guidedFootprint == "pdf";
         if (!mg::ParseFootprintFormula(footprint, &formula))
             throw mg::UsageError("--footprint must be paper or solid-angle");
         if (opt.gatherSamples < 1 || opt.spp < 1 || opt.lightSamples < 0 || knn < 1 || knn > 256 ||

@@ -55,6 +55,7 @@ const char kHelp[] =
     "  --width W          image width (default: height x camera aspect)\n"
     "  --height H         image height (default 320)\n"
     "  --footprint F      paper|solid-angle (default: mg-render's)\n"
+    "  --guided-footprint G pdf|cosine (default: mg-render's)\n"
     "  --gather-sampling S  cosine|guided (default: mg-render's: guided when it gets the\n"
     "                     layers, i.e. in the layer modes and photons mode)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
@@ -84,7 +85,8 @@ int main(int argc, char **argv) {
         std::vector<std::string> positional;
         std::string outDir, gather = "footprint", footprint, radius, width, spp = "1",
                             fgSamples = "200", height = "320", photons = "1000000", seed = "1",
-                            threads = "0", lightSamples, memory, gatherSampling, estimate;
+                            threads = "0", lightSamples, memory, gatherSampling, estimate,
+                            guidedFootprint;
         int maxLevels = 16;
         bool keepPhotons = false, quiet = false, edgeCorrection = false, force = false,
              allowMissingTextures = false;
@@ -101,6 +103,7 @@ int main(int argc, char **argv) {
         args.AddOption("--height", &height);
         args.AddOption("--footprint", &footprint);
         args.AddOption("--gather-sampling", &gatherSampling);
+        args.AddOption("--guided-footprint", &guidedFootprint);
         args.AddOption("--light-samples", &lightSamples);
         args.AddOption("--memory", &memory);
         args.AddOption("--seed", &seed);
@@ -278,6 +281,8 @@ int main(int argc, char **argv) {
         if (!lightSamples.empty()) render.insert(render.end(), {"--light-samples", lightSamples});
         if (!gatherSampling.empty())
             render.insert(render.end(), {"--gather-sampling", gatherSampling});
+        if (!guidedFootprint.empty())
+            render.insert(render.end(), {"--guided-footprint", guidedFootprint});
         if (rendersPhotons) render.insert(render.end(), {"--photons", photonFile});
         // The layer modes read the layers; photons mode takes them for the guide unless cosine
         // is asked for (so it draws the layer modes' directions), path and rays-only only when
