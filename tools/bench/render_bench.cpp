@@ -107,7 +107,7 @@ int RenderBench(int argc, char **argv) {
         if (!skipped("modes")) {
             StageRunner modeRunner(ExecutableDir(), modeThreads, verbose);
             Table csv({"scene", "sampling", "M", "mode", "render_s", "render/rays-only",
-                       "gather_Mrays/s", "lookups", "Mlookups/s", "lookup_us", "scanned/lookup",
+                       "render_cpu_s", "cpu/rays-only", "gather_Mrays/s", "lookups", "Mlookups/s", "lookup_us", "scanned/lookup",
                        "kept/lookup", "fallbacks", "peak_rss_MB"});
             for (const BiasScene &sc : modeScenes) {
                 MapCache maps(runner, sc.path, scratch + "/" + std::to_string(&sc - &modeScenes[0]));
@@ -116,10 +116,11 @@ int RenderBench(int argc, char **argv) {
                 layerArgs.insert(layerArgs.end(), m.chain.files.begin(), m.chain.files.end());
                 for (const std::string &sampling : samplings)
                     for (uint64_t M : modeM) {
-                        Table t({"mode", "render_s", "render/rays-only", "gather_Mrays/s",
+                        Table t({"mode", "render_s", "render/rays-only", "render_cpu_s",
+                                 "cpu/rays-only", "gather_Mrays/s",
                                  "lookups", "Mlookups/s", "lookup_us", "scanned/lookup",
                                  "kept/lookup", "fallbacks", "peak_rss_MB"});
-                        double raysOnly = 0;
+                        double raysOnly = 0, raysOnlyCpu = 0;
                         std::vector<std::string> all = {"rays-only"};
                         all.insert(all.end(), modes.begin(), modes.end());
                         for (const std::string &mode : all) {
@@ -135,12 +136,18 @@ int RenderBench(int argc, char **argv) {
                             const JsonValue &s = r.stats;
                             const double renderS = s.Number("times.render_s");
                             const double lookups = s.Number("counts.lookups");
-                            if (mode == "rays-only") raysOnly = renderS;
-                            const double net = renderS - raysOnly;
+                            // CPU seconds too: on a loaded machine the wall time is what the
+                            // scheduler gave, the CPU time what the render used (guided: both
+                            // include the guide's pre-pass, the same in every mode).
+                            const double cpuS = s.Number("times.render_cpu_s");
+                            if (mode == "rays-only") raysOnly = renderS, raysOnlyCpu = cpuS;
+                            const double net = cpuS - raysOnlyCpu;
                             std::vector<std::string> row = {
                                 mode,
                                 Fmt(renderS, "%.3f"),
                                 Fmt(renderS / raysOnly, "%.2f"),
+                                Fmt(cpuS, "%.3f"),
+                                Fmt(cpuS / raysOnlyCpu, "%.2f"),
                                 Fmt(s.Number("times.gather_rays_per_s") / 1e6, "%.3f"),
                                 Fmt(lookups, "%.0f"),
                                 Fmt(lookups / std::max(renderS, 1e-9) / 1e6, "%.3f"),
@@ -157,7 +164,7 @@ int RenderBench(int argc, char **argv) {
                                     sc.name.c_str(), sampling.c_str(), CountLabel(photons).c_str(),
                                     spp, int(M), height, t.Format().c_str());
                         std::printf("target (issue 15): footprint <= 2.0x, atlas and nearest <= 1.3x "
-                                    "rays-only; lookup_us = (render_s - rays-only) / lookups; "
+                                    "rays-only; lookup_us = (render_cpu_s - rays-only's) / lookups; "
                                     "scanned = estimates tested (footprint)\n");
                         std::fflush(stdout);
                     }
