@@ -110,7 +110,9 @@ int RenderBench(int argc, char **argv) {
                        "render_cpu_s", "cpu/rays-only", "gather_Mrays/s", "lookups", "Mlookups/s", "lookup_us", "scanned/lookup",
                        "kept/lookup", "fallbacks", "peak_rss_MB"});
             for (const BiasScene &sc : modeScenes) {
-                MapCache maps(runner, sc.path, scratch + "/" + std::to_string(&sc - &modeScenes[0]));
+                const std::string dir = scratch + "/" + std::to_string(&sc - &modeScenes[0]);
+                MakeDirs(dir);
+                MapCache maps(runner, sc.path, dir);
                 const PreparedMaps &m = maps.Get(photons);
                 std::vector<std::string> layerArgs = {"--layers"};
                 layerArgs.insert(layerArgs.end(), m.chain.files.begin(), m.chain.files.end());
@@ -171,6 +173,7 @@ int RenderBench(int argc, char **argv) {
             }
             csv.WriteCsv(out + "/render_modes.csv");
         }
+        MakeDirs(scratch + "/paper");
         MapCache maps(runner, scene, scratch + "/paper");
         const int samples = int(modeM.back());  // the RSS part's M
 
