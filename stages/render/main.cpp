@@ -11,8 +11,8 @@
 // Options:
 //   --gather MODE        footprint | atlas | nearest | photons | path | rays-only (default
 //   footprint)
-//   --fg-samples M       final-gather rays per camera hit (default 200)
-//   --spp S              camera samples per pixel (default 1)
+//   --fg-samples M       final-gather rays per camera hit (default 16)
+//   --spp S              camera samples per pixel (default 16)
 //   --width W, --height H  image size (default 256 high, width from the camera's aspect)
 //   --footprint F        paper | solid-angle initial differentials (default solid-angle)
 //   --gather-sampling S  cosine | guided gather directions (default guided when --layers are
@@ -66,8 +66,8 @@ const char kHelp[] =
     "  --gather MODE        footprint|atlas|nearest|photons|path|rays-only (default footprint)\n"
     "  --layers L0 L1 ...   the layer chain (footprint, atlas, nearest)\n"
     "  --photons FILE       the photon file (photons mode only)\n"
-    "  --fg-samples M       final-gather rays per camera hit (default 200)\n"
-    "  --spp S              camera samples per pixel (default 1)\n"
+    "  --fg-samples M       final-gather rays per camera hit (default 16)\n"
+    "  --spp S              camera samples per pixel (default 16)\n"
     "  --width W            image width (default: height x camera aspect)\n"
     "  --height H           image height (default 256)\n"
     "  --footprint F        paper|solid-angle initial differentials (default solid-angle)\n"
@@ -121,6 +121,9 @@ int main(int argc, char **argv) {
         std::string output, gather = "footprint", photonPath, footprint = "solid-angle", crop, png,
                             statsPath;
         mg::RenderOptions opt;
+        // The CLI's allocation, measured (README "Defaults"): 16 camera samples x 16 gathers.
+        opt.spp = 16;
+        opt.gatherSamples = 16;
         int height = 0, width = 0, knn = 50;
         double knnRadius = 0, exposure = 0, maxAnisotropy = mg::kDefaultMaxAnisotropy;
         bool quiet = false, noVerify = false, allowMissingTextures = false, noSceneNotes = false;

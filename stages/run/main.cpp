@@ -50,8 +50,9 @@ const char kHelp[] =
     "  --radius R0        layer-0 radius (default 0.03 x scene diagonal)\n"
     "  --max-levels N     at most N layers (default 16)\n"
     "  --gather MODE      render mode (default footprint)\n"
-    "  --fg-samples M     final-gather rays per camera hit (default 200)\n"
-    "  --spp S            camera samples per pixel (default 1)\n"
+    "  --fg-samples M     final-gather rays per camera hit (default 16)\n"
+    "  --spp S            camera samples per pixel (default 16; 16 x 16 measured best,\n"
+    "                     README \"Defaults\")\n"
     "  --width W          image width (default: height x camera aspect)\n"
     "  --height H         image height (default 320)\n"
     "  --footprint F      paper|solid-angle (default: mg-render's)\n"
@@ -83,8 +84,8 @@ std::string DefaultScene(const std::string &binDir) {
 int main(int argc, char **argv) {
     return mg::RunMain("mg-run", [&] {
         std::vector<std::string> positional;
-        std::string outDir, gather = "footprint", footprint, radius, width, spp = "1",
-                            fgSamples = "200", height = "320", photons = "1000000", seed = "1",
+        std::string outDir, gather = "footprint", footprint, radius, width, spp = "16",
+                            fgSamples = "16", height = "320", photons = "1000000", seed = "1",
                             threads = "0", lightSamples, memory, gatherSampling, estimate,
                             guidedFootprint;
         int maxLevels = 16;
