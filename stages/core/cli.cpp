@@ -24,8 +24,10 @@ void ArgParser::AddOption(const std::string &n, double *o) { specs_.push_back({n
 void ArgParser::AddList(const std::string &n, std::vector<std::string> *o) {
     specs_.push_back({n, Spec::kList, o});
 }
-void ArgParser::AddPositional(std::vector<std::string> *out, size_t min, size_t max) {
+void ArgParser::AddPositional(std::vector<std::string> *out, size_t min, size_t max,
+                              std::string names) {
     positional_ = out;
+    posNames_ = std::move(names);
     posMin_ = min;
     posMax_ = max;
 }
@@ -85,7 +87,11 @@ bool ArgParser::Parse(int argc, const char *const *argv) {
             auto *out = static_cast<std::vector<std::string> *>(spec->out);
             out->clear();
             if (inlineValue) out->push_back(value);
-            while (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0) out->push_back(argv[++i]);
+            // Up to the next option: "--x", or a short one such as "-o" ("-" alone is stdin).
+            auto isOptionArg = [](const std::string &v) {
+                return v.size() > 1 && v[0] == '-' && !(v[1] >= '0' && v[1] <= '9');
+            };
+            while (i + 1 < argc && !isOptionArg(argv[i + 1])) out->push_back(argv[++i]);
             if (out->empty()) throw UsageError(a + " needs at least one value");
             continue;
         }
@@ -116,11 +122,50 @@ bool ArgParser::Parse(int argc, const char *const *argv) {
     }
     if (!positional_ && !pos.empty()) throw UsageError("unexpected argument '" + pos[0] + "'");
     if (positional_) {
-        if (pos.size() < posMin_) throw UsageError("missing argument (see --help)");
+        if (pos.size() < posMin_)
+            throw UsageError(posNames_.empty() ? "missing argument (see --help)"
+                                               : "missing argument: " + program_ + " needs " +
+                                                     posNames_ + " (see --help)");
         if (pos.size() > posMax_) throw UsageError("unexpected argument '" + pos[posMax_] + "'");
         *positional_ = pos;
     }
     return true;
+}
+
+namespace {
+
+std::string NumberText(double v) {
+    char s[32];
+    std::snprintf(s, sizeof s, v == std::trunc(v) && std::fabs(v) < 1e15 ? "%.0f" : "%.6g", v);
+    return s;
+}
+
+}  // namespace
+
+void RequireInRange(const std::string &option, double value, double lo, double hi) {
+    if (!(value >= lo && value <= hi))
+        throw UsageError(option + " " + NumberText(value) + ": out of range (" + NumberText(lo) +
+                         ".." + NumberText(hi) + ")");
+}
+
+void RequireThreadCount(int threads) {
+    if (threads < 0 || threads > 4096)
+        throw UsageError("--threads " + std::to_string(threads) +
+                         ": out of range (0..4096; 0 = all cores)");
+}
+
+std::string SizeText(uint64_t bytes) {
+    const char *units[] = {"KiB", "MiB", "GiB", "TiB"};
+    if (bytes < 1024) return std::to_string(bytes) + (bytes == 1 ? " byte" : " bytes");
+    double v = double(bytes);
+    int u = -1;
+    while (v >= 1024 && u < 3) {
+        v /= 1024;
+        ++u;
+    }
+    char s[32];
+    std::snprintf(s, sizeof s, v < 10 && v != std::floor(v) ? "%.1f %s" : "%.0f %s", v, units[u]);
+    return s;
 }
 
 uint64_t ParseSize(const std::string &text) {

@@ -24,10 +24,12 @@ class ArgParser {
     void AddOption(const std::string &name, int *out);
     void AddOption(const std::string &name, uint64_t *out);
     void AddOption(const std::string &name, double *out);
-    // Takes every following argument up to the next one starting with "--".
+    // Takes every following argument up to the next option ("--x" or "-o"; "-" is a value).
     void AddList(const std::string &name, std::vector<std::string> *out);
-    // Positional arguments, between min and max of them.
-    void AddPositional(std::vector<std::string> *out, size_t min, size_t max);
+    // Positional arguments, between min and max of them; `names` ("SCENE", "A.exr B.exr")
+    // is what a missing one is called in the error.
+    void AddPositional(std::vector<std::string> *out, size_t min, size_t max,
+                       std::string names = "");
 
     // Returns false after printing --help or --version (the caller exits 0).
     // Throws UsageError on anything it does not understand.
@@ -48,7 +50,15 @@ class ArgParser {
     std::vector<std::string> given_;
     std::vector<std::string> *positional_ = nullptr;
     size_t posMin_ = 0, posMax_ = 0;
+    std::string posNames_;
 };
+
+// Throws UsageError "<option> <value>: out of range (lo..hi)" unless lo <= value <= hi.
+void RequireInRange(const std::string &option, double value, double lo, double hi);
+// --threads T: 0 (all cores) up to 4096; names the option and its limit otherwise.
+void RequireThreadCount(int threads);
+// A byte count as a person reads it: "1 KiB", "3.5 MiB", "2 GiB", "100 bytes".
+std::string SizeText(uint64_t bytes);
 
 // Parses "512M", "2G", "1024" (bytes) into bytes.
 uint64_t ParseSize(const std::string &text);

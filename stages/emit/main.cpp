@@ -19,6 +19,9 @@
 //                     wave fits (stored photons per path <= 1/(1 - largest albedo), at most
 //                     --max-bounces); the output bytes do not depend on it
 //   --stats FILE      JSON summary: parameters, counts, timings, peak RSS ("-": stdout)
+//   --light-units U   KHR_lights_punctual intensities in W/sr (default), candela (Blender's
+//                     exporter's default: / 683) or watts (a Blender light's power: / 4 pi);
+//                     they enter the scene hash, so mg-render must be given the same
 //   --allow-missing-textures  a texture file that cannot be read: its factor alone, with a
 //                     note (default: an error)
 //   --no-scene-notes  do not list the scene's unmodelled features on stderr
@@ -55,6 +58,8 @@ const char kHelp[] =
     "  --threads T       worker threads (default: all cores)\n"
     "  --memory SIZE     peak-memory budget, e.g. 256M (default: half the physical memory)\n"
     "  --stats FILE      write a JSON summary\n"
+    "  --light-units U   punctual intensities: W/sr (default), candela (Blender's exporter:\n"
+    "                    W/sr = cd / 683) or watts (a Blender light's power: / 4 pi)\n"
     "  --allow-missing-textures  render a texture that cannot be read as its factor alone\n"
     "  --no-scene-notes  do not list the scene's unmodelled features\n"
     "  --quiet           no progress output\n";
@@ -65,11 +70,11 @@ int main(int argc, char **argv) {
     return mg::RunMain("mg-emit", [&] {
         mg::EmitOptions opt;
         std::vector<std::string> positional;
-        std::string output, statsPath, memoryText;
+        std::string output, statsPath, memoryText, lightUnits = "W/sr";
         uint64_t maxBounces = opt.maxBounces, chunk = opt.chunkPaths;
         bool quiet = false, allowMissingTextures = false, noSceneNotes = false;
         mg::ArgParser args("mg-emit", kHelp);
-        args.AddPositional(&positional, 1, 1);
+        args.AddPositional(&positional, 1, 1, "SCENE");
         args.AddOption("-o", &output);
         args.AddOption("--photons", &opt.photons);
         args.AddOption("--seed", &opt.seed);
@@ -78,6 +83,7 @@ int main(int argc, char **argv) {
         args.AddOption("--surface-samples", &opt.surfaceSamples);
         args.AddOption("--threads", &opt.threads);
         args.AddOption("--memory", &memoryText);
+        args.AddOption("--light-units", &lightUnits);
         args.AddOption("--stats", &statsPath);
         args.AddFlag("--quiet", &quiet);
         args.AddFlag("--allow-missing-textures", &allowMissingTextures);
@@ -102,6 +108,8 @@ int main(int argc, char **argv) {
         loadOptions.allowMissingTextures = allowMissingTextures;
         loadOptions.memoryBudget = budget;
         loadOptions.program = "mg-emit";
+        if (!mg::ParseLightUnits(lightUnits, &loadOptions.lightUnits))
+            throw mg::UsageError("--light-units must be W/sr, candela or watts");
         mg::Scene scene = mg::LoadScene(positional[0], loadOptions);
         double loadSeconds = mg::NowSeconds() - t0;
 

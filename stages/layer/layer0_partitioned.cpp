@@ -32,6 +32,7 @@
 #include <unordered_set>
 
 #include "formats/common/format_error.h"
+#include "stages/core/cli.h"
 #include "stages/core/stats.h"
 #include "stages/layer/layer0_common.h"
 #include "stages/layer/layer_builder.h"
@@ -50,9 +51,9 @@ PartitionOptions PartitionOptionsForBudget(uint64_t budgetBytes, uint64_t baseli
     // allocator slack; the sums of pass 4 and the writer may use all of it.
     const uint64_t fixed = baselineBytes + photons / 8 + (16u << 20);
     if (budgetBytes <= fixed)
-        throw std::invalid_argument("memory budget " + std::to_string(budgetBytes >> 20) +
-                                    " MiB is below what the build needs before any photon (" +
-                                    std::to_string(fixed >> 20) + " MiB)");
+        throw std::invalid_argument("memory budget " + SizeText(budgetBytes) +
+                                    " is below what the build needs before any photon (" +
+                                    SizeText(fixed) + ")");
     const uint64_t usable = (budgetBytes - fixed) / 4 * 3;
     PartitionOptions o;
     o.runPhotons = std::max<uint64_t>(usable / kRunBytesPerPhoton, 1u << 12);
@@ -508,8 +509,8 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     const uint64_t siteHeld = nSites * kSiteBytes + table.size() * 24;
     if (siteHeld + perCopy > partition.siteBytes)
         throw std::runtime_error(std::to_string(nSites) + " sites need " +
-                                 std::to_string((siteHeld + perCopy) >> 20) +
-                                 " MiB for their sums: over the memory budget (--memory)");
+                                 SizeText(siteHeld + perCopy) +
+                                 " for their sums: over the memory budget (--memory)");
     // The candidate lists may take half of what is left after one copy of the sums.
     const SiteScatter scatter(grid, sitePositions, siteNormals, table,
                               (partition.siteBytes - siteHeld - perCopy) / 2);

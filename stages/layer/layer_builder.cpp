@@ -397,6 +397,22 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, const S
     return out;
 }
 
+bool NextLayerIsCopy(const IrradianceLayer &parent, const LayerOptions &options) {
+    const float radius = parent.header().radius * options.factor;
+    const float reach =
+        radius * std::max(1.0f, options.spacing >= 0 ? options.spacing : kDefaultSpacingK);
+    for (uint64_t i = 0; i < parent.size(); ++i) {
+        const Vec3 x = parent[i].Position(), nx = parent[i].Normal();
+        bool related = false;
+        parent.ForEachWithin(x, reach, [&](const LayerEstimate &e, uint64_t j) {
+            if (!related && j != i && Dot(e.Normal(), nx) >= options.normalThreshold)
+                related = true;
+        });
+        if (related) return false;
+    }
+    return true;
+}
+
 std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float radius,
                                           const LayerOptions &options, LayerBuildStats *stats,
                                           const ProgressFn &progress) {

@@ -138,6 +138,12 @@ uint64_t Layer0PartitionedWork(uint64_t photons, const LayerOptions &options);
 // normals 24, the new estimates and the writer's sort (at most 32 + 80 per parent).
 constexpr uint64_t kNextLayerBytesPerParent = 168;
 
+// True when the layer after `parent` (radius factor x parent's) would be a copy of it: no
+// estimate has another with a related normal within the new radius (or the pruning spacing,
+// if larger), so the new level would keep every site with its own value. The chain is then
+// complete at `parent` (mg-layer exits 3, mg-run stops there). Stops at the first pair found.
+bool NextLayerIsCopy(const IrradianceLayer &parent, const LayerOptions &options);
+
 // Layer k from layer k-1 only.
 std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float radius,
                                           const LayerOptions &options, LayerBuildStats *stats,

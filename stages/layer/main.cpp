@@ -37,6 +37,9 @@
 //                       Photons from stdin are first copied there (the build reads them twice).
 //   --stats FILE        JSON summary (memory_budget_bytes, peak_rss_bytes, the partition);
 //                       --quiet: no progress
+// Exit:   0 a layer written; 3 the chain is complete (the parent's radius exceeds the scene
+//         diagonal, or the next level would be a copy of the parent): nothing written, a
+//         line on stderr; 1 an error; 2 bad usage
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -79,7 +82,10 @@ const char kHelp[] =
     "                       memory); layer 0 is built out of core when it would not fit\n"
     "  --temp-dir DIR       scratch files (default: the output's directory, or $TMPDIR)\n"
     "  --stats FILE         write a JSON summary\n"
-    "  --quiet              no progress output\n";
+    "  --quiet              no progress output\n"
+    "exit status: 0 written; 3 the chain is complete (nothing to add: the parent's radius\n"
+    "exceeds the scene diagonal, or the next level would copy it), nothing written;\n"
+    "1 error; 2 bad usage\n";
 
 // Told apart by the magic, stdin too (PeekStdin gives the bytes back to the reader).
 bool IsLayerFile(const std::string &path) {
@@ -155,7 +161,7 @@ int main(int argc, char **argv) {
         int threads = 0, maxLevels = 16;
         bool quiet = false, edgeCorrection = false;
         mg::ArgParser args("mg-layer", kHelp);
-        args.AddPositional(&positional, 1, 1);
+        args.AddPositional(&positional, 1, 1, "PHOTONS or L(k-1), the input file");
         args.AddOption("-o", &output);
         args.AddOption("--estimate", &estimateName);
         args.AddOption("--radius", &radius);
@@ -179,6 +185,8 @@ int main(int argc, char **argv) {
         if (!(factor > 1)) throw mg::UsageError("--factor must be > 1");
         if (!(threshold >= -1 && threshold <= 1))
             throw mg::UsageError("--normal-threshold must be in [-1, 1]");
+        mg::RequireThreadCount(threads);
+        mg::RequireInRange("--max-levels", maxLevels, 1, 1e6);
 
         // Half the physical memory by default: room for the page cache and other processes.
         const uint64_t budget =
@@ -218,10 +226,21 @@ int main(int argc, char **argv) {
             if (int(ph.level) + 1 >= maxLevels)
                 throw mg::UsageError("level " + std::to_string(ph.level + 1) + " >= --max-levels " +
                                      std::to_string(maxLevels));
+            // Not an error: nothing is left to build. Exit 3 tells it apart from a failure (1)
+            // and bad usage (2); nothing is written.
+            std::string complete;
             if (ph.radius >= ph.sceneDiagonal)
-                throw mg::FormatError(input, mg::FormatError::kNoOffset,
-                                      "the chain is complete: radius " + std::to_string(ph.radius) +
-                                          " already exceeds the scene diagonal");
+                complete = "radius " + std::to_string(ph.radius) +
+                           " already exceeds the scene diagonal " + std::to_string(ph.sceneDiagonal);
+            else if (mg::NextLayerIsCopy(parent, opt))
+                complete = "level " + std::to_string(ph.level + 1) + " would be a copy of level " +
+                           std::to_string(ph.level) + " (no two related estimates within its radius)";
+            if (!complete.empty()) {
+                if (!quiet)
+                    std::fprintf(stderr, "mg-layer: %s: the chain is complete: %s; nothing written (exit status 3)\n",
+                                 input.c_str(), complete.c_str());
+                return 3;
+            }
             h = mg::NextLayerHeader(ph, opt);
             // Layer k holds its parent's positions and normals, its estimates and the writer's
             // copy; the parent is mapped (its pages count while touched).
@@ -229,7 +248,8 @@ int main(int argc, char **argv) {
             if (need > budget)
                 throw mg::UsageError("--memory: level " + std::to_string(h.level) + " from " +
                                      std::to_string(parent.size()) + " estimates needs about " +
-                                     std::to_string(need >> 20) + " MiB");
+                                     mg::SizeText(need) + ", over the budget of " +
+                                     mg::SizeText(budget));
             mg::Progress progress("layer " + std::to_string(h.level), parent.size(), quiet);
             estimates = mg::BuildNextLayer(parent, h.radius, opt, &stats,
                                            [&](uint64_t k) { progress.Add(k); });

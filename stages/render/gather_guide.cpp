@@ -56,9 +56,8 @@ GatherGuide::GatherGuide(const Scene &scene, const RayTracer &tracer, const Laye
     const uint64_t perAnchor = options.maxBytes / anchors;
     if (perAnchor < AnchorBytes(kMinProbes))
         throw UsageError("the guide's records for layer " + std::to_string(level_) + " (at least " +
-                         std::to_string((anchors * AnchorBytes(kMinProbes)) >> 20) +
-                         " MiB) exceed its memory share of " +
-                         std::to_string(options.maxBytes >> 20) + " MiB");
+                         SizeText(anchors * AnchorBytes(kMinProbes)) +
+                         ") exceed its memory share of " + SizeText(options.maxBytes));
     unplannedProbes_ = int(std::min<uint64_t>(
         uint64_t(std::clamp(options.unplannedProbes, kMinProbes, kMaxProbes)),
         (perAnchor - AnchorOverhead()) / sizeof(GuideRecord)));

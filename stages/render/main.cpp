@@ -2,7 +2,8 @@
 // (ALGORITHM.md §0, §3, §4).
 //
 // Reads:  SCENE (.gltf/.glb, not stdin); --layers L0 L1 ... (layer files v1, mapped in place;
-//         one of them may be "-", read from stdin); --photons PHOTONS (photon file v1, only
+//         one of them may be "-", read from stdin) or --layers DIR (its *.mglayer files, in
+//         the order of their levels); --photons PHOTONS (photon file v1, only
 //         for --gather photons; not stdin: it is read twice)
 // Writes: OUT.exr (float RGB plus direct.*, indirect.*, layer, estimates, fallbacks channels,
 //         and every parameter and input hash as header attributes); --png a preview. The
@@ -13,7 +14,12 @@
 //   footprint)
 //   --fg-samples M       final-gather rays per camera hit (default 200)
 //   --spp S              camera samples per pixel (default 1)
-//   --width W, --height H  image size (default 256 high, width from the camera's aspect)
+//   --width W, --height H  image size, 1..16384 (default 256 high, width from the camera's
+//                        aspect)
+//   --light-units U      punctual intensities: W/sr (default), candela (/ 683), watts (/ 4 pi);
+//                        as given to mg-emit (the scene hash covers the intensities)
+//   --camera N|NAME      the glTF camera: its index among the scene's camera nodes (0 = the
+//                        first, the default) or its node's (else its camera's) name
 //   --footprint F        paper | solid-angle initial differentials (default solid-angle)
 //   --gather-sampling S  cosine | guided gather directions (default guided when --layers are
 //                        given, else cosine); --guide-mix A, --guide-level K, --guide-probes N
@@ -41,6 +47,7 @@
 
 #include "formats/common/content_hash.h"
 #include "formats/image/image.h"
+#include "formats/layer/layer_chain.h"
 #include "formats/photons/photon_file.h"
 #include "stages/core/cli.h"
 #include "stages/core/progress.h"
@@ -64,12 +71,17 @@ const char kHelp[] =
     "  -o OUT               .exr (every channel and parameter) or .png (the preview only);\n"
     "                       \"-\" = EXR on stdout\n"
     "  --gather MODE        footprint|atlas|nearest|photons|path|rays-only (default footprint)\n"
-    "  --layers L0 L1 ...   the layer chain (footprint, atlas, nearest)\n"
+    "  --layers L0 L1 ...   the layer chain (footprint, atlas, nearest), or one directory\n"
+    "                       holding it (its *.mglayer files, ordered by their levels)\n"
+    "  --light-units U      punctual intensities: W/sr (default), candela (Blender's\n"
+    "                       exporter: W/sr = cd / 683), watts (Blender power: / 4 pi)\n"
+    "  --camera N|NAME      the glTF camera: N-th camera node (0 = the first, the default)\n"
+    "                       or its node's or camera's name"
     "  --photons FILE       the photon file (photons mode only)\n"
     "  --fg-samples M       final-gather rays per camera hit (default 200)\n"
     "  --spp S              camera samples per pixel (default 1)\n"
-    "  --width W            image width (default: height x camera aspect)\n"
-    "  --height H           image height (default 256)\n"
+    "  --width W            image width, 1..16384 (default: height x camera aspect)\n"
+    "  --height H           image height, 1..16384 (default 256)\n"
     "  --footprint F        paper|solid-angle initial differentials (default solid-angle)\n"
     "  --gather-sampling S  cosine|guided gather directions (default: guided when --layers\n"
     "                       are given, else cosine); guided in photons or path mode needs\n"
@@ -121,7 +133,7 @@ int main(int argc, char **argv) {
         int height = 0, width = 0, knn = 50;
         double knnRadius = 0, exposure = 0, maxAnisotropy = mg::kDefaultMaxAnisotropy;
         bool quiet = false, noVerify = false, allowMissingTextures = false, noSceneNotes = false;
-        std::string memoryText, sampling;
+        std::string memoryText, sampling, cameraName, lightUnits = "W/sr";
         uint64_t cameraSeed = ~0ull;  // not given: --seed
         double guideMix = 0.5;
         int guideLevel = -1;
@@ -129,13 +141,15 @@ int main(int argc, char **argv) {
         mg::ArgParser args("mg-render", kHelp);
         args.AddFlag("--no-verify-layers", &noVerify);
         args.AddOption("--memory", &memoryText);
-        args.AddPositional(&positional, 1, 1);
+        args.AddPositional(&positional, 1, 1, "SCENE");
         args.AddOption("-o", &output);
         args.AddOption("--gather", &gather);
         args.AddList("--layers", &layerPaths);
         args.AddOption("--photons", &photonPath);
         args.AddOption("--fg-samples", &opt.gatherSamples);
         args.AddOption("--spp", &opt.spp);
+        args.AddOption("--camera", &cameraName);
+        args.AddOption("--light-units", &lightUnits);
         args.AddOption("--width", &width);
         args.AddOption("--height", &height);
         args.AddOption("--footprint", &footprint);
@@ -178,9 +192,15 @@ int main(int argc, char **argv) {
         mg::FootprintFormula formula;
         if (!mg::ParseFootprintFormula(footprint, &formula))
             throw mg::UsageError("--footprint must be paper or solid-angle");
-        if (opt.gatherSamples < 1 || opt.spp < 1 || opt.lightSamples < 0 || knn < 1 || knn > 256 ||
-            opt.maxDepth < 1 || width < 0 || height < 0 || width > 16384 || height > 16384)
-            throw mg::UsageError("a count option is out of range (see --help)");
+        // Each count names itself and its limits; a given size of 0 is an error, not the default.
+        mg::RequireInRange("--fg-samples", opt.gatherSamples, 1, 1e6);
+        mg::RequireInRange("--spp", opt.spp, 1, 1e6);
+        mg::RequireInRange("--light-samples", opt.lightSamples, 0, 1e6);
+        mg::RequireInRange("--knn", knn, 1, 256);
+        mg::RequireInRange("--max-depth", opt.maxDepth, 1, 1e6);
+        if (args.Given("--width")) mg::RequireInRange("--width", width, 1, 16384);
+        if (args.Given("--height")) mg::RequireInRange("--height", height, 1, 16384);
+        mg::RequireThreadCount(opt.threads);
         if (!(knnRadius >= 0) || !(exposure >= 0))
             throw mg::UsageError("--knn-radius and --exposure must be >= 0");
         if (!(maxAnisotropy == 0 || (maxAnisotropy >= 1 && maxAnisotropy <= 1e4)))
@@ -221,7 +241,19 @@ int main(int argc, char **argv) {
         loadOptions.allowMissingTextures = allowMissingTextures;
         loadOptions.memoryBudget = budget;
         loadOptions.program = "mg-render";
+        if (!mg::ParseLightUnits(lightUnits, &loadOptions.lightUnits))
+            throw mg::UsageError("--light-units must be W/sr, candela or watts");
         mg::Scene scene = mg::LoadScene(positional[0], loadOptions);
+        if (const std::string why = mg::SelectCamera(&scene, cameraName); !why.empty())
+            throw mg::UsageError(scene.path + ": " + why);
+        // Said every time (not a scene note: mg-run passes --no-scene-notes): an enclosed scene
+        // seen from outside renders black.
+        if (!scene.camera.fromFile && !quiet)
+            std::fprintf(stderr,
+                         "mg-render: note: %s: no perspective camera: the default framing, from "
+                         "outside the scene's bounds toward their centre (an enclosed room comes "
+                         "out dark from there: add a camera)\n",
+                         scene.path.c_str());
         float aspect = scene.camera.aspect > 0 ? scene.camera.aspect : 1.0f;
         if (height == 0 && width == 0) height = 256;
         if (height == 0) height = std::max(1, int(std::lround(width / aspect)));
@@ -250,6 +282,8 @@ int main(int argc, char **argv) {
         lookupOptions.maxAnisotropy = float(maxAnisotropy);
         lookupOptions.knnRadius =
             knnRadius > 0 ? float(knnRadius) : mg::kDefaultRadiusFraction * scene.Diagonal();
+        if (layerPaths.size() == 1 && mg::IsDirectory(layerPaths[0]))
+            layerPaths = mg::LayerChainFiles(layerPaths[0]);
         if (!layerPaths.empty())
             layers = std::make_unique<mg::LayerStack>(layerPaths, scene, !noVerify);
         if (opt.mode == mg::GatherMode::kPhotons) {
@@ -259,9 +293,9 @@ int main(int argc, char **argv) {
             const uint64_t need = mg::CurrentRssBytes() + pt.storedCount * sizeof(mg::Photon) * 2;
             if (need > budget)
                 throw mg::FormatError(photonPath, mg::FormatError::kNoOffset,
-                                      "photons mode needs about " + std::to_string(need >> 20) +
-                                          " MiB for the photon map, over --memory " +
-                                          std::to_string(budget >> 20) + " MiB");
+                                      "photons mode needs about " + mg::SizeText(need) +
+                                          " for the photon map, over --memory " +
+                                          mg::SizeText(budget));
             std::vector<mg::Photon> all = mg::ReadAllPhotons(photonPath, &ph, &pt);
             if (ph.sceneHash != scene.contentHash)
                 throw mg::FormatError(photonPath, mg::FormatError::kNoOffset,
@@ -301,9 +335,9 @@ int main(int argc, char **argv) {
         const uint64_t rssBeforeRender = mg::CurrentRssBytes();
         if (rssBeforeRender > budget)
             throw mg::UsageError("--memory: the scene and the renderer hold " +
-                                 std::to_string(rssBeforeRender >> 20) +
-                                 " MiB before rendering, over the budget of " +
-                                 std::to_string(budget >> 20) + " MiB");
+                                 mg::SizeText(rssBeforeRender) +
+                                 " before rendering, over the budget of " +
+                                 mg::SizeText(budget));
         const uint64_t pageLimit = rssBeforeRender + (budget - rssBeforeRender) / 2;
         std::atomic<uint64_t> pageReleases{0};
         std::mutex releaseMutex;
@@ -369,12 +403,13 @@ int main(int argc, char **argv) {
         attr("crop", crop.empty() ? "none" : crop);
         attr("scene", positional[0]);
         attr("scene_hash", mg::HashToHex(scene.contentHash));
+        attr("camera", scene.camera.name);
         std::string layerHashes;
         for (size_t k = 0; layers && k < layers->size(); ++k)
             layerHashes += (k ? " " : "") + mg::HashToHex((*layers)[k].header().contentHash);
         attr("layer_hashes", layerHashes.empty() ? "none" : layerHashes);
         attr("photon_hash", photonHash ? mg::HashToHex(photonHash) : "none");
-        attr("render_seconds", std::to_string(result.seconds));
+        // No timings here (they are in --stats): the same inputs give the same bytes.
         const float previewExposure = exposure > 0 ? float(exposure) : mg::AutoExposure(image);
         if (outputPng)
             mg::WritePng(output, width, height, mg::ToneMapSrgb(image, previewExposure));
@@ -408,7 +443,10 @@ int main(int argc, char **argv) {
                      layers ? mg::LayerEstimateKindName(layers->estimate()) : "none")
                 .Set("layers", layerPaths)
                 .Set("photons", photonPath)
-                .Set("crop", crop);
+                .Set("crop", crop)
+                .Set("camera", scene.camera.name)
+                .Set("camera_index", scene.cameraIndex)
+                .Set("light_units", mg::LightUnitsName(loadOptions.lightUnits));
             counts.Set("camera_rays", result.cameraRays)
                 .Set("gather_rays", result.gatherRays)
                 .Set("shadow_rays", result.shadowRays)
@@ -454,9 +492,10 @@ int main(int argc, char **argv) {
         }
         if (!quiet)
             std::fprintf(stderr,
-                         "mg-render: %s, %dx%d, M=%d: %.2fs render, %llu gather rays, %llu "
-                         "fallbacks -> %s\n",
-                         gather.c_str(), width, height, opt.gatherSamples, result.seconds,
+                         "mg-render: %s, camera %s, %dx%d, M=%d: %.2fs render, %llu gather "
+                         "rays, %llu fallbacks -> %s\n",
+                         gather.c_str(), scene.camera.name.c_str(), width, height,
+                         opt.gatherSamples, result.seconds,
                          (unsigned long long)result.gatherRays, (unsigned long long)c.fallbacks,
                          output.c_str());
         return 0;

@@ -1,7 +1,12 @@
 // mg-run: the whole pipeline, each stage a separate process passing files:
 //   mg-emit SCENE -> photons.mgph -> mg-layer (level 0, 1, ... until the radius exceeds the
-//   scene diagonal) -> layerK.mglayer ... -> mg-render --gather footprint -> image.exr, image.png
-// The photon file is deleted as soon as the layers exist, unless --keep-photons.
+//   scene diagonal, or a level would keep every estimate of the one below) -> layer00.mglayer,
+//   layer01.mglayer ... (two digits: a shell glob sorts them) -> mg-render --gather footprint
+//   -> image.exr, image.png
+// The photon file is deleted as soon as the layers exist, unless --keep-photons. Layer files of
+// an earlier run deeper than this chain are removed. Only what the render reads is made:
+// --gather path and rays-only emit nothing and build no chain (unless guided sampling needs
+// the layers); --layers-from DIR renders from an existing chain (checked against the scene).
 //
 // Resumable: OUTDIR/steps.json records each finished step (its options, the hashes of its inputs
 // and outputs; stages/run/resume.h). Run again, mg-run reuses every step whose outputs verify
@@ -11,12 +16,16 @@
 // mg-run (it gets SIGTERM when mg-run dies, even by SIGKILL).
 //
 // Reads:  SCENE (default: the bundled scenes/room-spot.gltf; not stdin)
-// Writes: OUTDIR/{image.exr, image.png, layer*.mglayer, *.json, steps.json, summary.json}
+// Writes: OUTDIR/{image.exr, image.png, layerNN.mglayer, *.json, steps.json, summary.json}
 // Options:
 //   -o OUTDIR          output directory (required; created; not "-")
 //   --photons N        photons to emit (default 1000000)
 //   --radius R0        layer-0 radius (default: mg-layer's, 0.03 x scene diagonal)
-//   --max-levels N     at most N layers (default 16)
+//   --max-levels N     at most N layers, 1..100 (default 16)
+//   --layers-from DIR  render from the chain in DIR (mg-render --layers DIR): no emission, no
+//                      layers; refused when it was built for another scene
+//   --camera N|NAME    the glTF camera (mg-render's; default the first)
+//   --light-units U    W/sr (default) | candela | watts, passed to mg-emit and mg-render
 //   --gather MODE      the render mode (default footprint)
 //   --fg-samples M, --spp S, --width W, --height H (default 320), --footprint F,
 //   --gather-sampling S (cosine | guided: passed to mg-render, with the layers for photons mode),
@@ -27,14 +36,20 @@
 //   --force            redo every step, even those steps.json shows finished
 #include <sys/stat.h>
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
+#include "formats/common/content_hash.h"
+#include "formats/common/format_error.h"
+#include "formats/layer/layer_chain.h"
 #include "formats/layer/layer_file.h"
 #include "formats/photons/photon_file.h"
 #include "stages/core/cli.h"
 #include "stages/core/json_reader.h"
 #include "stages/core/stats.h"
 #include "stages/core/stdio_args.h"
+#include "stages/layer/layer_builder.h"
 #include "stages/run/pipeline.h"
 #include "stages/run/resume.h"
 #include "stages/scene/scene.h"
@@ -48,7 +63,12 @@ const char kHelp[] =
     "  -o OUTDIR          output directory (created); finished steps in it are reused\n"
     "  --photons N        photons to emit (default 1000000)\n"
     "  --radius R0        layer-0 radius (default 0.03 x scene diagonal)\n"
-    "  --max-levels N     at most N layers (default 16)\n"
+    "  --max-levels N     at most N layers, 1..100 (default 16)\n"
+    "  --layers-from DIR  render from the layer chain in DIR (e.g. an earlier OUTDIR): no\n"
+    "                     emission, no layers; refused when built for another scene\n"
+    "  --camera N|NAME    the glTF camera to render (default: the first)\n"
+    "  --light-units U    punctual intensities: W/sr (default), candela (Blender's\n"
+    "                     exporter: W/sr = cd / 683), watts (Blender power: / 4 pi)\n"
     "  --gather MODE      render mode (default footprint)\n"
     "  --fg-samples M     final-gather rays per camera hit (default 200)\n"
     "  --spp S            camera samples per pixel (default 1)\n"
@@ -84,14 +104,19 @@ int main(int argc, char **argv) {
         std::vector<std::string> positional;
         std::string outDir, gather = "footprint", footprint, radius, width, spp = "1",
                             fgSamples = "200", height = "320", photons = "1000000", seed = "1",
-                            threads = "0", lightSamples, memory, gatherSampling, estimate;
+                            threads = "0", lightSamples, memory, gatherSampling, estimate,
+                            layersFrom, camera, lightUnits;
+        uint64_t photonCount = 1000000;
         int maxLevels = 16;
         bool keepPhotons = false, quiet = false, edgeCorrection = false, force = false,
              allowMissingTextures = false;
         mg::ArgParser args("mg-run", kHelp);
         args.AddPositional(&positional, 0, 1);
         args.AddOption("-o", &outDir);
-        args.AddOption("--photons", &photons);
+        args.AddOption("--photons", &photonCount);
+        args.AddOption("--layers-from", &layersFrom);
+        args.AddOption("--camera", &camera);
+        args.AddOption("--light-units", &lightUnits);
         args.AddOption("--radius", &radius);
         args.AddOption("--max-levels", &maxLevels);
         args.AddOption("--gather", &gather);
@@ -114,7 +139,42 @@ int main(int argc, char **argv) {
         if (!args.Parse(argc, argv)) return 0;
         if (outDir.empty()) throw mg::UsageError("-o OUTDIR is required");
         if (outDir == "-") throw mg::UsageError("-o -: mg-run writes a directory, not a stream");
-        if (maxLevels < 1) throw mg::UsageError("--max-levels must be >= 1");
+        // Layer files are named with two digits (layer00 ... layer99) so that globs sort.
+        mg::RequireInRange("--max-levels", maxLevels, 1, 100);
+        photons = std::to_string(photonCount);
+        // The counts mg-render would refuse only after the photons and layers: checked first.
+        auto count = [&](const char *name, const std::string &text, double lo, double hi) {
+            char *end = nullptr;
+            const double v = std::strtod(text.c_str(), &end);
+            if (text.empty() || *end != '\0' || v != std::trunc(v))
+                throw mg::UsageError(std::string(name) + ": not an integer: '" + text + "'");
+            mg::RequireInRange(name, v, lo, hi);
+        };
+        count("--photons", photons, 1, 1e15);
+        count("--spp", spp, 1, 1e6);
+        count("--fg-samples", fgSamples, 1, 1e6);
+        count("--height", height, 1, 16384);
+        if (!width.empty()) count("--width", width, 1, 16384);
+        if (!lightSamples.empty()) count("--light-samples", lightSamples, 0, 1e6);
+        count("--threads", threads, 0, 4096);
+        mg::LoadOptions sceneOptions;
+        sceneOptions.quiet = true;
+        sceneOptions.allowMissingTextures = allowMissingTextures;
+        if (!lightUnits.empty() && !mg::ParseLightUnits(lightUnits, &sceneOptions.lightUnits))
+            throw mg::UsageError("--light-units must be W/sr, candela or watts");
+        const bool fromChain = !layersFrom.empty();
+        if (fromChain) {
+            for (const char *o : {"--photons", "--radius", "--max-levels", "--estimate",
+                                  "--edge-correction", "--keep-photons"})
+                if (args.Given(o))
+                    throw mg::UsageError(std::string(o) + " is unused with --layers-from (the "
+                                         "chain is made already)");
+            if (gather == "photons")
+                throw mg::UsageError("--layers-from: --gather photons reads the photon file, "
+                                     "which a chain does not keep");
+            if (!mg::IsDirectory(layersFrom))
+                throw mg::UsageError("--layers-from " + layersFrom + ": not a directory");
+        }
         const std::string bin = mg::ExecutableDir();
         const std::string scene = positional.empty() ? DefaultScene(bin) : positional[0];
         mg::RefuseStdin(scene, "the scene", "a glTF names its buffers and images by path");
@@ -137,10 +197,30 @@ int main(int argc, char **argv) {
         // to compare with records; a first run takes it from the photon file mg-emit writes.
         mg::StepLog log(outDir + "/steps.json", force);
         uint64_t sceneHash = 0;
-        if (!log.empty()) {
-            mg::LoadOptions lo;
-            lo.quiet = true;
-            sceneHash = mg::LoadScene(scene, lo).contentHash;
+        const bool rendersPhotons = gather == "photons";
+        // The layer modes read the layers; photons mode takes them for the guide unless cosine
+        // is asked for (so it draws the layer modes' directions), path and rays-only only when
+        // guided is asked for (path stays the plain reference by default).
+        const bool layerMode = !rendersPhotons && gather != "path" && gather != "rays-only";
+        const bool forGuide = gatherSampling == "guided" ||
+                              (rendersPhotons && gatherSampling.empty());
+        const bool chainNeeded = layerMode || forGuide;
+        const bool makesChain = chainNeeded && !fromChain;
+        const bool emits = rendersPhotons || makesChain;
+        // The render's input is the scene's content hash and the glTF's own bytes (its camera).
+        const uint64_t sceneFileHash = mg::HashFile(scene);
+        if (!log.empty() || !emits) {
+            sceneHash = mg::LoadScene(scene, sceneOptions).contentHash;
+        }
+        std::vector<std::string> layers;
+        if (fromChain) {
+            layers = mg::LayerChainFiles(layersFrom);
+            const mg::IrradianceLayer first(layers[0]);
+            if (first.header().sceneHash != sceneHash)
+                throw mg::FormatError(layers[0], mg::FormatError::kNoOffset,
+                                      "built for another scene (scene hash " +
+                                          mg::HashToHex(first.header().sceneHash) + ", " + scene +
+                                          " has " + mg::HashToHex(sceneHash) + ")");
         }
         std::vector<std::string> skipped;
         auto note = [&](const std::string &text) {
@@ -181,7 +261,6 @@ int main(int argc, char **argv) {
             skipped.push_back(name);
             note("skipped " + name + ": " + why);
         };
-        const bool rendersPhotons = gather == "photons";
 
         // 1. Photons. The photon file is deleted once the layers exist: a finished emission
         // whose file is gone counts as done when layer 0, made from it, is reused below.
@@ -190,6 +269,7 @@ int main(int argc, char **argv) {
                                              "--photons", photons, "--seed", seed, "--stats",
                                              outDir + "/emit.json"};
         if (allowMissingTextures) emitArgs.push_back("--allow-missing-textures");
+        if (!lightUnits.empty()) emitArgs.insert(emitArgs.end(), {"--light-units", lightUnits});
         const std::vector<std::string> emitCmd = with(emitArgs, true);
         mg::StepRecord emitStep = want("mg-emit", emitCmd, {{"scene", sceneHash}});
         double emitSeconds = 0;
@@ -207,7 +287,9 @@ int main(int argc, char **argv) {
         const bool photonsThere = mg::FileBytes(photonFile) > 0;
         bool emitPending = false;  // finished before, its file deleted: decided at layer 0
         const bool photonsNeeded = keepPhotons || rendersPhotons;
-        if (const mg::StepRecord *r =
+        if (!emits) {
+            // Nothing read from photons: none are emitted (path, rays-only, --layers-from).
+        } else if (const mg::StepRecord *r =
                 reusable(emitStep, photonsNeeded ? std::vector<std::string>{}
                                                  : std::vector<std::string>{"photons.mgph"})) {
             emitStep = *r;
@@ -220,13 +302,17 @@ int main(int argc, char **argv) {
         }
 
         // 2. The layer chain, one file per level, each from the previous one only.
-        std::vector<std::string> layers;
         double layerSeconds = 0;
         uint64_t layerBytes = 0;
         std::vector<std::pair<std::string, uint64_t>> layerHashes;
         std::string parentName = "photons.mgph";
-        for (int level = 0; level < maxLevels; ++level) {
-            const std::string name = "layer" + std::to_string(level);
+        auto layerName = [](int level) {
+            char s[16];
+            std::snprintf(s, sizeof s, "layer%02d", level);
+            return std::string(s);
+        };
+        for (int level = 0; makesChain && level < maxLevels; ++level) {
+            const std::string name = layerName(level);
             const std::string out = outDir + "/" + name + ".mglayer";
             std::vector<std::string> cmd = {bin + "/mg-layer", level == 0 ? photonFile : layers.back(),
                                             "-o", out, "--stats", outDir + "/" + name + ".json"};
@@ -259,7 +345,22 @@ int main(int argc, char **argv) {
             layerBytes += mg::FileBytes(out);
             mg::IrradianceLayer made(out);
             if (made.header().radius >= made.header().sceneDiagonal) break;
+            // The next level would be a copy of this one (mg-layer would exit 3: "the chain is
+            // complete"): this one is the top.
+            mg::LayerOptions next;
+            next.normalThreshold = made.header().normalThreshold;
+            if (mg::NextLayerIsCopy(made, next)) break;
         }
+        if (fromChain) {
+            for (const std::string &l : layers) {
+                const mg::IrradianceLayer layer(l);
+                layerHashes.emplace_back(l, layer.header().contentHash);
+                layerBytes += mg::FileBytes(l);
+            }
+        }
+        // An earlier run's deeper (or differently named) layers are not this chain: removed,
+        // so that OUTDIR holds one chain (mg-render --layers OUTDIR, a glob).
+        if (makesChain) mg::RemoveStaleLayerFiles(outDir, int(layers.size()));
         times.Set("emit_s", emitSeconds);
         sizes.Set("photon_file_bytes", uint64_t(mg::FileBytes(photonFile)));
         times.Set("layers_s", layerSeconds);
@@ -273,27 +374,24 @@ int main(int argc, char **argv) {
                                            outDir + "/image.png", "--stats",
                                            outDir + "/render.json", "--no-scene-notes"};
         if (allowMissingTextures) render.push_back("--allow-missing-textures");
+        if (!camera.empty()) render.insert(render.end(), {"--camera", camera});
+        if (!lightUnits.empty()) render.insert(render.end(), {"--light-units", lightUnits});
         if (!width.empty()) render.insert(render.end(), {"--width", width});
         if (!footprint.empty()) render.insert(render.end(), {"--footprint", footprint});
         if (!lightSamples.empty()) render.insert(render.end(), {"--light-samples", lightSamples});
         if (!gatherSampling.empty())
             render.insert(render.end(), {"--gather-sampling", gatherSampling});
         if (rendersPhotons) render.insert(render.end(), {"--photons", photonFile});
-        // The layer modes read the layers; photons mode takes them for the guide unless cosine
-        // is asked for (so it draws the layer modes' directions), path and rays-only only when
-        // guided is asked for (path stays the plain reference by default).
-        const bool layerMode = !rendersPhotons && gather != "path" && gather != "rays-only";
-        const bool forGuide = gatherSampling == "guided" ||
-                              (rendersPhotons && gatherSampling.empty());
-        if (layerMode || forGuide) {
+        if (chainNeeded) {
             render.push_back("--layers");
             render.insert(render.end(), layers.begin(), layers.end());
         }
         render = with(render, true);
-        std::vector<std::pair<std::string, uint64_t>> renderInputs = {{"scene", sceneHash}};
+        std::vector<std::pair<std::string, uint64_t>> renderInputs = {
+            {"scene", sceneHash}, {"scene file", sceneFileHash}};
         if (rendersPhotons)
             renderInputs.emplace_back("photons.mgph", hashOf(emitStep, "photons.mgph"));
-        else if (gather != "path" && gather != "rays-only")
+        if (chainNeeded)
             renderInputs.insert(renderInputs.end(), layerHashes.begin(), layerHashes.end());
         mg::StepRecord renderStep = want("mg-render", render, renderInputs);
         double renderSeconds = 0;
@@ -314,13 +412,13 @@ int main(int argc, char **argv) {
             peaks.Set(name, uint64_t(stats.Number("peak_rss_bytes")));
             budgetBytes = uint64_t(stats.Number("memory_budget_bytes"));
         };
-        peakOf("mg-emit", outDir + "/emit.json");
-        for (size_t level = 0; level < layers.size(); ++level)
-            peakOf("mg-layer " + std::to_string(level),
-                   outDir + "/layer" + std::to_string(level) + ".json");
+        if (emits) peakOf("mg-emit", outDir + "/emit.json");
+        for (size_t level = 0; makesChain && level < layers.size(); ++level)
+            peakOf("mg-layer " + std::to_string(level), outDir + "/" + layerName(int(level)) + ".json");
         peakOf("mg-render", outDir + "/render.json");
         mg::JsonObject root;
-        root.Set("scene", scene).Set("photons", photons).Set("gather", gather).Set("times", times)
+        root.Set("scene", scene).Set("photons", emits ? photonCount : uint64_t(0))
+            .Set("gather", gather).Set("times", times)
             .Set("sizes", sizes).Set("layer_files", layers).Set("peak_rss_bytes", peaks)
             .Set("memory_budget_bytes", budgetBytes).Set("skipped", skipped);
         root.WriteFile(outDir + "/summary.json");

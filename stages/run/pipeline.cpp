@@ -1,11 +1,13 @@
 #include "stages/run/pipeline.h"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
 #include <climits>
 #include <csignal>
@@ -117,6 +119,28 @@ double RunStage(const std::vector<std::string> &argv, bool echo) {
 unsigned long long FileBytes(const std::string &path) {
     struct stat st {};
     return stat(path.c_str(), &st) == 0 ? (unsigned long long)st.st_size : 0ull;
+}
+
+void RemoveStaleLayerFiles(const std::string &dir, int count) {
+    DIR *d = opendir(dir.c_str());
+    if (!d) return;
+    std::vector<std::string> stale;
+    for (dirent *e; (e = readdir(d)) != nullptr;) {
+        const std::string name = e->d_name;
+        size_t digits = 0;
+        while (5 + digits < name.size() && std::isdigit(static_cast<unsigned char>(name[5 + digits])))
+            ++digits;
+        if (name.rfind("layer", 0) != 0 || digits == 0) continue;
+        const std::string rest = name.substr(5 + digits);
+        if (rest != ".mglayer" && rest != ".json") continue;
+        const int level = digits <= 6 ? std::stoi(name.substr(5, digits)) : -1;
+        char current[16];
+        std::snprintf(current, sizeof current, "layer%02d", level);
+        if (level >= 0 && level < count && name.substr(0, 5 + digits) == current) continue;
+        stale.push_back(dir + "/" + name);
+    }
+    closedir(d);
+    for (const std::string &path : stale) std::remove(path.c_str());
 }
 
 }  // namespace mg

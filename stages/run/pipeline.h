@@ -19,6 +19,11 @@ std::string ExecutableDir();
 // SIGKILL (PR_SET_PDEATHSIG), so no stage outlives mg-run.
 double RunStage(const std::vector<std::string> &argv, bool echo);
 
+// Removes dir/layerN.mglayer and dir/layerN.json (any number of digits) except those of the
+// chain mg-run just made, layer00 ... layer(count-1): an earlier run's deeper layers, or its
+// one-digit names, would otherwise sit beside this chain.
+void RemoveStaleLayerFiles(const std::string &dir, int count);
+
 // Size of a file in bytes, 0 when it does not exist.
 unsigned long long FileBytes(const std::string &path);
 

@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "formats/common/content_hash.h"
+
 namespace mg {
 
 // Texture Methods
@@ -55,6 +57,31 @@ Rgb PunctualLight::Power() const {
     if (type == LightType::kPoint) return intensity * (4 * kPi);
     float solidAngle = 2 * kPi * ((1 - cosInner) + (cosInner - cosOuter) / 3);
     return intensity * solidAngle;
+}
+
+// Light Units
+bool ParseLightUnits(const std::string &name, LightUnits *out) {
+    if (name == "W/sr" || name == "w/sr") *out = LightUnits::kWattsPerSr;
+    else if (name == "candela" || name == "cd") *out = LightUnits::kCandela;
+    else if (name == "watts" || name == "W") *out = LightUnits::kBlenderWatts;
+    else return false;
+    return true;
+}
+
+const char *LightUnitsName(LightUnits units) {
+    switch (units) {
+        case LightUnits::kCandela: return "candela";
+        case LightUnits::kBlenderWatts: return "watts";
+        default: return "W/sr";
+    }
+}
+
+double WattsPerSrPerUnit(LightUnits units) {
+    switch (units) {
+        case LightUnits::kCandela: return 1.0 / 683.0;  // the luminous efficacy Blender uses
+        case LightUnits::kBlenderWatts: return 1.0 / (4 * 3.14159265358979323846);
+        default: return 1.0;
+    }
 }
 
 // Scene Methods
@@ -120,6 +147,91 @@ SurfacePoint MakeSurfacePoint(const Scene &scene, uint32_t triangle, float u, fl
     sp.albedo = AlbedoAt(scene, triangle, u, v);
     sp.emission = (sp.frontFace || m.doubleSided) ? m.emission : Rgb(0, 0, 0);
     return sp;
+}
+
+// Scene Content Hash
+namespace {
+
+template <typename T>
+void HashVector(ContentHasher *h, const std::vector<T> &v) {
+    h->UpdateU64(v.size());
+    h->Update(v.data(), v.size() * sizeof(T));
+}
+void HashFloats(ContentHasher *h, std::initializer_list<float> values) {
+    for (float f : values) h->Update(&f, sizeof f);
+}
+
+}  // namespace
+
+uint64_t SceneContentHash(const Scene &scene) {
+    // What photons and layers depend on, as the stages model it (stages/scene/README.md,
+    // "The scene hash"): no camera, no names, no JSON text. A tag first, so that no hash of
+    // the older definition (every byte of the files) can equal one of these.
+    static const char kTag[] = "mipgather scene content 1";
+    ContentHasher h;
+    h.Update(kTag, sizeof kTag - 1);
+    h.Update(&scene.origin.x, sizeof(double));
+    h.Update(&scene.origin.y, sizeof(double));
+    h.Update(&scene.origin.z, sizeof(double));
+    HashVector(&h, scene.positions);
+    HashVector(&h, scene.normals);
+    HashVector(&h, scene.uvs);
+    HashVector(&h, scene.indices);
+    HashVector(&h, scene.triangleMaterial);
+    HashVector(&h, scene.triangleSmooth);
+    h.UpdateU64(scene.materials.size());
+    for (const Material &m : scene.materials) {
+        HashFloats(&h, {m.baseColor.x, m.baseColor.y, m.baseColor.z, m.baseAlpha, m.emission.x,
+                        m.emission.y, m.emission.z, m.alphaCutoff});
+        h.UpdateU64(uint64_t(int64_t(m.baseColorTexture)));
+        h.UpdateU64(uint64_t(m.doubleSided) | uint64_t(m.alphaMode) << 8);
+    }
+    h.UpdateU64(scene.textures.size());
+    for (const Texture &t : scene.textures) {
+        h.UpdateU64(uint64_t(uint32_t(t.width)) << 32 | uint32_t(t.height));
+        HashVector(&h, t.rgba);
+    }
+    h.UpdateU64(scene.lights.size());
+    for (const PunctualLight &l : scene.lights) {
+        h.UpdateU64(uint64_t(l.type));
+        HashFloats(&h, {l.position.x, l.position.y, l.position.z, l.direction.x, l.direction.y,
+                        l.direction.z, l.intensity.x, l.intensity.y, l.intensity.z, l.cosInner,
+                        l.cosOuter});
+    }
+    return h.Digest();
+}
+
+// Camera Selection
+std::string SelectCamera(Scene *scene, const std::string &which) {
+    auto list = [&] {
+        std::string names;
+        for (size_t i = 0; i < scene->cameras.size(); ++i)
+            names += (i ? ", " : "") + std::to_string(i) + " = " + scene->cameras[i].name +
+                     (scene->cameras[i].orthographic ? " orthographic" : "");
+        return names.empty() ? std::string("the scene has no camera") : "cameras: " + names;
+    };
+    int index = -1;
+    if (which.empty()) {
+        for (size_t i = 0; i < scene->cameras.size() && index < 0; ++i)
+            if (!scene->cameras[i].orthographic) index = int(i);
+        if (index < 0) return "";  // the default framing stays
+    } else if (which.find_first_not_of("0123456789") == std::string::npos && which.size() < 9) {
+        index = std::stoi(which);
+        if (size_t(index) >= scene->cameras.size())
+            return "--camera " + which + ": out of range (" + list() + ")";
+    } else {
+        for (size_t i = 0; i < scene->cameras.size() && index < 0; ++i) {
+            const std::string &n = scene->cameras[i].name;
+            if (n.rfind("'" + which + "' (", 0) == 0) index = int(i);
+        }
+        if (index < 0) return "--camera '" + which + "': no camera of that name (" + list() + ")";
+    }
+    if (scene->cameras[index].orthographic)
+        return "--camera " + which + ": camera " + scene->cameras[index].name +
+               " is orthographic, which mg-render does not support (" + list() + ")";
+    scene->camera = scene->cameras[index];
+    scene->cameraIndex = index;
+    return "";
 }
 
 }  // namespace mg

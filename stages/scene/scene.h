@@ -52,6 +52,8 @@ struct PunctualLight {
 };
 
 struct Camera {
+    std::string name;  // "'Name' (cameras[1], nodes[4])", or "the default framing"
+    bool orthographic = false;  // listed in Scene::cameras, never rendered (not supported)
     Vec3 position;
     Vec3 forward{0, 0, -1}, up{0, 1, 0}, right{1, 0, 0};  // orthonormal
     float yfov = 0.8f;      // radians
@@ -61,7 +63,10 @@ struct Camera {
 
 struct Scene {
     std::string path;
-    uint64_t contentHash = 0;  // hash of the .gltf/.glb and every buffer and image it uses
+    // What photon and layer files record and are checked against: SceneContentHash, the
+    // parsed geometry, materials, textures and lights, not the camera nor the file's bytes.
+    uint64_t contentHash = 0;
+    uint64_t fileHash = 0;  // every byte of the .gltf/.glb and the buffers and images it read
     Vec3d origin;              // world position of the internal frame's origin
 
     // Triangles (internal frame). Per-vertex attributes share one index space.
@@ -76,7 +81,9 @@ struct Scene {
     std::vector<Texture> textures;
     std::vector<PunctualLight> lights;
     std::vector<uint32_t> emissiveTriangles;  // triangles whose material emits
-    Camera camera;
+    Camera camera;                // the one rendered: cameras[cameraIndex], or the default
+    std::vector<Camera> cameras;  // every camera node of the scene, in traversal order
+    int cameraIndex = -1;         // -1: no perspective camera, the default framing
     Bounds3 bounds;  // of all triangles (internal frame)
 
     // What the scene uses that is not modelled, one line per material, node or mesh (by
@@ -94,12 +101,33 @@ struct Scene {
     float TriangleArea(uint32_t tri) const;
 };
 
+// How KHR_lights_punctual intensities are read (--light-units), as Blender's glTF importer
+// offers: W/sr as they are (its "Unitless", COMPAT; our converted scenes), candela at 683 lm/W
+// (its "Standard", SPEC, what its exporter writes by default: W/sr = cd / 683), or a Blender
+// light's power in watts (its "Raw": W/sr = W / 4 pi).
+enum class LightUnits : uint8_t { kWattsPerSr, kCandela, kBlenderWatts };
+bool ParseLightUnits(const std::string &name, LightUnits *out);  // "W/sr", "candela", "watts"
+const char *LightUnitsName(LightUnits units);
+double WattsPerSrPerUnit(LightUnits units);  // 1, 1/683, 1/(4 pi)
+
 struct LoadOptions {
     bool quiet = false;  // do not print Scene::ignored to stderr
     bool allowMissingTextures = false;  // a texture file that cannot be read: a note, not an error
     uint64_t memoryBudget = 0;  // decoded textures must fit in it (0: only the fixed image limit)
     std::string program = "mg";  // prefix of the notes: "<program>: note: <path>: <line>"
+    LightUnits lightUnits = LightUnits::kWattsPerSr;  // punctual intensities (scene hash too)
 };
+
+// The scene hash (stages/scene/README.md, "The scene hash"): geometry (positions in the
+// internal frame and its origin, normals, texture coordinates, indices, per-triangle material
+// and smoothness), materials (base colour, alpha, texture, emission, sidedness, alpha mode),
+// decoded textures and lights. Not the camera, names, notes, or the JSON's formatting.
+uint64_t SceneContentHash(const Scene &scene);
+
+// Makes scene->camera the camera `which` names: "" = the first perspective one (the
+// default framing without one), a number N = scene->cameras[N], anything else a camera's
+// node or camera name. Returns "" or why it cannot (unknown, orthographic), listing cameras.
+std::string SelectCamera(Scene *scene, const std::string &which);
 
 // Loads a .gltf or .glb. Throws FormatError(path, offset or none, "<json path>: <what>") on
 // malformed input: missing file, bad JSON, buffers/accessors/indices out of range,

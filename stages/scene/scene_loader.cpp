@@ -70,6 +70,7 @@ class Loader {
 
     void Run();
     const SceneNotes &notes() const { return notes_; }
+    void SetLightScale(double scale) { lightScale_ = scale; }
 
    private:
     void CheckIndex(int index, size_t size, const std::string &what) const {
@@ -101,8 +102,12 @@ class Loader {
         Vec3d position;
     };
     std::vector<PendingLight> lights_;
-    bool haveCamera_ = false;
-    Vec3d cameraPosition_;
+    double lightScale_ = 1;  // W/sr per unit of the file's intensities (LoadOptions::lightUnits)
+    struct PendingCamera {
+        Camera camera;
+        Vec3d position;
+    };
+    std::vector<PendingCamera> cameras_;
 };
 
 Mat4 Loader::LocalTransform(size_t i) const {
@@ -368,7 +373,7 @@ void Loader::AddLight(size_t node, const Mat4 &world) {
     Rgb colour(1, 1, 1);
     if (gl.color.size() == 3)
         colour = Rgb(float(gl.color[0]), float(gl.color[1]), float(gl.color[2]));
-    l.intensity = colour * float(gl.intensity);
+    l.intensity = colour * float(gl.intensity * lightScale_);
     if (!IsFinite(l.intensity) || std::min({l.intensity.x, l.intensity.y, l.intensity.z}) < 0)
         reader_.Fail(lp + ": intensity x color must be finite and non-negative");
     if (l.type == LightType::kSpot) {
@@ -399,14 +404,18 @@ void Loader::AddLight(size_t node, const Mat4 &world) {
 void Loader::SetCamera(size_t node, const Mat4 &world) {
     int ci = model_.nodes[node].camera;
     const tinygltf::Camera &gc = model_.cameras[ci];
+    // Every camera node is listed (mg-render --camera picks one); orthographic ones are
+    // listed by name and refused there.
+    Camera c;
+    const std::string &name = !model_.nodes[node].name.empty() ? model_.nodes[node].name : gc.name;
+    c.name = (name.empty() ? std::string() : "'" + Printable(name) + "' ") + "(" +
+             Indexed("cameras", ci) + ", " + Indexed("nodes", node) + ")";
+    c.fromFile = true;
     if (gc.type != "perspective") {
+        c.orthographic = true;
         notes_.Add(NodeSubject(node), gc.type + " camera " + Indexed("cameras", ci) +
-                                          " (ignored: only perspective cameras are used)");
-        return;
-    }
-    if (haveCamera_) {
-        notes_.Add(NodeSubject(node), "camera " + Indexed("cameras", ci) +
-                                          " (ignored: the first perspective camera is used)");
+                                          " (not rendered: only perspective cameras are)");
+        cameras_.push_back({c, TransformPoint(world, Vec3d(0, 0, 0))});
         return;
     }
     const tinygltf::PerspectiveCamera &pc = gc.perspective;
@@ -427,15 +436,12 @@ void Loader::SetCamera(size_t node, const Mat4 &world) {
     if (!IsFinite(f) || !IsFinite(r) || !(std::fabs(Length(f) - 1) < 1e-6) ||
         !(std::fabs(Length(r) - 1) < 1e-6))
         reader_.Fail(Indexed("nodes", node) + ": degenerate camera transform");
-    Camera &c = scene_.camera;
     c.forward = Vec3(f);
     c.up = Vec3(u);
     c.right = Vec3(r);
     c.yfov = float(pc.yfov);
     c.aspect = float(pc.aspectRatio);
-    c.fromFile = true;
-    cameraPosition_ = TransformPoint(world, Vec3d(0, 0, 0));
-    haveCamera_ = true;
+    cameras_.push_back({c, TransformPoint(world, Vec3d(0, 0, 0))});
 }
 
 void Loader::Finish() {
@@ -464,18 +470,21 @@ void Loader::Finish() {
             reader_.Fail("KHR_lights_punctual: a light lies beyond float range of the scene centre");
         scene_.lights.push_back(pl.light);
     }
-    if (haveCamera_)
-        scene_.camera.position = Vec3(cameraPosition_ - scene_.origin);
-    else
-        DefaultCamera();
-    if (!IsFinite(scene_.camera.position))
-        reader_.Fail("camera: lies beyond float range of the scene centre");
+    for (PendingCamera &pc : cameras_) {
+        pc.camera.position = Vec3(pc.position - scene_.origin);
+        if (!IsFinite(pc.camera.position))
+            reader_.Fail("camera " + pc.camera.name + ": lies beyond float range of the scene centre");
+        scene_.cameras.push_back(pc.camera);
+    }
+    DefaultCamera();
+    SelectCamera(&scene_, "");  // the first perspective camera, if any
 }
 
 // Outside the bounding sphere on the +Z side, a little above, looking at the centre.
 void Loader::DefaultCamera() {
     Camera &c = scene_.camera;
     c = Camera();
+    c.name = "the default framing";
     c.yfov = 50 * kPi / 180;
     c.aspect = 0;
     c.fromFile = false;
@@ -633,8 +642,10 @@ Scene LoadScene(const std::string &path, const LoadOptions &options) {
     materialOptions.allowMissingTextures = options.allowMissingTextures;
     materialOptions.memoryBudget = options.memoryBudget;
     Loader loader(model, path, images, materialOptions, &scene);
+    loader.SetLightScale(WattsPerSrPerUnit(options.lightUnits));
     loader.Run();
-    scene.contentHash = hasher.Digest();
+    scene.fileHash = hasher.Digest();
+    scene.contentHash = SceneContentHash(scene);
     scene.ignored = loader.notes().Lines();
     if (!options.quiet)
         for (const std::string &line : scene.ignored)

@@ -444,6 +444,97 @@ TEST(SceneLoader, ContentHashCoversExternalBuffers) {
     EXPECT_NE(LoadScene(path, Quiet()).contentHash, h1);
 }
 
+// The scene hash covers what photons and layers depend on, not the camera or the JSON text.
+TEST(SceneLoader, ContentHashIgnoresCamerasAndFormatting) {
+    TestGltf g;
+    int p = g.Floats(kTriangle, 3);
+    const std::string dir = TestDir();
+    const std::string mesh =
+        "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":" + std::to_string(p) +
+        "},\"material\":0}]}],\"materials\":[{\"pbrMetallicRoughness\":{\"baseColorFactor\":"
+        "[0.5,0.5,0.5,1]}}],\"extensions\":{\"KHR_lights_punctual\":{\"lights\":[{\"type\":"
+        "\"point\",\"intensity\":INTENSITY}]}}";
+    const std::string camera =
+        ",\"cameras\":[{\"type\":\"perspective\",\"perspective\":{\"yfov\":0.7,\"znear\":0.01}},"
+        "{\"type\":\"perspective\",\"perspective\":{\"yfov\":0.4,\"znear\":0.01}}]";
+    auto scene = [&](const std::string &name, const std::string &nodes, double intensity,
+                     const std::string &extra) {
+        std::string m = mesh;
+        m.replace(m.find("INTENSITY"), 9, std::to_string(intensity));
+        m += ",\"nodes\":[" + nodes + "],\"scenes\":[{\"nodes\":[0,1,2,3]}],\"scene\":0" + extra;
+        return LoadScene(g.Write(dir, name, m), Quiet());
+    };
+    const std::string light =
+        "{\"extensions\":{\"KHR_lights_punctual\":{\"light\":0}},\"translation\":[0,0,1]}";
+    const std::string cam0 = "{\"camera\":0,\"name\":\"front\",\"translation\":[0,0,3]}";
+    const std::string cam1 = "{\"camera\":1,\"name\":\"side\",\"translation\":[3,0,1]}";
+    Scene a = scene("a", "{\"mesh\":0}," + light + "," + cam0 + "," + cam1, 2, camera);
+    Scene b = scene("b", "{\"mesh\":0}," + light + "," + cam1 + "," + cam0, 2, camera);
+    EXPECT_NE(a.fileHash, b.fileHash);
+    EXPECT_EQ(a.contentHash, b.contentHash);  // another first camera: the same maps
+    EXPECT_NE(scene("c", "{\"mesh\":0}," + light + "," + cam0 + "," + cam1, 3, camera).contentHash,
+              a.contentHash);  // light intensity
+    // The same JSON with spaces and newlines.
+    std::string spaced = g.Write(dir, "d", "\"x\":0");
+    {
+        std::ifstream in(dir + "/a.gltf");
+        std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        std::string out;
+        bool inString = false;  // the data URI holds a comma too
+        for (char c : text) {
+            if (c == '"') inString = !inString;
+            out += c == ',' && !inString ? std::string(",\n    ") : std::string(1, c);
+        }
+        test::WriteText(spaced, out);
+    }
+    EXPECT_EQ(LoadScene(spaced, Quiet()).contentHash, a.contentHash);
+    EXPECT_NE(LoadScene(spaced, Quiet()).fileHash, a.fileHash);
+
+    // Cameras: listed in order, chosen by index or name, the first by default.
+    ASSERT_EQ(a.cameras.size(), 2u);
+    EXPECT_EQ(a.cameraIndex, 0);
+    EXPECT_FLOAT_EQ(a.camera.yfov, 0.7f);
+    EXPECT_EQ(SelectCamera(&a, "1"), "");
+    EXPECT_FLOAT_EQ(a.camera.yfov, 0.4f);
+    EXPECT_THAT(a.camera.name, HasSubstr("'side'"));
+    EXPECT_EQ(SelectCamera(&a, "front"), "");
+    EXPECT_EQ(a.cameraIndex, 0);
+    EXPECT_THAT(SelectCamera(&a, "2"), HasSubstr("out of range"));
+    EXPECT_THAT(SelectCamera(&a, "top"), HasSubstr("no camera of that name"));
+}
+
+TEST(SceneLoader, ContentHashFollowsAlbedo) {
+    TestGltf g;
+    int p = g.Floats(kTriangle, 3);
+    const std::string dir = TestDir();
+    auto hash = [&](const char *name, const char *albedo) {
+        std::string m = OneMesh(p, -1, -1, -1, 0) +
+                        ",\"materials\":[{\"pbrMetallicRoughness\":{\"baseColorFactor\":[" +
+                        albedo + ",1]}}]";
+        return LoadScene(g.Write(dir, name, m), Quiet()).contentHash;
+    };
+    EXPECT_EQ(hash("a", "0.5,0.5,0.5"), hash("b", "0.50,0.5,0.5"));
+    EXPECT_NE(hash("a", "0.5,0.5,0.5"), hash("c", "0.5,0.6,0.5"));
+}
+
+TEST(SceneLoader, OrthographicCameraIsListedAndRefusedByName) {
+    TestGltf g;
+    int p = g.Floats(kTriangle, 3);
+    std::string m =
+        "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":" + std::to_string(p) +
+        "}}]}],\"nodes\":[{\"mesh\":0},{\"camera\":0,\"name\":\"top\",\"translation\":[0,0,3]},"
+        "{\"camera\":1,\"translation\":[0,0,4]}],\"scenes\":[{\"nodes\":[0,1,2]}],"
+        "\"cameras\":[{\"type\":\"orthographic\",\"orthographic\":{\"xmag\":1,\"ymag\":1,"
+        "\"znear\":0.01,\"zfar\":10}},{\"type\":\"perspective\",\"perspective\":{\"yfov\":0.5,"
+        "\"znear\":0.01}}]";
+    Scene s = LoadScene(g.Write(TestDir(), "t", m), Quiet());
+    ASSERT_EQ(s.cameras.size(), 2u);
+    EXPECT_TRUE(s.cameras[0].orthographic);
+    EXPECT_EQ(s.cameraIndex, 1);  // the first perspective one
+    EXPECT_THAT(SelectCamera(&s, "top"), HasSubstr("'top' (cameras[0], nodes[1]) is orthographic"));
+    EXPECT_EQ(s.cameraIndex, 1);
+}
+
 TEST(SceneLoader, BinaryGlb) {
     // GLB: 12-byte header, a JSON chunk (space-padded) and a BIN chunk holding buffer 0.
     TestGltf g;

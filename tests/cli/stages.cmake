@@ -143,4 +143,11 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
                    ${MG_STAGES_WORK}/run.signal.${sig} ${sig} ${MG_STAGES_COMPARE})
   endforeach()
   mg_stages_test(run.resume run_resume.sh ${MG_STAGES_BIN} ${MG_STAGES_WORK}/run.resume)
+  # Issue 12: one chain for every camera, refused on content changes; the chain's files as a
+  # user handles them; option errors naming the option and its limit.
+  mg_stages_test(run.views views.sh ${MG_STAGES_BIN} ${PROJECT_SOURCE_DIR}/scenes
+                 ${MG_STAGES_WORK}/run.views)
+  mg_stages_test(run.chain chain.sh ${MG_STAGES_BIN} ${MG_STAGES_WORK}/run.chain)
+  mg_stages_test(options options.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE} ${MG_STAGES_INPUTS}
+                 ${MG_STAGES_WORK}/options)
 endif()

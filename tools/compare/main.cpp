@@ -34,7 +34,7 @@ int main(int argc, char **argv) {
         bool json = false;
         double epsilon = mg::kDefaultEpsilon;
         mg::ArgParser args("mg-compare", kHelp);
-        args.AddPositional(&files, 2, 2);
+        args.AddPositional(&files, 2, 2, "TEST.exr and REF.exr");
         args.AddOption("--region", &regionText);
         args.AddFlag("--json", &json);
         args.AddOption("--heatmap", &heatmapPath);

@@ -52,7 +52,7 @@ int main(int argc, char **argv) {
         bool quiet = false;
         mg::VdbExportOptions opt;
         mg::ArgParser args("mg-export-vdb", kHelp);
-        args.AddPositional(&positional, 1, 1);
+        args.AddPositional(&positional, 1, 1, "FILE (a photon or layer file)");
         args.AddOption("-o", &opt.output);
         args.AddFlag("--volume", &opt.volume);
         args.AddOption("--voxel-size", &opt.voxelSize);

@@ -39,7 +39,7 @@ int main(int argc, char **argv) {
         std::vector<std::string> files;
         bool verify = false, json = false;
         mg::ArgParser args("mg-info", kHelp);
-        args.AddPositional(&files, 1, size_t(-1));
+        args.AddPositional(&files, 1, size_t(-1), "FILE...");
         args.AddFlag("--verify", &verify);
         args.AddFlag("--json", &json);
         if (!args.Parse(argc, argv)) return 0;

@@ -2,8 +2,8 @@
 # Output bytes do not depend on --threads (each main.cpp promises it):
 #   emit    mg-emit --threads 1 and 2 (10 chunks, so both threads get work): identical bytes;
 #   layer   mg-layer --threads 1 and 2 on the same photons, then on the same L0: identical;
-#   render  mg-render --threads 1 and 2: mg-compare --json finds rmse 0 ("identical": true).
-#           The EXR headers differ (render_seconds), so the files are not cmp'd.
+#   render  mg-render --threads 1 and 2: identical EXR bytes (no timing in the image: issue 12),
+#           and mg-compare --json finds rmse 0 ("identical": true).
 # Each part also checks that a different --seed does change the output, so the comparison
 # would see a difference if there were one.
 . "$(dirname "$0")/common.sh"
@@ -43,6 +43,7 @@ case $part in
         render -o "$WORK/t1.exr" --threads 1
         render -o "$WORK/t2.exr" --threads 2
         render -o "$WORK/seed2.exr" --threads 2 --seed 2
+        cmp "$WORK/t1.exr" "$WORK/t2.exr" || fail "the EXRs of --threads 1 and 2 differ as files"
         run "$compare" "$WORK/t2.exr" "$WORK/t1.exr" --json
         expect_rc 0
         expect_in "$LAST_OUT" '"identical": true'

@@ -2,9 +2,9 @@
 # mg-run again in the same directory reuses exactly the steps whose outputs verify and whose
 # options and inputs are unchanged (OUTDIR/steps.json), judged by hashes:
 #   - nothing changed: every step skipped, the files untouched;
-#   - one byte of layer1.mglayer flipped: mg-layer 1 redone ("does not verify"); the layers after
+#   - one byte of layer01.mglayer flipped: mg-layer 1 redone ("does not verify"); the layers after
 #     it and the render are still skipped (layer 1 comes out with the same bytes, so their
-#     inputs' hashes are unchanged) and layer1.mglayer is the original again;
+#     inputs' hashes are unchanged) and layer01.mglayer is the original again;
 #   - another --fg-samples: only mg-render redone;
 #   - image.png deleted: mg-render redone;
 #   - another --photons: everything redone (new photons, new layers, new image);
@@ -33,13 +33,13 @@ for f in "$WORK"/first/*; do
     cmp "$f" "$out/$(basename "$f")" || fail "$(basename "$f") changed although nothing was redone"
 done
 
-flip_byte "$WORK/first/layer1.mglayer" 200 "$out/layer1.mglayer"
+flip_byte "$WORK/first/layer01.mglayer" 200 "$out/layer01.mglayer"
 run "$bin/mg-run" -o "$out" "${opts[@]}"
 expect_rc 0
-expect_in "$LAST_ERR" '^mg-run: redoing mg-layer 1: layer1.mglayer does not verify'
+expect_in "$LAST_ERR" '^mg-run: redoing mg-layer 1: layer01.mglayer does not verify'
 [ "$(ran mg-layer)" -eq 1 ] && [ "$(ran mg-render)" -eq 0 ] && [ "$(ran mg-emit)" -eq 0 ] ||
     fail "expected only mg-layer 1 to run"
-cmp "$out/layer1.mglayer" "$WORK/first/layer1.mglayer" || fail "layer 1 redone differs"
+cmp "$out/layer01.mglayer" "$WORK/first/layer01.mglayer" || fail "layer 1 redone differs"
 
 run "$bin/mg-run" -o "$out" "${opts[@]/#8/12}"
 expect_rc 0
@@ -56,7 +56,7 @@ run "$bin/mg-run" -o "$out" "${opts[@]/#20000/30000}"
 expect_rc 0
 [ "$(skipped mg-)" -eq 0 ] || fail "steps skipped after --photons changed"
 expect_in "$LAST_ERR" '^mg-run: redoing mg-emit: options changed'
-! cmp -s "$out/layer0.mglayer" "$WORK/first/layer0.mglayer" || fail "layer 0 not rebuilt"
+! cmp -s "$out/layer00.mglayer" "$WORK/first/layer00.mglayer" || fail "layer 0 not rebuilt"
 
 run "$bin/mg-run" -o "$out" "${opts[@]/#20000/30000}" --force
 expect_rc 0
