@@ -122,6 +122,33 @@ std::string ExtensionOf(const std::string &path) {
     return ext;
 }
 
+// The default camera of a scene without one (scene_loader.cpp) stands outside the bounding
+// sphere. When rays from the bounds' centre along the six axes all hit geometry (a closed
+// room), it moves inside: toward the default view's side, 80 % of the way to the first wall,
+// looking back at the centre with a wider field (60 deg). Returns whether it moved.
+bool FrameFromInsideWhenEnclosed(mg::Scene *scene, const mg::RayTracer &tracer) {
+    if (scene->bounds.Empty()) return false;
+    const mg::Vec3 centre = scene->bounds.Center();
+    const float eps = scene->RayEpsilon();
+    mg::RayHit hit;
+    for (int axis = 0; axis < 3; ++axis)
+        for (float sign : {-1.0f, 1.0f}) {
+            mg::Vec3 d(0, 0, 0);
+            d[axis] = sign;
+            if (!tracer.Intersect(centre, d, eps, 1e30f, &hit)) return false;
+        }
+    const mg::Vec3 away = mg::Normalize(mg::Vec3(0, 0.3f, 1));
+    if (!tracer.Intersect(centre, away, eps, 1e30f, &hit)) return false;
+    mg::Camera &c = scene->camera;
+    c.position = centre + away * (0.8f * hit.t);
+    c.forward = -away;
+    c.right = mg::Normalize(mg::Cross(c.forward, mg::Vec3(0, 1, 0)));
+    c.up = mg::Cross(c.right, c.forward);
+    c.yfov = 60 * mg::kPi / 180;
+    c.name = "the default framing, from inside";
+    return true;
+}
+
 }  // namespace
 
 int main(int argc, char **argv) {
@@ -246,14 +273,6 @@ int main(int argc, char **argv) {
         mg::Scene scene = mg::LoadScene(positional[0], loadOptions);
         if (const std::string why = mg::SelectCamera(&scene, cameraName); !why.empty())
             throw mg::UsageError(scene.path + ": " + why);
-        // Said every time (not a scene note: mg-run passes --no-scene-notes): an enclosed scene
-        // seen from outside renders black.
-        if (!scene.camera.fromFile && !quiet)
-            std::fprintf(stderr,
-                         "mg-render: note: %s: no perspective camera: the default framing, from "
-                         "outside the scene's bounds toward their centre (an enclosed room comes "
-                         "out dark from there: add a camera)\n",
-                         scene.path.c_str());
         float aspect = scene.camera.aspect > 0 ? scene.camera.aspect : 1.0f;
         if (height == 0 && width == 0) height = 256;
         if (height == 0) height = std::max(1, int(std::lround(width / aspect)));
@@ -270,6 +289,18 @@ int main(int argc, char **argv) {
         }
 
         mg::RayTracer tracer(scene);
+        // No camera: the default framing looks from outside the bounds, from where an enclosed
+        // room is black. When the bounds' centre is enclosed, frame from inside instead; say
+        // which every time (not a scene note: mg-run passes --no-scene-notes).
+        if (!scene.camera.fromFile) {
+            const bool inside = FrameFromInsideWhenEnclosed(&scene, tracer);
+            if (!quiet)
+                std::fprintf(stderr, "mg-render: note: %s: no perspective camera: %s\n",
+                             scene.path.c_str(),
+                             inside ? "the scene encloses its centre, so it is seen from inside, "
+                                      "from near its +Z side toward the centre"
+                                    : "seen from outside its bounds toward their centre");
+        }
         mg::LightDistribution lights(scene);
         std::unique_ptr<mg::LayerStack> layers;
         std::unique_ptr<mg::PhotonKnn> photons;

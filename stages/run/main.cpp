@@ -178,8 +178,6 @@ int main(int argc, char **argv) {
         const std::string bin = mg::ExecutableDir();
         const std::string scene = positional.empty() ? DefaultScene(bin) : positional[0];
         mg::RefuseStdin(scene, "the scene", "a glTF names its buffers and images by path");
-        if (mkdir(outDir.c_str(), 0777) != 0 && errno != EEXIST)
-            throw std::runtime_error(outDir + ": cannot create the directory");
         const bool echo = !quiet;
         std::vector<std::string> common = {"--threads", threads};
         if (quiet) common.push_back("--quiet");
@@ -222,6 +220,9 @@ int main(int argc, char **argv) {
                                           mg::HashToHex(first.header().sceneHash) + ", " + scene +
                                           " has " + mg::HashToHex(sceneHash) + ")");
         }
+        // Only now, so that a refused chain leaves no directory behind.
+        if (mkdir(outDir.c_str(), 0777) != 0 && errno != EEXIST)
+            throw std::runtime_error(outDir + ": cannot create the directory");
         std::vector<std::string> skipped;
         auto note = [&](const std::string &text) {
             if (!quiet) std::fprintf(stderr, "mg-run: %s\n", text.c_str());

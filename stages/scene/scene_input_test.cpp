@@ -245,8 +245,8 @@ TEST(SceneInput, UnmodelledFeaturesAreNotedOncePerMaterialAndNode) {
     Scene s = LoadScene(path, Quiet());
     EXPECT_THAT(s.ignored,
                 ::testing::ElementsAre(
-                    "node 'top' (nodes[0]): orthographic camera cameras[0] (ignored: only "
-                    "perspective cameras are used)",
+                    "node 'top' (nodes[0]): orthographic camera cameras[0] (not rendered: "
+                    "only perspective cameras are)",
                     "material 'steel' (materials[0]): sampler magFilter NEAREST (bilinear used); "
                     "sampler wrapS CLAMP_TO_EDGE (REPEAT used); KHR_materials_transmission (not "
                     "modelled: opaque diffuse base colour used); metallic 1 (diffuse with the "

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "formats/common/format_error.h"
@@ -334,6 +335,35 @@ TEST(SceneLoader, PointAndSpotLights) {
     EXPECT_NEAR(sp.SpotFalloff(float(0.5 * (ci + co))), 0.25f, 1e-4);
 }
 
+// --light-units: Blender's importer conversions (candela at 683 lm/W; a Blender light's watts
+// over 4 pi), which the scene hash follows.
+TEST(SceneLoader, LightUnits) {
+    TestGltf g;
+    int p = g.Floats(kTriangle, 3);
+    std::string members =
+        OneMesh(p) + ",\"extensions\":{\"KHR_lights_punctual\":{\"lights\":[{\"type\":"
+                     "\"point\",\"intensity\":683}]}}";
+    members.replace(members.find("\"nodes\":[{\"mesh\":0}]"), 20,
+                    "\"nodes\":[{\"mesh\":0},{\"extensions\":{\"KHR_lights_punctual\":{\"light\":0}}}]");
+    members.replace(members.find("\"scenes\":[{\"nodes\":[0]}]"), 24, "\"scenes\":[{\"nodes\":[0,1]}]");
+    const std::string path = g.Write(TestDir(), "t", members);
+    LoadOptions o = Quiet();
+    const Scene wsr = LoadScene(path, o);
+    ASSERT_EQ(wsr.lights.size(), 1u);
+    EXPECT_FLOAT_EQ(wsr.lights[0].intensity.x, 683);
+    o.lightUnits = LightUnits::kCandela;
+    const Scene cd = LoadScene(path, o);
+    EXPECT_FLOAT_EQ(cd.lights[0].intensity.x, 1);
+    o.lightUnits = LightUnits::kBlenderWatts;
+    const Scene w = LoadScene(path, o);
+    EXPECT_NEAR(w.lights[0].intensity.x, 683 / (4 * kPiD), 1e-4);
+    EXPECT_NE(cd.contentHash, wsr.contentHash);
+    EXPECT_NE(w.contentHash, wsr.contentHash);
+    LightUnits u;
+    EXPECT_TRUE(ParseLightUnits("candela", &u) && u == LightUnits::kCandela);
+    EXPECT_FALSE(ParseLightUnits("lumen", &u));
+}
+
 TEST(SceneLoader, DirectionalLightIsAnError) {
     TestGltf g;
     int p = g.Floats(kTriangle, 3);
@@ -439,7 +469,8 @@ TEST(SceneLoader, ContentHashCoversExternalBuffers) {
     uint64_t h1 = LoadScene(path, Quiet()).contentHash;
     EXPECT_EQ(LoadScene(path, Quiet()).contentHash, h1);
     std::string bin = g.bin();
-    bin[4] = 0x01;  // a different x, same size
+    const float y = 0.25f;  // vertex 0's y, was 0; same size
+    std::memcpy(&bin[4], &y, 4);
     test::WriteText(dir + "/t.bin", bin);
     EXPECT_NE(LoadScene(path, Quiet()).contentHash, h1);
 }

@@ -274,6 +274,16 @@ void DescribeScene(const std::string &path, FileInfo *info) {
     f.Number("camera yfov deg", "camera_yfov_deg", double(c.yfov) * 180 / M_PI);
     f.Number("camera aspect", "camera_aspect", c.aspect);
     f.Text("camera from", "camera_from", c.fromFile ? "the file" : "default framing of the bounds");
+    // Every camera node, as mg-render --camera N|NAME picks them (0 is the default).
+    std::vector<std::string> cameraNames;
+    for (size_t i = 0; i < scene.cameras.size(); ++i)
+        cameraNames.push_back(std::to_string(i) + " = " + scene.cameras[i].name +
+                              (scene.cameras[i].orthographic ? " (orthographic: not rendered)" : ""));
+    f.Text("cameras", "cameras", cameraNames.empty() ? std::string("none") : [&] {
+        std::string all;
+        for (size_t i = 0; i < cameraNames.size(); ++i) all += (i ? "; " : "") + cameraNames[i];
+        return all;
+    }());
 
     // Materials as the renderer models them: Lambertian with this albedo (and emission).
     static const char *const kAlpha[] = {"opaque", "mask", "blend"};

@@ -98,6 +98,33 @@ for v in albedo light moved; do
     run "$bin/mg-run" "$WORK/$v.gltf" --layers-from "$WORK/chain" -o "$WORK/run_$v" "${tiny[@]}"
     expect_error_rc
     expect_one_error_line mg-run "layer00\.mglayer: built for another scene"
+    [ ! -e "$WORK/run_$v" ] || fail "the refused mg-run --layers-from left run_$v"
 done
+# A closed room without a camera: framed from inside (said on stderr), not black.
+cp "$scenes/room-spot.bin" "$WORK/" || fail "cannot copy room-spot.bin"
+python3 - "$scenes/room-spot.gltf" "$WORK/nocam.gltf" <<'PY' || fail "cannot write nocam.gltf"
+import json, os, sys
+d = json.load(open(sys.argv[1]))
+d.pop("cameras", None)
+for n in d["nodes"]:
+    n.pop("camera", None)
+json.dump(d, open(sys.argv[2], "w"))
+PY
+run "$bin/mg-render" "$WORK/nocam.gltf" --gather path -o "$WORK/nocam.png" --height 16 --fg-samples 4
+expect_rc 0
+expect_in "$LAST_ERR" "^mg-render: note: [^ ]*nocam\.gltf: no perspective camera: the scene encloses its centre, so it is seen from inside"
+python3 - "$WORK/nocam.png" <<'PY' || fail "the camera-less closed room rendered black"
+import struct, sys, zlib
+b = open(sys.argv[1], "rb").read()
+pos, data, height = 8, b"", 1
+while pos < len(b):
+    n, kind = struct.unpack(">I4s", b[pos:pos + 8])
+    if kind == b"IHDR": height = struct.unpack(">I", b[pos + 12:pos + 16])[0]
+    if kind == b"IDAT": data += b[pos + 8:pos + 8 + n]
+    pos += 12 + n
+raw = zlib.decompress(data)
+row = len(raw) // height  # a filter byte, then the row's samples
+assert any(raw[i] for i in range(len(raw)) if i % row), "every pixel is black"
+PY
 expect_no_tmp "$WORK"
 exit 0
