@@ -37,9 +37,10 @@
 //                       Photons from stdin are first copied there (the build reads them twice).
 //   --stats FILE        JSON summary (memory_budget_bytes, peak_rss_bytes, the partition);
 //                       --quiet: no progress
-// Exit:   0 a layer written; 3 the chain is complete (the parent's radius exceeds the scene
-//         diagonal, or the next level would be a copy of the parent): nothing written, a
-//         line on stderr; 1 an error; 2 bad usage
+// Exit:   0 a layer written (with a note when it is a copy of its parent: no two related
+//         estimates within the new radius; mg-run stops before such a level); 3 the chain is
+//         complete (the parent's radius exceeds the scene diagonal): nothing written, a line on
+//         stderr; 1 an error; 2 bad usage
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -83,9 +84,9 @@ const char kHelp[] =
     "  --temp-dir DIR       scratch files (default: the output's directory, or $TMPDIR)\n"
     "  --stats FILE         write a JSON summary\n"
     "  --quiet              no progress output\n"
-    "exit status: 0 written; 3 the chain is complete (nothing to add: the parent's radius\n"
-    "exceeds the scene diagonal, or the next level would copy it), nothing written;\n"
-    "1 error; 2 bad usage\n";
+    "exit status: 0 written (a note when it copies its parent: the chain was complete);\n"
+    "3 the chain is complete (the parent's radius exceeds the scene diagonal), nothing\n"
+    "written; 1 error; 2 bad usage\n";
 
 // Told apart by the magic, stdin too (PeekStdin gives the bytes back to the reader).
 bool IsLayerFile(const std::string &path) {
@@ -228,19 +229,22 @@ int main(int argc, char **argv) {
                                      std::to_string(maxLevels));
             // Not an error: nothing is left to build. Exit 3 tells it apart from a failure (1)
             // and bad usage (2); nothing is written.
-            std::string complete;
-            if (ph.radius >= ph.sceneDiagonal)
-                complete = "radius " + std::to_string(ph.radius) +
-                           " already exceeds the scene diagonal " + std::to_string(ph.sceneDiagonal);
-            else if (mg::NextLayerIsCopy(parent, opt))
-                complete = "level " + std::to_string(ph.level + 1) + " would be a copy of level " +
-                           std::to_string(ph.level) + " (no two related estimates within its radius)";
-            if (!complete.empty()) {
+            if (ph.radius >= ph.sceneDiagonal) {
                 if (!quiet)
-                    std::fprintf(stderr, "mg-layer: %s: the chain is complete: %s; nothing written (exit status 3)\n",
-                                 input.c_str(), complete.c_str());
+                    std::fprintf(stderr,
+                                 "mg-layer: %s: the chain is complete: radius %g already exceeds "
+                                 "the scene diagonal %g; nothing written (exit status 3)\n",
+                                 input.c_str(), ph.radius, ph.sceneDiagonal);
                 return 3;
             }
+            // A copy of the parent is still written (scripts that stop by the radius rule get
+            // the chain they always got), with a note; mg-run stops before it.
+            if (!quiet && mg::NextLayerIsCopy(parent, opt))
+                std::fprintf(stderr,
+                             "mg-layer: note: %s: level %u will be a copy of level %u (no two "
+                             "related estimates within its radius): the chain was complete at "
+                             "level %u, where mg-run stops\n",
+                             input.c_str(), ph.level + 1, ph.level, ph.level);
             h = mg::NextLayerHeader(ph, opt);
             // Layer k holds its parent's positions and normals, its estimates and the writer's
             // copy; the parent is mapped (its pages count while touched).

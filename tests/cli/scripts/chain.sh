@@ -2,9 +2,9 @@
 # The chain as a user handles it (issue 12):
 #   - mg-run names its layers layer00, layer01, ...: a shell glob lists them in level order;
 #   - no layer of the chain is a copy of the one below (no level keeps every estimate of its
-#     parent with only itself contributing: "6 estimates from 6"), and mg-layer on the top
-#     layer says the chain is complete with exit status 3 and writes nothing, while a damaged
-#     layer is an error (exit 1);
+#     parent with only itself contributing: "6 estimates from 6"); mg-layer on the top layer
+#     builds that copy with a note, and past a layer wider than the scene says the chain is
+#     complete with exit status 3 and writes nothing, while a damaged layer is an error (1);
 #   - re-running into the same OUTDIR with fewer levels (and with an older run's one-digit
 #     names there) leaves exactly the new chain: no stale deeper layer or its stats;
 #   - mg-render --layers OUTDIR takes the whole chain;
@@ -31,10 +31,23 @@ for k in range(1, len(files)):
     assert not (c["estimates"] == c["candidates"] and c["mean_contributors"] == 1), \
         ("layer %d is a copy of layer %d" % (k, k - 1), c)
 PY
+# Past the top: mg-layer builds the copy with a note, and beyond a layer wider than the
+# scene it writes nothing and exits 3, not 1.
 top=$(ls "$out"/layer*.mglayer | tail -n 1)
-run "$bin/mg-layer" "$top" -o "$WORK/beyond.mglayer"
+run "$bin/mg-layer" "$top" -o "$WORK/copy.mglayer"
+expect_rc 0
+expect_in "$LAST_ERR" "^mg-layer: note: [^ ]*layer[0-9]+\.mglayer: level [0-9]+ will be a copy of level [0-9]+ "
+beyond=$WORK/copy.mglayer
+for k in 1 2 3 4; do
+    run "$bin/mg-layer" "$beyond" -o "$WORK/next$k.mglayer" --quiet
+    [ "$rc" -eq 3 ] && break
+    expect_rc 0
+    beyond=$WORK/next$k.mglayer
+done
 expect_rc 3
-expect_in "$LAST_ERR" "^mg-layer: [^ ]*layer[0-9]+\.mglayer: the chain is complete: "
+run "$bin/mg-layer" "$beyond" -o "$WORK/beyond.mglayer"
+expect_rc 3
+expect_in "$LAST_ERR" "^mg-layer: [^ ]*\.mglayer: the chain is complete: radius [^ ]+ already exceeds the scene diagonal"
 grep -q "error" "$LAST_ERR" && fail "the complete chain is reported as an error"
 expect_no_output "$WORK/beyond.mglayer"
 flip_byte "$top" 100 "$WORK/damaged.mglayer"
