@@ -83,6 +83,8 @@ const char kHelp[] =
     "  --width W            image width, 1..16384 (default: height x camera aspect)\n"
     "  --height H           image height, 1..16384 (default 256)\n"
     "  --footprint F        paper|solid-angle initial differentials (default solid-angle)\n"
+    "  --guided-footprint G pdf|cosine: a guided ray's footprint from the density it was\n"
+    "                       drawn with, or as if drawn by cosine sampling (default cosine)\n"
     "  --gather-sampling S  cosine|guided gather directions (default: guided when --layers\n"
     "                       are given, else cosine); guided in photons or path mode needs\n"
     "                       --layers too (the guide is built from them)\n"
@@ -154,6 +156,7 @@ bool FrameFromInsideWhenEnclosed(mg::Scene *scene, const mg::RayTracer &tracer) 
 int main(int argc, char **argv) {
     return mg::RunMain("mg-render", [&] {
         std::vector<std::string> positional, layerPaths;
+        std::string guidedFootprint = "cosine";
         std::string output, gather = "footprint", photonPath, footprint = "solid-angle", crop, png,
                             statsPath;
         mg::RenderOptions opt;
@@ -180,6 +183,7 @@ int main(int argc, char **argv) {
         args.AddOption("--width", &width);
         args.AddOption("--height", &height);
         args.AddOption("--footprint", &footprint);
+        args.AddOption("--guided-footprint", &guidedFootprint);
         args.AddOption("--gather-sampling", &sampling);
         args.AddOption("--guide-mix", &guideMix);
         args.AddOption("--guide-level", &guideLevel);
@@ -217,6 +221,9 @@ int main(int argc, char **argv) {
         if (!mg::ParseGatherMode(gather, &opt.mode))
             throw mg::UsageError("unknown --gather mode '" + gather + "'");
         mg::FootprintFormula formula;
+        if (guidedFootprint != "pdf" && guidedFootprint != "cosine")
+            throw mg::UsageError("--guided-footprint must be pdf or cosine");
+        opt.footprintFollowsPdf = guidedFootprint == "pdf";
         if (!mg::ParseFootprintFormula(footprint, &formula))
             throw mg::UsageError("--footprint must be paper or solid-angle");
         // Each count names itself and its limits; a given size of 0 is an error, not the default.
