@@ -139,6 +139,12 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
 // normals 24, the new estimates and the writer's sort (at most 32 + 80 per parent).
 constexpr uint64_t kNextLayerBytesPerParent = 168;
 
+// True when the layer after `parent` (radius factor x parent's) would be a copy of it: no
+// estimate has another with a related normal within the new radius (or the pruning spacing,
+// if larger), so the new level would keep every site with its own value. The chain is then
+// complete at `parent` (mg-run stops there; mg-layer notes it). Stops at the first pair found.
+bool NextLayerIsCopy(const IrradianceLayer &parent, const LayerOptions &options);
+
 // Layer k from layer k-1 only. Progress: the passes "pruning", "estimates" and (area
 // estimate) "areas"; the caller reports writing after.
 std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float radius,

@@ -37,6 +37,10 @@
 //                       Photons from stdin are first copied there (the build reads them twice).
 //   --stats FILE        JSON summary (memory_budget_bytes, peak_rss_bytes, the partition);
 //                       --quiet: no progress
+// Exit:   0 a layer written (with a note when it is a copy of its parent: no two related
+//         estimates within the new radius; mg-run stops before such a level); 3 the chain is
+//         complete (the parent's radius exceeds the scene diagonal): nothing written, a line on
+//         stderr; 1 an error; 2 bad usage
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -79,7 +83,10 @@ const char kHelp[] =
     "                       memory); layer 0 is built out of core when it would not fit\n"
     "  --temp-dir DIR       scratch files (default: the output's directory, or $TMPDIR)\n"
     "  --stats FILE         write a JSON summary\n"
-    "  --quiet              no progress output\n";
+    "  --quiet              no progress output\n"
+    "exit status: 0 written (a note when it copies its parent: the chain was complete);\n"
+    "3 the chain is complete (the parent's radius exceeds the scene diagonal), nothing\n"
+    "written; 1 error; 2 bad usage\n";
 
 // Told apart by the magic, stdin too (PeekStdin gives the bytes back to the reader).
 bool IsLayerFile(const std::string &path) {
@@ -155,7 +162,7 @@ int main(int argc, char **argv) {
         int threads = 0, maxLevels = 16;
         bool quiet = false, edgeCorrection = false;
         mg::ArgParser args("mg-layer", kHelp);
-        args.AddPositional(&positional, 1, 1);
+        args.AddPositional(&positional, 1, 1, "PHOTONS or L(k-1), the input file");
         args.AddOption("-o", &output);
         args.AddOption("--estimate", &estimateName);
         args.AddOption("--radius", &radius);
@@ -179,6 +186,8 @@ int main(int argc, char **argv) {
         if (!(factor > 1)) throw mg::UsageError("--factor must be > 1");
         if (!(threshold >= -1 && threshold <= 1))
             throw mg::UsageError("--normal-threshold must be in [-1, 1]");
+        mg::RequireThreadCount(threads);
+        mg::RequireInRange("--max-levels", maxLevels, 1, 1e6);
 
         // Half the physical memory by default: room for the page cache and other processes.
         const uint64_t budget =
@@ -220,10 +229,24 @@ int main(int argc, char **argv) {
             if (int(ph.level) + 1 >= maxLevels)
                 throw mg::UsageError("level " + std::to_string(ph.level + 1) + " >= --max-levels " +
                                      std::to_string(maxLevels));
-            if (ph.radius >= ph.sceneDiagonal)
-                throw mg::FormatError(input, mg::FormatError::kNoOffset,
-                                      "the chain is complete: radius " + std::to_string(ph.radius) +
-                                          " already exceeds the scene diagonal");
+            // Not an error: nothing is left to build. Exit 3 tells it apart from a failure (1)
+            // and bad usage (2); nothing is written.
+            if (ph.radius >= ph.sceneDiagonal) {
+                if (!quiet)
+                    std::fprintf(stderr,
+                                 "mg-layer: %s: the chain is complete: radius %g already exceeds "
+                                 "the scene diagonal %g; nothing written (exit status 3)\n",
+                                 input.c_str(), ph.radius, ph.sceneDiagonal);
+                return 3;
+            }
+            // A copy of the parent is still written (scripts that stop by the radius rule get
+            // the chain they always got), with a note; mg-run stops before it.
+            if (!quiet && mg::NextLayerIsCopy(parent, opt))
+                std::fprintf(stderr,
+                             "mg-layer: note: %s: level %u will be a copy of level %u (no two "
+                             "related estimates within its radius): the chain was complete at "
+                             "level %u, where mg-run stops\n",
+                             input.c_str(), ph.level + 1, ph.level, ph.level);
             h = mg::NextLayerHeader(ph, opt);
             // Layer k holds its parent's positions and normals, its estimates and the writer's
             // copy; the parent is mapped (its pages count while touched).
@@ -231,7 +254,8 @@ int main(int argc, char **argv) {
             if (need > budget)
                 throw mg::UsageError("--memory: level " + std::to_string(h.level) + " from " +
                                      std::to_string(parent.size()) + " estimates needs about " +
-                                     std::to_string(need >> 20) + " MiB");
+                                     mg::SizeText(need) + ", over the budget of " +
+                                     mg::SizeText(budget));
             progress = std::make_unique<mg::PassProgress>("layer " + std::to_string(h.level), quiet);
             estimates = mg::BuildNextLayer(parent, h.radius, opt, &stats, progress.get());
         } else try {
