@@ -60,10 +60,11 @@ class IrradianceLookup {
 // is widened (pbrt's EWA rule). Measured in stages/render/README.md ("Layer choice").
 constexpr float kDefaultMaxAnisotropy = 8;
 
-// mg-render's default thinning of dense layers (LookupOptions::thinningSpacing): every layer
-// read at the coarser layers' spacing at most. Measured in stages/render/README.md
-// ("Thinning"). LookupOptions itself defaults to none, the method as ALGORITHM.md states it.
-constexpr float kDefaultThinningSpacing = 0.75f;
+// mg-render's default thinning of dense layers (LookupOptions::thinningSpacing): none yet.
+// `--footprint-thinning 0.75` reads every layer at the coarser layers' spacing at most (1.7x
+// cheaper footprint lookups, stages/render/README.md "Thinning"); it stays opt-in until its
+// bias is measured at the 16 x 16 defaults on every scene (it was measured at 1 x 200 on two).
+constexpr float kDefaultThinningSpacing = 0.0f;
 
 struct LookupOptions {
     FootprintFormula formula = FootprintFormula::kSolidAngle;

@@ -9,15 +9,20 @@
 #   paper    the paper's section 5 table, rows taken from the sweep (no extra renders)
 #   cornell  scenes/cornell-box against Tungsten's reference, 256x256, 1e6 photons, M 200
 #   emit, layers, render   the stage benchmarks (render without its old paper part)
-# MG_BENCH_PARTS="sweep paper cornell emit layers render" picks parts (default all), in order.
+#   bias     mg-run's defaults on every scene against two-half path references (cached in
+#            docs/bench/reference), the area estimate and the paper's (docs/bench/bias)
+#   defaults the spp x gathers allocation at equal time, living room and Cornell box
+#            (docs/bench/defaults; the living room's is also footprint against path mode)
+# MG_BENCH_PARTS="sweep paper cornell emit layers render bias defaults" picks parts (default
+# all), in order.
 set -eu
 root=$(cd "$(dirname "$0")/../.." && pwd)
 build=${1:-$root/build}
 threads=${MG_BENCH_THREADS:-0}
-parts=${MG_BENCH_PARTS:-"sweep paper cornell emit layers render"}
+parts=${MG_BENCH_PARTS:-"sweep paper cornell emit layers render bias defaults"}
 out=$root/docs/bench
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$build" --target mg-bench mg-emit mg-layer mg-render -j2 >/dev/null
+cmake --build "$build" --target mg-bench mg-emit mg-layer mg-render mg-run mg-compare -j2 >/dev/null
 bench=$build/bin/mg-bench
 mkdir -p "$out"
 for part in $parts; do
@@ -38,6 +43,19 @@ for part in $parts; do
     emit) "$bench" emit --threads "$threads" --out "$out" ;;
     layers) "$bench" layers --threads "$threads" --out "$out" ;;
     render) "$bench" render --skip paper --threads "$threads" --out "$out" ;;
+    bias)
+        "$bench" bias --scenes room-spot,room-slab,cornell-box,cornell-box-spot,living-room,modern-hall \
+            --ref-cache "$out/reference" --threads "$threads" --tag area --out "$out/bias/area"
+        "$bench" bias --scenes room-spot,room-slab,cornell-box,cornell-box-spot,living-room,modern-hall \
+            --run-args "--estimate paper" --ref-cache "$out/reference" --threads "$threads" \
+            --tag paper --out "$out/bias/paper" ;;
+    defaults)
+        "$bench" equal-time --scene living-room \
+            --configs 1e6:1:200,1e6:4:64,1e6:8:32,1e6:16:16,1e6:32:8,3e6:32:16 \
+            --path-spp 16,64,256,1024 --budgets 30,120 --ref-cache "$out/reference" \
+            --threads "$threads" --out "$out/defaults"
+        "$bench" equal-time --scene cornell-box --configs 1e6:1:200,1e6:4:64,1e6:16:16,1e6:32:8,3e5:16:16 \
+            --path-spp 16,64 --ref-cache "$out/reference" --threads "$threads" --out "$out/defaults" ;;
     *) echo "regenerate.sh: unknown part '$part'" >&2; exit 2 ;;
     esac
 done
