@@ -25,6 +25,10 @@ struct RenderOptions {
     // lookup is then the same function of the direction whichever technique drew it, and the
     // MIS estimate stays unbiased for it; sized by p it measured +0.3 to +0.6 % too bright).
     bool footprintFollowsPdf = false;
+    // Footprints sized by the pixel's spp × M gather rays (true: they are one stratified set,
+    // so each stands for 1/(spp M p) of the hemisphere; ALGORITHM.md §3) or by the hit's M
+    // (false: the paper's rule, one camera sample a pixel).
+    bool footprintPerPixel = true;
     int lightSamples = 4;     // emissive-area shadow rays per shading point
     int maxDepth = 64;        // path mode: a safety cap; Russian roulette ends paths first
     uint64_t seed = 1;
@@ -38,6 +42,12 @@ struct RenderOptions {
     // layer-page guard).
     std::function<void()> afterLookup;
 };
+
+// The number of gather rays a footprint's initial differentials are sized by (LookupOptions::
+// gatherSamples).
+inline int FootprintRayCount(const RenderOptions &o) {
+    return o.footprintPerPixel ? o.gatherSamples * o.spp : o.gatherSamples;
+}
 
 // Per-pixel outputs, each width*height (x3 for colours), row 0 = top.
 struct RenderResult {

@@ -80,13 +80,15 @@ const char kHelp[] =
     "  --light-units U      punctual intensities: W/sr (default), candela (Blender's\n"
     "                       exporter: W/sr = cd / 683), watts (Blender power: / 4 pi)\n"
     "  --camera N|NAME      the glTF camera: N-th camera node (0 = the first, the default)\n"
-    "                       or its node's or camera's name"
+    "                       or its node's or camera's name\n"
     "  --photons FILE       the photon file (photons mode only)\n"
     "  --fg-samples M       final-gather rays per camera hit (default 16)\n"
     "  --spp S              camera samples per pixel (default 16)\n"
     "  --width W            image width, 1..16384 (default: height x camera aspect)\n"
     "  --height H           image height, 1..16384 (default 256)\n"
     "  --footprint F        paper|solid-angle initial differentials (default solid-angle)\n"
+    "  --footprint-rays R   pixel|hit: footprints sized by the pixel's spp x M gather rays\n"
+    "                       (default) or by the hit's M (the paper's, for 1 spp)\n"
     "  --guided-footprint G pdf|cosine: a guided ray's footprint from the density it was\n"
     "                       drawn with, or as if drawn by cosine sampling (default cosine)\n"
     "  --gather-sampling S  cosine|guided gather directions (default: guided when --layers\n"
@@ -164,7 +166,7 @@ bool FrameFromInsideWhenEnclosed(mg::Scene *scene, const mg::RayTracer &tracer) 
 int main(int argc, char **argv) {
     return mg::RunMain("mg-render", [&] {
         std::vector<std::string> positional, layerPaths;
-        std::string guidedFootprint = "cosine";
+        std::string guidedFootprint = "cosine", footprintRays = "pixel";
         std::string output, gather = "footprint", photonPath, footprint = "solid-angle", crop, png,
                             statsPath;
         mg::RenderOptions opt;
@@ -196,6 +198,7 @@ int main(int argc, char **argv) {
         args.AddOption("--height", &height);
         args.AddOption("--footprint", &footprint);
         args.AddOption("--guided-footprint", &guidedFootprint);
+        args.AddOption("--footprint-rays", &footprintRays);
         args.AddOption("--gather-sampling", &sampling);
         args.AddOption("--guide-mix", &guideMix);
         args.AddOption("--guide-level", &guideLevel);
@@ -237,6 +240,9 @@ int main(int argc, char **argv) {
         if (guidedFootprint != "pdf" && guidedFootprint != "cosine")
             throw mg::UsageError("--guided-footprint must be pdf or cosine");
         opt.footprintFollowsPdf = guidedFootprint == "pdf";
+        if (footprintRays != "pixel" && footprintRays != "hit")
+            throw mg::UsageError("--footprint-rays must be pixel or hit");
+        opt.footprintPerPixel = footprintRays == "pixel";
         if (!mg::ParseFootprintFormula(footprint, &formula))
             throw mg::UsageError("--footprint must be paper or solid-angle");
         // Each count names itself and its limits; a given size of 0 is an error, not the default.
@@ -329,7 +335,7 @@ int main(int argc, char **argv) {
         uint64_t photonHash = 0;
         mg::LookupOptions lookupOptions;
         lookupOptions.formula = formula;
-        lookupOptions.gatherSamples = opt.gatherSamples;
+        lookupOptions.gatherSamples = mg::FootprintRayCount(opt);
         lookupOptions.maxFootprint = std::max(scene.Diagonal(), 1e-30f);
         lookupOptions.knn = knn;
         lookupOptions.maxAnisotropy = float(maxAnisotropy);

@@ -77,6 +77,7 @@ const char kHelp[] =
     "  --height H         image height (default 320)\n"
     "  --footprint F      paper|solid-angle (default: mg-render's)\n"
     "  --guided-footprint G pdf|cosine (default: mg-render's)\n"
+    "  --footprint-rays R pixel|hit (default: mg-render's)\n"
     "  --gather-sampling S  cosine|guided (default: mg-render's: guided when it gets the\n"
     "                     layers, i.e. in the layer modes and photons mode)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
@@ -107,7 +108,8 @@ int main(int argc, char **argv) {
         std::string outDir, gather = "footprint", footprint, radius, width, spp = "16",
                             fgSamples = "16", height = "320", photons = "1000000", seed = "1",
                             threads = "0", lightSamples, memory, gatherSampling, estimate,
-                            layersFrom, camera, lightUnits, guidedFootprint;
+                            layersFrom, camera, lightUnits, guidedFootprint,
+                            footprintRays;
         uint64_t photonCount = 1000000;
         int maxLevels = 16;
         bool keepPhotons = false, quiet = false, edgeCorrection = false, force = false,
@@ -129,6 +131,7 @@ int main(int argc, char **argv) {
         args.AddOption("--footprint", &footprint);
         args.AddOption("--gather-sampling", &gatherSampling);
         args.AddOption("--guided-footprint", &guidedFootprint);
+        args.AddOption("--footprint-rays", &footprintRays);
         args.AddOption("--light-samples", &lightSamples);
         args.AddOption("--memory", &memory);
         args.AddOption("--seed", &seed);
@@ -387,6 +390,8 @@ int main(int argc, char **argv) {
             render.insert(render.end(), {"--gather-sampling", gatherSampling});
         if (!guidedFootprint.empty())
             render.insert(render.end(), {"--guided-footprint", guidedFootprint});
+        if (!footprintRays.empty())
+            render.insert(render.end(), {"--footprint-rays", footprintRays});
         if (rendersPhotons) render.insert(render.end(), {"--photons", photonFile});
         if (chainNeeded) {
             render.push_back("--layers");

@@ -27,7 +27,7 @@ struct RenderRig {
         RenderOptions o = base;
         o.mode = mode;
         LookupOptions lo;
-        lo.gatherSamples = o.gatherSamples;
+        lo.gatherSamples = FootprintRayCount(o);
         lo.maxFootprint = std::max(scene.Diagonal(), 1e-30f);
         lo.knnRadius = kDefaultRadiusFraction * scene.Diagonal();
         auto lookup = MakeLookup(mode, lo, layers.get(), knn.get());
