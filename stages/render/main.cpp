@@ -392,7 +392,20 @@ int main(int argc, char **argv) {
         // lookups per thread (a few microseconds: /proc/self/statm) and, past the midpoint
         // between the RSS now and the budget, drops the layers' pages (clean: the next touch
         // maps them again from the page cache).
-        const uint64_t rssBeforeRender = mg::CurrentRssBytes();
+        const double cpuBeforeRender = ProcessCpuSeconds();
+        // The guide's camera pre-pass and the records of the anchors it found (the others are
+        // built on first use): counted in render_cpu_s, timed alone in guide_plan_s. Planned
+        // before the RSS is read, so that the page guard's headroom leaves their room.
+        double guidePlanSeconds = 0;
+        uint64_t guidePlanned = 0;
+        if (guide) {
+            const double tp = mg::NowSeconds();
+            guidePlanned = mg::PlanGuide(scene, tracer, guide.get(), opt);
+            guidePlanSeconds = mg::NowSeconds() - tp;
+        }
+        // What the lazily built anchors may still add (within the guide's share).
+        const uint64_t guideReserve = guide ? guide->maxBytes() - guide->bytes() : 0;
+        const uint64_t rssBeforeRender = mg::CurrentRssBytes() + guideReserve;
         if (rssBeforeRender > budget)
             throw mg::UsageError("--memory: the scene and the renderer hold " +
                                  mg::SizeText(rssBeforeRender) +
@@ -415,16 +428,6 @@ int main(int argc, char **argv) {
         }
         mg::Progress progress(
             "render", uint64_t(opt.crop[3] > 0 ? opt.crop[3] - opt.crop[1] : height), quiet);
-        const double cpuBeforeRender = ProcessCpuSeconds();
-        // The guide's camera pre-pass and the records of the anchors it found (the others are
-        // built on first use): counted in render_cpu_s, timed alone in guide_plan_s.
-        double guidePlanSeconds = 0;
-        uint64_t guidePlanned = 0;
-        if (guide) {
-            const double tp = mg::NowSeconds();
-            guidePlanned = mg::PlanGuide(scene, tracer, guide.get(), opt);
-            guidePlanSeconds = mg::NowSeconds() - tp;
-        }
         mg::RenderResult result = mg::Render(scene, tracer, lights, lookup.get(), opt,
                                              [&](uint64_t rows) { progress.Add(rows); });
         progress.Finish();

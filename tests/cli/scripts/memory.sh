@@ -57,7 +57,7 @@ case $part in
             k=$((k + 1)) layers="$layers $WORK/L$k.mglayer"
         done
         [ "$k" -ge 5 ] || fail "the chain stopped at level $k"
-        R() { "$bin/mg-render" "$scene" --layers $layers --height 48 --fg-samples 64 --quiet "$@" ||
+        R() { "$bin/mg-render" "$scene" --layers $layers --height 48 --spp 1 --fg-samples 64 --quiet "$@" ||
             fail "mg-render $*"; }
         R -o "$WORK/free.exr" --stats "$WORK/free.json"
         R -o "$WORK/budget.exr" --stats "$WORK/budget.json" --memory 28M
