@@ -4,6 +4,7 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -34,6 +35,7 @@ struct Grid {
     Vec3 origin;
     float fine = 1;  // fine cell edge
     float spacing = 0, radius0 = 0, thr = 0;
+    float sheetTolerance = 0;  // kSheetTolerance x r_0 (OnSameSheet)
     // Candidate searches for the estimate use r_0 plus a margin above the float rounding of
     // any cell coordinate or distance (MakeGrid): both builds then see every photon that passes
     // the exact distance test, whatever index they search.
@@ -82,13 +84,26 @@ constexpr size_t kVisitSlice = size_t(1) << 14;
 void VisitRange(const SortedPhotons &set, const Grid &grid, size_t begin, size_t end,
                 std::vector<uint8_t> *marked, std::vector<uint32_t> *sites,
                 PassProgress &progress);
+// Whether a point at offset d from site x, with normal m, lies on x's own sheet of surface (normal
+// n): its height above x's tangent plane is at most twice what a surface bending from n to m
+// gives (|d| tan(theta / 2) on a circle, theta the angle between the normals; twice, for facets)
+// plus sheetTolerance. A parallel sheet nearer than r_0 (a picture on a wall and the wall behind
+// it, in its shadow; a pane behind its frame) fails: it is another surface, whose light and area
+// are not this one's (docs/BIAS.md, cause 7: the living room's pictures and window frames read
+// 0.70-0.93 of their irradiance without it).
+inline bool OnSameSheet(const Grid &g, const Vec3 &d, const Vec3 &m, const Vec3 &n) {
+    const float bend = Length(Cross(m, n)) / (1 + Dot(m, n));  // tan(theta / 2)
+    return std::fabs(Dot(d, n)) <= 2 * Length(d) * bend + g.sheetTolerance;
+}
+
 // ---- The estimate: the same terms for the in-memory gather and the out-of-core scatter ----
 // Whether a photon adds to the estimate of site x with normal n: within r_0, related normal,
 // arriving on the front side (Christensen's estimate, ALGORITHM.md §2).
 inline bool Contributes(const Grid &g, const Vec3 &photon, const Vec3 &photonNormal,
                         const Vec3 &photonDir, const Vec3 &x, const Vec3 &n) {
-    return LengthSquared(photon - x) <= g.radius0 * g.radius0 && Dot(photonNormal, n) >= g.thr &&
-           Dot(photonDir, n) < 0;
+    const Vec3 d = photon - x;
+    return LengthSquared(d) <= g.radius0 * g.radius0 && Dot(photonNormal, n) >= g.thr &&
+           Dot(photonDir, n) < 0 && OnSameSheet(g, d, photonNormal, n);
 }
 
 // A site's sums in the units of Grid: integers, so any order of the photons gives the same bits.
@@ -128,8 +143,10 @@ double CoveredFraction(const Vec3d &u, double maxExtent, float radius0);
 // but the direction (a sample has none): within r_0, related normal. Sets *d2 to the distance².
 inline bool SampleAccepted(const Grid &g, const SurfaceSample &s, const Vec3 &x, const Vec3 &n,
                            float *d2) {
-    *d2 = LengthSquared(s.position - x);
-    return *d2 <= g.radius0 * g.radius0 && Dot(s.normal, n) >= g.thr;
+    const Vec3 d = s.position - x;
+    *d2 = LengthSquared(d);
+    return *d2 <= g.radius0 * g.radius0 && Dot(s.normal, n) >= g.thr &&
+           OnSameSheet(g, d, s.normal, n);
 }
 
 // Per site: the samples its tests accept (its area is accepted x a_s) and the samples whose

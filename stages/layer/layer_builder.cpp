@@ -67,6 +67,8 @@ Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &opt
     Grid g;
     g.estimate = options.estimate;
     g.sampleArea = sampleArea;
+    g.sheetTolerance = options.estimate == LayerEstimateKind::kArea ? kSheetTolerance * radius0
+                                                                     : INFINITY;
     g.spacing = radius0 * (options.spacing >= 0 ? options.spacing : kDefaultSpacing0);
     g.radius0 = radius0;
     g.thr = options.normalThreshold;

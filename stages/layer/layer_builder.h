@@ -18,6 +18,12 @@ constexpr float kDefaultSpacing0 = 0.25f;  // s_0 = r_0 / 4
 constexpr float kDefaultSpacingK = 0.75f;  // s_k = 0.75 r_k
 constexpr float kDefaultFactor = 2.0f;
 constexpr float kDefaultNormalThreshold = 0.9f;
+// The area estimate keeps photons and samples on the site's own sheet of surface: within this
+// fraction of r_0 of its tangent plane, beyond what the normals' bend allows (layer0_common.h,
+// OnSameSheet). The paper estimate has no such test. 0.02 r_0: the living room's map at its
+// camera hits went from 0.973 to 0.989 of the path-traced irradiance (0.05 r_0: 0.987; 0.008:
+// 0.990), docs/BIAS.md cause 7.
+constexpr float kSheetTolerance = 0.02f;
 
 struct LayerOptions {
     // kArea (default): layer 0 divides by the sampled area that passes the photons' tests and

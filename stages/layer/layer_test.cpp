@@ -425,7 +425,36 @@ TEST(Layer0Area, ThinSlabNarrowerThanTheRadius) {
     EXPECT_LT(d.worst, 5.0);
     EXPECT_NEAR(d.mean, 1, 0.005);
     EXPECT_LT(p.mean, 0.35);
-    EXPECT_NEAR(b.mean, 0.5, 0.02);
+    // Samples of the inner face would have halved it, but that face is a parallel sheet 0.2 r_0
+    // below the top: the sheet test (OnSameSheet) keeps it out as well.
+    EXPECT_NEAR(b.mean, 1, 0.005);
+}
+
+TEST(Layer0Area, ParallelSheetsKeepTheirOwnLight) {
+    // A picture (the square [0.3, 0.7]^2, e = 6 on its front) hangs 0.2 r_0 in front of a wall
+    // (the unit square, e = 6 but 0 behind the picture, in its shadow), both facing +z. Sites
+    // on the picture are e: the wall behind it is another sheet (without the sheet test they
+    // counted its samples).
+    const float r0 = 0.05f, gap = 0.2f * r0;
+    const double e = 6, as = kPiD * r0 * r0 / 512;
+    auto behind = [](const Vec3 &p) { return p.x > 0.3f && p.x < 0.7f && p.y > 0.3f && p.y < 0.7f; };
+    auto picture = QuadPhotons({0.3f, 0.3f, gap}, {0.4f, 0, 0}, {0, 0.4f, 0}, {0, 0, 1}, e,
+                               64000, 11);
+    std::vector<Photon> photons;
+    for (const Photon &p : QuadPhotons({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, e, 400000, 12))
+        if (!behind(p.position)) photons.push_back(p);
+    photons.insert(photons.end(), picture.begin(), picture.end());
+    SampleSet samples = SquareSamples(1, as, 13);
+    const auto front = GridSamples({0.3f, 0.3f, gap}, {0.4f, 0, 0}, {0, 0.4f, 0}, {0, 0, 1}, as, 14);
+    samples.samples.insert(samples.samples.end(), front.begin(), front.end());
+    const auto est = BuildLayer0(photons, samples, r0, LayerOptions(), nullptr);
+    const double perArea = 400000;
+    auto onPicture = [&](const Vec3 &p) { return p.z > 0.5f * gap; };
+    const Deviation d = MeasureExact(est, e, perArea, as, r0, onPicture);
+    std::printf("picture: mean %.4f, worst %.2f sigma over %d sites\n", d.mean, d.worst, d.sites);
+    ASSERT_GT(d.sites, 100);
+    EXPECT_NEAR(d.mean, 1, 0.01);
+    EXPECT_LT(d.worst, 5.0);
 }
 
 TEST(Layer0Area, CylinderCutByTheNormalTest) {
