@@ -240,6 +240,45 @@ TEST(SurfaceSamples, CoverEveryReachedSideWithItsArea) {
                 boxRecords, boxRecords * as, slabRecords, slabRecords * as, slabTop * as);
 }
 
+TEST(SurfaceSamples, KeepPointsThatLookOutOfAnOpenBox) {
+    // A box open at +z (as the Cornell box is toward the camera), lit inside, with a block
+    // standing on its floor. The block's front face looks out through the opening: its points'
+    // probes mostly leave the scene, and such a point is exposed, not enclosed, so it keeps its
+    // record (dropping those took a third of the Cornell short box's samples and made its
+    // estimates 1.5x too bright). The floor under the block, which every probe finds closed,
+    // is still dropped.
+    Scene open;
+    open.path = "<open box>";
+    open.contentHash = 0x0b0e;
+    const Rgb grey(0.5f, 0.5f, 0.5f);
+    testing::AddQuad(&open, {0, -1, 0}, {1, 0, 0}, {0, 0, -1}, grey, {}, false);  // floor, +y
+    testing::AddQuad(&open, {0, 1, 0}, {1, 0, 0}, {0, 0, 1}, grey, {}, false);    // ceiling
+    testing::AddQuad(&open, {-1, 0, 0}, {0, 1, 0}, {0, 0, 1}, grey, {}, false);   // left
+    testing::AddQuad(&open, {1, 0, 0}, {0, 0, 1}, {0, 1, 0}, grey, {}, false);    // right
+    testing::AddQuad(&open, {0, 0, -1}, {1, 0, 0}, {0, 1, 0}, grey, {}, false);   // back
+    testing::AddBox(&open, {0, -0.8f, 0}, {0.2f, 0.2f, 0.2f}, grey);
+    testing::FinishScene(&open);
+    open.lights.push_back(Point({0, 0.8f, -0.3f}, {1, 1, 1}));
+    const uint64_t points = 100000;
+    SampledScene s = EmitSampled(std::move(open), 50000, points, "sampled_open_box");
+    const double as = s.header.sampleArea;
+    double front = 0, floor = 0, underBlock = 0;
+    for (const SurfaceSample &x : s.samples) {
+        const Vec3 p = x.position, n = x.normal;
+        if (n.z > 0.99f && std::fabs(p.z - 0.2f) < 1e-4f) ++front;
+        if (n.y > 0.99f && std::fabs(p.y + 1) < 1e-4f) {
+            ++floor;
+            if (std::fabs(p.x) < 0.2f && std::fabs(p.z) < 0.2f) ++underBlock;
+        }
+    }
+    std::printf("block front %.4f of 0.16, floor %.4f of 3.84, under the block %.4f; dropped %llu\n",
+                front * as, floor * as, underBlock * as,
+                (unsigned long long)s.stats.samples.droppedByPointProbes);
+    EXPECT_NEAR(front * as, 0.16, 3 * as);
+    EXPECT_EQ(underBlock, 0);
+    EXPECT_NEAR(floor * as, 4 - 0.16, 0.01 * 3.84);
+}
+
 TEST(SurfaceSamples, CarryTheNormalAPhotonStoredThereCarries) {
     SampledScene s = EmitSampled(BoxWithSlab(), 20000, 20000, "sampled_normals");
     // The floor's photons and the floor's samples: the same normal, bit for bit (through the

@@ -32,7 +32,9 @@ double TriangleAreaD(const Scene &scene, uint32_t t) {
 }
 
 // Whether one of `probes` cosine-distributed rays from point p, off side n, hits a side that
-// stored a photon.
+// stored a photon or leaves the scene. A point that sees open space is exposed, not enclosed:
+// dropping it for that took a third of the samples of the Cornell box's short box, whose front
+// face looks out of the open box, and made its estimates 1.5x too bright (docs/BIAS.md, cause 9).
 bool PointReaches(const Scene &scene, const RayTracer &tracer, const SideHits &hits, const Vec3 &p,
                   const Vec3 &n, int probes, Rng &rng, uint64_t *rays) {
     Vec3 t1, t2;
@@ -42,7 +44,7 @@ bool PointReaches(const Scene &scene, const RayTracer &tracer, const SideHits &h
         const Vec3 dir = ToWorld(CosineHemisphere(rng.Uniform(), rng.Uniform()), t1, t2, n);
         RayHit hit;
         ++*rays;
-        if (!tracer.Intersect(org, dir, 0.0f, INFINITY, &hit)) continue;
+        if (!tracer.Intersect(org, dir, 0.0f, INFINITY, &hit)) return true;
         const bool front = Dot(dir, scene.GeometricNormal(hit.triangle)) < 0;
         if (hits.Get(hit.triangle) & (front ? 1 : 2)) return true;
     }
