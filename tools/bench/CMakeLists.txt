@@ -1,8 +1,8 @@
 # mg-bench: the benchmark executable (a thin main over mg_bench) and its unit test.
 mg_library(mg_bench SOURCES bench_util.cpp bias_bench.cpp bias_common.cpp equal_time_bench.cpp curve_compare.cpp emit_bench.cpp layers_bench.cpp
-           cornell_bench.cpp layer_query_rate.cpp maps.cpp paper_bench.cpp ray_cast_rate.cpp
+           cornell_bench.cpp layer_query_rate.cpp map_bench.cpp maps.cpp paper_bench.cpp ray_cast_rate.cpp
            reference.cpp render_bench.cpp sweep_bench.cpp
-           LINKS mg_pipeline mg_compare mg_scene mg_format_layer mg_format_image mg_core TBB::tbb)
+           LINKS mg_pipeline mg_compare mg_render mg_scene mg_format_layer mg_format_image mg_core TBB::tbb)
 target_compile_definitions(mg_bench PRIVATE
                            MG_BENCH_DEFAULT_SCENE="${PROJECT_SOURCE_DIR}/scenes/room-spot.gltf"
                            MG_BENCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes"

@@ -11,5 +11,6 @@ int PaperBench(int argc, char **argv);    // the paper's section 5 table, with e
 int CornellBench(int argc, char **argv);  // against an external (Tungsten) reference
 int BiasBench(int argc, char **argv);     // every mode's bias per scene against path references
 int EqualTimeBench(int argc, char **argv);  // the pipeline against path tracing at equal CPU time
+int MapBench(int argc, char **argv);  // the map at the camera's hits against path-traced irradiance
 
 }  // namespace mg::bench

@@ -29,6 +29,8 @@
 //           and tiles against two-half path references, with mg-run's defaults
 //   equal-time [--scene living-room] [--path-spp 16,...] [--configs P:S:M,...] [--budgets
 //           30,120]: relMSE against CPU time, mg-run against path tracing
+//   map     [--scenes LIST] [--level 0] [--samples 1024] [--run-args "..."] [--tile 16]: the
+//           layer's nearest estimate at each camera hit against path-traced irradiance there
 //   Regenerating docs/bench: tools/bench/regenerate.sh
 //   Every subcommand: --threads T (default all cores), --out DIR, --verbose, --help.
 #include <cstdio>
@@ -63,6 +65,8 @@ const char kHelp[] =
     "           [--scenes ...] [--modes ...] [--run-args \"...\"] [--tag T]\n"
     "  equal-time  relMSE against CPU time: mg-run configurations against path tracing on\n"
     "           one scene [--scene living-room] [--path-spp ...] [--configs P:S:M,...]\n"
+    "  map      the irradiance map itself at the camera's hits against path-traced\n"
+    "           irradiance there, per tile [--scenes ...] [--level K] [--samples 1024]\n"
     "  every subcommand: --threads T (default all cores), --out DIR (default mg-bench-out),\n"
     "  --verbose (echo stage commands)\n"
     "Timings are from one run on whatever else the machine is doing: compare the ratios.\n";
@@ -88,6 +92,7 @@ int main(int argc, char **argv) {
         if (sub == "cornell") return mg::bench::CornellBench(argc - 1, argv + 1);
         if (sub == "bias") return mg::bench::BiasBench(argc - 1, argv + 1);
         if (sub == "equal-time") return mg::bench::EqualTimeBench(argc - 1, argv + 1);
+        if (sub == "map") return mg::bench::MapBench(argc - 1, argv + 1);
         throw mg::UsageError("unknown subcommand '" + sub + "' (see --help)");
     });
 }
