@@ -60,11 +60,11 @@ class IrradianceLookup {
 // is widened (pbrt's EWA rule). Measured in stages/render/README.md ("Layer choice").
 constexpr float kDefaultMaxAnisotropy = 8;
 
-// mg-render's default thinning of dense layers (LookupOptions::thinningSpacing): none yet.
-// `--footprint-thinning 0.75` reads every layer at the coarser layers' spacing at most (1.7x
-// cheaper footprint lookups, stages/render/README.md "Thinning"); it stays opt-in until its
-// bias is measured at the 16 x 16 defaults on every scene (it was measured at 1 x 200 on two).
-constexpr float kDefaultThinningSpacing = 0.0f;
+// mg-render's default thinning of dense layers (LookupOptions::thinningSpacing): every layer is
+// read at the coarser layers' spacing at most, so layer 0 at every 9th estimate. Measured at the
+// 16 x 16 defaults on six scenes (stages/render/README.md "Thinning"): render 1.5-2.6x faster,
+// means within 0.24 % of the unthinned, the same tiles; `--footprint-thinning 0` reads every one.
+constexpr float kDefaultThinningSpacing = 0.75f;
 
 struct LookupOptions {
     FootprintFormula formula = FootprintFormula::kSolidAngle;

@@ -32,8 +32,8 @@
 //                        rule, the larger differential); stages/render/README.md
 //   --footprint-thinning F  footprint mode: a layer built denser than F r_k (layer 0: 0.25 r_0)
 //                        is averaged over every s-th estimate of its cells, s = floor((F / its
-//                        spacing)^2) (default 0: every estimate; 0.75, the coarser layers'
-//                        spacing, reads layer 0 at every 9th); stages/render/README.md
+//                        spacing)^2) (default 0.75, the coarser layers' spacing: layer 0 read
+//                        at every 9th; 0 = every estimate); stages/render/README.md
 //   --seed S, --threads T, --crop X0,Y0,X1,Y1, --png OUT.png, --exposure E (0 = auto),
 //   --no-verify-layers (skip estimate checksums at open), --memory SIZE (default half of
 //   physical memory; photons mode refuses a map that does not fit; layer pages are dropped
@@ -107,8 +107,8 @@ const char kHelp[] =
     "                       (default 8; 0 = the paper's rule, the larger differential)\n"
     "  --footprint-thinning F  footprint mode: a layer built denser than F r_k (layer 0:\n"
     "                       0.25 r_0) is averaged over every s-th estimate, s =\n"
-    "                       floor((F / its spacing)^2) (default 0: every estimate; 0.75,\n"
-    "                       the coarser layers' spacing, reads layer 0 at every 9th)\n"
+    "                       floor((F / its spacing)^2) (default 0.75, the coarser layers'\n"
+    "                       spacing: layer 0 at every 9th; 0 = every estimate)\n"
     "  --seed S             random seed (default 1)\n"
     "  --camera-seed C      seed of the camera samples' positions in the pixels (default: S);\n"
     "                       renders sharing it share them whatever M, mode or sampling\n"

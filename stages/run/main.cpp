@@ -78,6 +78,7 @@ const char kHelp[] =
     "  --footprint F      paper|solid-angle (default: mg-render's)\n"
     "  --guided-footprint G pdf|cosine (default: mg-render's)\n"
     "  --footprint-rays R pixel|hit (default: mg-render's)\n"
+    "  --footprint-thinning F  mg-render's thinning of dense layers (default: mg-render's)\n"
     "  --gather-sampling S  cosine|guided (default: mg-render's: guided when it gets the\n"
     "                     layers, i.e. in the layer modes and photons mode)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
@@ -109,7 +110,7 @@ int main(int argc, char **argv) {
                             fgSamples = "16", height = "320", photons = "1000000", seed = "1",
                             threads = "0", lightSamples, memory, gatherSampling, estimate,
                             layersFrom, camera, lightUnits, guidedFootprint,
-                            footprintRays;
+                            footprintRays, footprintThinning;
         uint64_t photonCount = 1000000;
         int maxLevels = 16;
         bool keepPhotons = false, quiet = false, edgeCorrection = false, force = false,
@@ -132,6 +133,7 @@ int main(int argc, char **argv) {
         args.AddOption("--gather-sampling", &gatherSampling);
         args.AddOption("--guided-footprint", &guidedFootprint);
         args.AddOption("--footprint-rays", &footprintRays);
+        args.AddOption("--footprint-thinning", &footprintThinning);
         args.AddOption("--light-samples", &lightSamples);
         args.AddOption("--memory", &memory);
         args.AddOption("--seed", &seed);
@@ -392,6 +394,8 @@ int main(int argc, char **argv) {
             render.insert(render.end(), {"--guided-footprint", guidedFootprint});
         if (!footprintRays.empty())
             render.insert(render.end(), {"--footprint-rays", footprintRays});
+        if (!footprintThinning.empty())
+            render.insert(render.end(), {"--footprint-thinning", footprintThinning});
         if (rendersPhotons) render.insert(render.end(), {"--photons", photonFile});
         if (chainNeeded) {
             render.push_back("--layers");
