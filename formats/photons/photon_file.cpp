@@ -94,6 +94,7 @@ struct PhotonWriter::Impl {
     PhotonTrailer trailer;
     bool closed = false;
     bool inSamples = false;  // a sample chunk was written: no more photon chunks
+    bool hitsWritten = false;  // a photon shard's side hits: no more photon chunks
 };
 
 PhotonWriter::PhotonWriter(const std::string &path, const PhotonHeader &header) {
@@ -104,18 +105,8 @@ PhotonWriter::PhotonWriter(const std::string &path, const PhotonHeader &header) 
     impl_->header = h;
     impl_->maxPower = pl::kRgb9e5Max * double(h.powerScale);
 
-    unsigned char pre[pl::kFirstChunkOffsetV2];
-    std::memcpy(pre + pl::kMagicOffset, kPhotonMagic, 8);
-    uint32_t flags = 0, bodyBytes = pl::kHeaderBodyBytesV2;
-    std::memcpy(pre + pl::kMajorOffset, &kPhotonVersionMajor, 2);
-    std::memcpy(pre + pl::kMinorOffset, &kPhotonVersionMinor, 2);
-    std::memcpy(pre + pl::kFlagsOffset, &flags, 4);
-    std::memcpy(pre + pl::kHeaderLengthOffset, &bodyBytes, 4);
-    pl::SerializeHeaderBody(h, pre + pl::kHeaderBodyOffset);
-    uint32_t crc = Crc32c(pre, pl::kHeaderCrcOffset);
-    crc = Crc32c(pre + pl::kHeaderBodyOffset, bodyBytes, crc);
-    std::memcpy(pre + pl::kHeaderCrcOffset, &crc, 4);
-    impl_->Emit(pre, sizeof pre);
+    const std::vector<unsigned char> pre = pl::SerializeHeaderSection(h);
+    impl_->Emit(pre.data(), pre.size());
 }
 
 PhotonWriter::~PhotonWriter() = default;
@@ -153,10 +144,10 @@ void PhotonWriter::Impl::EncodeRecord(const Photon &p, uint64_t index, uint64_t 
 
 void PhotonWriter::WriteChunk(const Photon *photons, size_t count) {
     const PhotonHeader &h = impl_->header;
-    uint64_t remaining = h.emittedCount - impl_->totals.pathCount;
+    uint64_t remaining = h.CoveredPaths() - impl_->totals.pathCount;
     uint64_t paths =
         h.chunkPhotons == 0 ? remaining : std::min<uint64_t>(h.chunkPhotons, remaining);
-    WriteChunk(photons, count, impl_->totals.pathCount, paths);
+    WriteChunk(photons, count, h.FirstPath() + impl_->totals.pathCount, paths);
 }
 
 void PhotonWriter::WriteChunk(const Photon *photons, size_t count, uint64_t firstPath,
@@ -164,15 +155,17 @@ void PhotonWriter::WriteChunk(const Photon *photons, size_t count, uint64_t firs
     Impl &w = *impl_;
     if (w.closed) throw std::logic_error("PhotonWriter::WriteChunk after Close");
     if (w.inSamples) throw std::logic_error("PhotonWriter::WriteChunk after WriteSampleChunk");
+    if (w.hitsWritten) throw std::logic_error("PhotonWriter::WriteChunk after WriteSideHits");
     const uint64_t chunkOffset = w.out.Offset();
     pl::TrailerFields &t = w.totals;
-    if (firstPath != t.pathCount)
+    const uint64_t expectedFirst = w.header.FirstPath() + t.pathCount;
+    if (firstPath != expectedFirst)
         w.Fail(chunkOffset, "chunk " + std::to_string(t.chunkCount) + " starts at path " +
                                 std::to_string(firstPath) + ", expected " +
-                                std::to_string(t.pathCount));
-    if (pathCount > w.header.emittedCount - t.pathCount)
-        w.Fail(chunkOffset, "chunks cover more than the " + std::to_string(w.header.emittedCount) +
-                                " emitted paths");
+                                std::to_string(expectedFirst));
+    if (pathCount > w.header.CoveredPaths() - t.pathCount)
+        w.Fail(chunkOffset, "chunks cover more than the " +
+                                std::to_string(w.header.CoveredPaths()) + " paths of the file");
     if (count > pl::kMaxChunkPhotons)
         w.Fail(chunkOffset, std::to_string(count) + " photons in one chunk exceed the limit of " +
                                 std::to_string(pl::kMaxChunkPhotons));
@@ -208,6 +201,8 @@ void PhotonWriter::WriteSampleChunk(const SurfaceSample *samples, size_t count) 
     w.inSamples = true;
     const uint64_t chunkOffset = w.out.Offset();
     pl::TrailerFields &t = w.totals;
+    if (w.header.IsShard() && !w.header.IsSamplesShard())
+        w.Fail(chunkOffset, "surface samples in a photon shard (the samples shard holds them)");
     if (!(w.header.sampleArea > 0))
         w.Fail(chunkOffset, "surface samples need a header sample area > 0");
     if (count > kMaxSampleChunk)
@@ -245,13 +240,40 @@ void PhotonWriter::WriteSampleChunk(const SurfaceSample *samples, size_t count) 
     t.sampleChunkCount += 1;
 }
 
+void PhotonWriter::WriteSideHits(const std::vector<uint8_t> &sides) {
+    Impl &w = *impl_;
+    if (w.closed || w.inSamples || w.hitsWritten || !w.header.IsShard() ||
+        w.header.IsSamplesShard())
+        throw std::logic_error("PhotonWriter::WriteSideHits: once, in a photon shard, after its "
+                               "photon chunks");
+    const uint64_t triangles = sides.size();
+    if (triangles > pl::kMaxHitsTriangles)
+        w.Fail(w.out.Offset(), "more than 2^32 triangles' side hits");
+    const uint64_t payloadLength = (triangles + 3) / 4;
+    w.buffer.assign(pl::kHitsHeaderBytes + payloadLength, 0);
+    unsigned char *head = w.buffer.data(), *payload = head + pl::kHitsHeaderBytes;
+    for (uint64_t i = 0; i < triangles; ++i)
+        payload[i / 4] |= uint8_t((sides[i] & 3) << (2 * (i % 4)));
+    const uint32_t payloadCrc = Crc32c(payload, payloadLength);
+    std::memcpy(head, pl::kHitsTag, 4);
+    std::memcpy(head + pl::kHitsTriangleCountField, &triangles, 8);
+    std::memcpy(head + pl::kHitsPayloadLengthField, &payloadLength, 8);
+    std::memcpy(head + pl::kHitsPayloadCrcField, &payloadCrc, 4);
+    const uint32_t headCrc = Crc32c(head, pl::kHitsHeaderCrcField);
+    std::memcpy(head + pl::kHitsHeaderCrcField, &headCrc, 4);
+    w.Emit(w.buffer.data(), w.buffer.size());
+    w.hitsWritten = true;
+}
+
 PhotonTrailer PhotonWriter::Close() {
     Impl &w = *impl_;
     if (w.closed) return w.trailer;
     pl::TrailerFields &t = w.totals;
-    if (t.pathCount != w.header.emittedCount)
+    if (t.pathCount != w.header.CoveredPaths())
         w.Fail(w.out.Offset(), "the chunks cover " + std::to_string(t.pathCount) + " of the " +
-                                   std::to_string(w.header.emittedCount) + " emitted paths");
+                                   std::to_string(w.header.CoveredPaths()) + " paths of the file");
+    if (w.header.IsShard() && !w.header.IsSamplesShard() && !w.hitsWritten)
+        throw std::logic_error("PhotonWriter::Close: a photon shard needs its side hits");
     t.contentHash = w.hasher.Digest();
     t.fileSize = w.out.Offset() + pl::kTrailerBytesV2;
     unsigned char bytes[pl::kTrailerBytesV2];

@@ -17,6 +17,9 @@ namespace mg {
 constexpr char kPhotonMagic[8] = {'M', 'G', 'P', 'H', 'O', 'T', '\r', '\n'};
 constexpr uint16_t kPhotonVersionMajor = 2;
 constexpr uint16_t kPhotonVersionMinor = 0;
+// 2.1 adds shard files (one part of a sharded emission, README.md "Shards"); a whole file is
+// still written as 2.0, byte for byte what it was.
+constexpr uint16_t kPhotonVersionMinorShard = 1;
 // The last major without surface samples: its files are refused with what to do instead.
 constexpr uint16_t kPhotonVersionWithoutSamples = 1;
 
@@ -58,6 +61,19 @@ struct PhotonHeader {
     // and the area each sample record stands for (0 when the file has none).
     double surfaceArea = 0;
     double sampleArea = 0;
+    // Shards (2.1): shardCount 0 = a whole file. Photon shard i < shardCount holds the chunks
+    // of paths [shardFirstPath, shardFirstPath + shardPathCount) and the sides they hit; the
+    // samples shard (shardIndex == shardCount) holds no paths, only the surface samples.
+    // emittedCount and every field above are the whole emission's.
+    uint32_t shardIndex = 0;
+    uint32_t shardCount = 0;
+    uint64_t shardFirstPath = 0;
+    uint64_t shardPathCount = 0;
+    bool IsShard() const { return shardCount > 0; }
+    bool IsSamplesShard() const { return shardCount > 0 && shardIndex == shardCount; }
+    // Paths this file's chunks must cover.
+    uint64_t CoveredPaths() const { return shardCount > 0 ? shardPathCount : emittedCount; }
+    uint64_t FirstPath() const { return shardCount > 0 ? shardFirstPath : 0; }
 };
 
 // Known only at the end; the trailer.
@@ -94,6 +110,9 @@ class PhotonWriter {
     // of at most kMaxSampleChunk. Throws FormatError on non-finite positions or normals, or
     // when the header's sampleArea is not > 0.
     void WriteSampleChunk(const SurfaceSample *samples, size_t count);
+    // A photon shard's side hits (2 bits per triangle: 1 front, 2 back), after its photon
+    // chunks; required in a photon shard before Close, refused elsewhere.
+    void WriteSideHits(const std::vector<uint8_t> &sides);
     // Writes the trailer and renames into place. Returns the trailer. Throws FormatError when
     // the chunks do not cover exactly header.emittedCount paths.
     PhotonTrailer Close();
@@ -137,6 +156,11 @@ class PhotonReader {
     const std::string &path() const;
     const PhotonChunkInfo &chunkInfo() const;
     const PhotonFileVersion &version() const;
+    // A photon shard's side hits (one entry per triangle), read once the photon chunks end.
+    const std::vector<uint8_t> &sideHits() const;
+    // Every photon and sample chunk's bytes (tag to payload end), as read, also go to `sink`:
+    // how a shard set recomputes the content hash of the whole file it stands for.
+    void SetChunkHashSink(class ContentHasher *sink);
 
   private:
     struct Impl;
@@ -144,7 +168,8 @@ class PhotonReader {
 };
 
 // Reads every photon (layer 0 in memory, the photons gather mode, tests); returns the trailer
-// too, and the surface samples when `samples` is given. `progress` is called with each chunk's
+// too, and the surface samples when `samples` is given. Refuses a shard (photon_set.h reads
+// those). `progress` is called with each chunk's
 // record count (photons, then samples) as it is read.
 std::vector<Photon> ReadAllPhotons(const std::string &path, PhotonHeader *header = nullptr,
                                    PhotonTrailer *trailer = nullptr,

@@ -64,6 +64,31 @@ void SerializeHeaderBody(const PhotonHeader &h, unsigned char *out) {
     Put(out, kSampleAreaField, h.sampleArea);
 }
 
+std::vector<unsigned char> SerializeHeaderSection(const PhotonHeader &h) {
+    const bool shard = h.shardCount > 0;
+    const uint32_t bodyBytes = shard ? kHeaderBodyBytesShard : kHeaderBodyBytesV2;
+    const uint16_t minor = shard ? kPhotonVersionMinorShard : kPhotonVersionMinor;
+    const uint32_t flags = shard ? kFlagShard : 0;
+    std::vector<unsigned char> out(kHeaderBodyOffset + bodyBytes, 0);
+    std::memcpy(out.data() + kMagicOffset, kPhotonMagic, 8);
+    Put(out.data(), kMajorOffset, kPhotonVersionMajor);
+    Put(out.data(), kMinorOffset, minor);
+    Put(out.data(), kFlagsOffset, flags);
+    Put(out.data(), kHeaderLengthOffset, bodyBytes);
+    unsigned char *body = out.data() + kHeaderBodyOffset;
+    SerializeHeaderBody(h, body);
+    if (shard) {
+        Put(body, kShardIndexField, h.shardIndex);
+        Put(body, kShardCountField, h.shardCount);
+        Put(body, kShardFirstPathField, h.shardFirstPath);
+        Put(body, kShardPathCountField, h.shardPathCount);
+    }
+    uint32_t crc = Crc32c(out.data(), kHeaderCrcOffset);
+    crc = Crc32c(body, bodyBytes, crc);
+    Put(out.data(), kHeaderCrcOffset, crc);
+    return out;
+}
+
 PhotonHeader ParseHeaderBody(const unsigned char *in) {
     PhotonHeader h;
     h.sceneHash = Get<uint64_t>(in, kSceneHashField);
@@ -114,6 +139,19 @@ void CheckHeaderFields(const PhotonHeader &h, const std::string &path) {
     if (!(std::isfinite(h.sampleArea) && h.sampleArea >= 0))
         FieldError(path, kSampleAreaField,
                    "sample area " + std::to_string(h.sampleArea) + " is not finite and >= 0");
+    if (h.shardCount > 0) {
+        const std::string part = std::to_string(h.shardIndex) + "/" + std::to_string(h.shardCount);
+        if (h.shardIndex > h.shardCount)
+            FieldError(path, kShardIndexField, "shard " + part + ": index beyond the count");
+        if (h.shardFirstPath > h.emittedCount ||
+            h.shardPathCount > h.emittedCount - h.shardFirstPath)
+            FieldError(path, kShardFirstPathField,
+                       "shard " + part + ": paths beyond the " + std::to_string(h.emittedCount) +
+                           " emitted");
+        if (h.shardIndex == h.shardCount && (h.shardPathCount != 0 || !(h.sampleArea > 0)))
+            FieldError(path, kShardPathCountField,
+                       "the samples shard " + part + " must cover no paths and have samples");
+    }
 }
 
 float ChoosePowerScale(const PhotonHeader &h) {

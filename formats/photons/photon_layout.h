@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "formats/photons/photon_file.h"
 
@@ -35,11 +36,19 @@ constexpr size_t kChunkPhotonsField = 88;
 constexpr size_t kPowerScaleField = 92;  // f32
 constexpr size_t kSurfaceAreaField = 96;  // f64 (2.0)
 constexpr size_t kSampleAreaField = 104;  // f64 (2.0)
+// A shard's place in its emission (2.1, only with kFlagShard; README.md, "Shards").
+constexpr uint32_t kHeaderBodyBytesShard = 136;
+constexpr size_t kShardIndexField = 112;      // u32
+constexpr size_t kShardCountField = 116;      // u32
+constexpr size_t kShardFirstPathField = 120;  // u64
+constexpr size_t kShardPathCountField = 128;  // u64
 
 // Flags: the low 16 bits are required (a reader refuses bits it does not know), the high 16
-// are optional (a reader may ignore them). Version 2.0 defines none of either.
+// are optional (a reader may ignore them). 2.1 defines one required flag: the file is one
+// shard of a sharded emission (a 2.0 reader must not take it for the whole emission).
 constexpr uint32_t kRequiredFlagsMask = 0x0000FFFFu;
-constexpr uint32_t kKnownRequiredFlags = 0;
+constexpr uint32_t kFlagShard = 0x00000001u;
+constexpr uint32_t kKnownRequiredFlags = kFlagShard;
 
 // Chunks.
 constexpr char kChunkTag[4] = {'P', 'C', 'H', 'K'};
@@ -63,6 +72,16 @@ constexpr size_t kSampleChunkPayloadLengthField = 16;
 constexpr size_t kSampleChunkPayloadCrcField = 24;
 constexpr size_t kSampleChunkHeaderCrcField = 28;
 constexpr size_t kSampleRecordBytes = 16;
+
+// Side hits (2.1, photon shards only): which sides of each triangle stored a photon, between
+// the photon chunks and the trailer; the samples shard ORs them (README.md, "Shards").
+constexpr char kHitsTag[4] = {'H', 'I', 'T', 'S'};
+constexpr size_t kHitsHeaderBytes = 32;
+constexpr size_t kHitsTriangleCountField = 8;   // u64
+constexpr size_t kHitsPayloadLengthField = 16;  // u64 = ceil(triangles / 4)
+constexpr size_t kHitsPayloadCrcField = 24;
+constexpr size_t kHitsHeaderCrcField = 28;
+constexpr uint64_t kMaxHitsTriangles = uint64_t(1) << 32;
 
 // Trailer.
 constexpr char kTrailerTag[4] = {'P', 'E', 'N', 'D'};
@@ -89,6 +108,9 @@ constexpr double kRgb9e5Max = 511.0 / 512.0 * 65536.0;  // 65408
 void SerializeHeaderBody(const PhotonHeader &h, unsigned char *out);
 // Parses the first kHeaderBodyBytesV2 bytes of a body; no validation.
 PhotonHeader ParseHeaderBody(const unsigned char *body);
+// The preamble and header section a writer puts first (kFirstChunkOffsetV2 bytes for a whole
+// file, version 2.0; 24 + kHeaderBodyBytesShard for a shard, 2.1 with kFlagShard), CRC set.
+std::vector<unsigned char> SerializeHeaderSection(const PhotonHeader &h);
 // Throws FormatError(path, offset of the offending field, ...) for values no reader accepts.
 void CheckHeaderFields(const PhotonHeader &h, const std::string &path);
 

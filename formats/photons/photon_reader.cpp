@@ -87,6 +87,19 @@ PhotonHeader ReadHeaderSection(FileReader &in, ContentHasher *hasher, PhotonFile
                           "header CRC32C mismatch (stored " + pl::HexU32(stored) + ", computed " +
                               pl::HexU32(computed) + ")");
     PhotonHeader h = pl::ParseHeaderBody(body.data());
+    if (flags & pl::kFlagShard) {
+        if (bodyBytes < pl::kHeaderBodyBytesShard)
+            throw FormatError(path, pl::kHeaderLengthOffset,
+                              "header length " + std::to_string(bodyBytes) +
+                                  " has no room for the shard fields of a shard (flag 0x1)");
+        h.shardIndex = Get<uint32_t>(body.data(), pl::kShardIndexField);
+        h.shardCount = Get<uint32_t>(body.data(), pl::kShardCountField);
+        h.shardFirstPath = Get<uint64_t>(body.data(), pl::kShardFirstPathField);
+        h.shardPathCount = Get<uint64_t>(body.data(), pl::kShardPathCountField);
+        if (h.shardCount == 0)
+            throw FormatError(path, pl::kHeaderBodyOffset + pl::kShardCountField,
+                              "a shard (flag 0x1) with a shard count of 0");
+    }
     pl::CheckHeaderFields(h, path);
     *version = {major, minor, flags};
     if (hasher) {
@@ -117,8 +130,14 @@ struct PhotonReader::Impl {
     explicit Impl(const std::string &path) : in(path) {}
     void Read(void *dst, size_t n, const std::string &what) {
         ReadExact(in, dst, n, what);
-        hasher.Update(dst, n);
+        Hash(dst, n);
     }
+    // Chunk bytes: the file's hash and the caller's sink (SetChunkHashSink).
+    void Hash(const void *data, size_t n) {
+        hasher.Update(data, n);
+        if (sink) sink->Update(data, n);
+    }
+    void ReadSideHits(uint64_t at);
     [[noreturn]] void Fail(uint64_t offset, const std::string &what) const {
         throw FormatError(in.path(), offset, what);
     }
@@ -131,6 +150,9 @@ struct PhotonReader::Impl {
 
     FileReader in;
     ContentHasher hasher;
+    ContentHasher *sink = nullptr;
+    std::vector<uint8_t> sideHits;
+    bool hitsRead = false;
     PhotonHeader header;
     PhotonTrailer trailer;
     PhotonChunkInfo info;
@@ -157,6 +179,8 @@ const PhotonTrailer &PhotonReader::trailer() const {
 const std::string &PhotonReader::path() const { return impl_->in.path(); }
 const PhotonChunkInfo &PhotonReader::chunkInfo() const { return impl_->info; }
 const PhotonFileVersion &PhotonReader::version() const { return impl_->version; }
+const std::vector<uint8_t> &PhotonReader::sideHits() const { return impl_->sideHits; }
+void PhotonReader::SetChunkHashSink(ContentHasher *sink) { impl_->sink = sink; }
 
 bool PhotonReader::NextChunk(std::vector<Photon> *out) { return impl_->NextPhotons(out); }
 
@@ -171,12 +195,22 @@ bool PhotonReader::Impl::NextPhotons(std::vector<Photon> *out) {
     unsigned char tag[4];
     ReadExact(in, tag, 4, "the tag of a chunk or the trailer");
     if (std::memcmp(tag, pl::kChunkTag, 4) == 0) {
-        hasher.Update(tag, 4);
+        if (hitsRead) Fail(at, "a photon chunk after the side hits");
+        Hash(tag, 4);
         ReadChunk(at, out);
         return true;
     }
-    if (std::memcmp(tag, pl::kSampleChunkTag, 4) == 0) {
+    if (std::memcmp(tag, pl::kHitsTag, 4) == 0) {
+        if (!header.IsShard() || header.IsSamplesShard() || hitsRead)
+            Fail(at, "side hits ('HITS') belong once in a photon shard only");
         hasher.Update(tag, 4);
+        ReadSideHits(at);
+        return NextPhotons(out);
+    }
+    if (std::memcmp(tag, pl::kSampleChunkTag, 4) == 0) {
+        if (header.IsShard() && !header.IsSamplesShard())
+            Fail(at, "surface samples in a photon shard (the samples shard holds them)");
+        Hash(tag, 4);
         section = Section::kSamples;
         sampleTagRead = true;
         sampleTagAt = at;
@@ -205,7 +239,7 @@ bool PhotonReader::Impl::NextSamples(std::vector<SurfaceSample> *out) {
     unsigned char tag[4];
     ReadExact(in, tag, 4, "the tag of a surface-sample chunk or the trailer");
     if (std::memcmp(tag, pl::kSampleChunkTag, 4) == 0) {
-        hasher.Update(tag, 4);
+        Hash(tag, 4);
         ReadSampleChunk(at, out);
         return true;
     }
@@ -223,6 +257,34 @@ void PhotonReader::Impl::ReadToEnd() {
     }
 }
 
+void PhotonReader::Impl::ReadSideHits(uint64_t at) {
+    unsigned char head[pl::kHitsHeaderBytes];
+    std::memcpy(head, pl::kHitsTag, 4);
+    ReadExact(in, head + 4, sizeof head - 4, "the header of the side hits");
+    hasher.Update(head + 4, sizeof head - 4);
+    if (Get<uint32_t>(head, pl::kHitsHeaderCrcField) != Crc32c(head, pl::kHitsHeaderCrcField))
+        Fail(at + pl::kHitsHeaderCrcField, "side hits: header CRC32C mismatch");
+    const uint64_t triangles = Get<uint64_t>(head, pl::kHitsTriangleCountField);
+    const uint64_t payloadLength = Get<uint64_t>(head, pl::kHitsPayloadLengthField);
+    if (triangles > pl::kMaxHitsTriangles)
+        Fail(at + pl::kHitsTriangleCountField, "side hits: more than 2^32 triangles");
+    if (payloadLength != (triangles + 3) / 4)
+        Fail(at + pl::kHitsPayloadLengthField, "side hits: payload length " +
+                                                   std::to_string(payloadLength) + " is not " +
+                                                   std::to_string(triangles) + " x 2 bits");
+    const uint64_t payloadAt = at + pl::kHitsHeaderBytes;
+    if (in.FileSize() >= 0 && payloadLength > uint64_t(in.FileSize()) - payloadAt)
+        Fail(uint64_t(in.FileSize()), "truncated: the file ends inside the side hits");
+    buffer.resize(payloadLength);
+    ReadExact(in, buffer.data(), payloadLength, "the side hits");
+    hasher.Update(buffer.data(), payloadLength);
+    if (Crc32c(buffer.data(), payloadLength) != Get<uint32_t>(head, pl::kHitsPayloadCrcField))
+        Fail(payloadAt, "side hits: payload CRC32C mismatch");
+    sideHits.resize(triangles);
+    for (uint64_t i = 0; i < triangles; ++i) sideHits[i] = (buffer[i / 4] >> (2 * (i % 4))) & 3;
+    hitsRead = true;
+}
+
 void PhotonReader::Impl::ReadSampleChunk(uint64_t at, std::vector<SurfaceSample> *out) {
     const std::string name = "surface-sample chunk " + std::to_string(totals.sampleChunkCount);
     unsigned char head[pl::kSampleChunkHeaderBytes];
@@ -236,6 +298,8 @@ void PhotonReader::Impl::ReadSampleChunk(uint64_t at, std::vector<SurfaceSample>
     const uint64_t payloadLength = Get<uint64_t>(head, pl::kSampleChunkPayloadLengthField);
     if (!(header.sampleArea > 0))
         Fail(at, name + ": surface samples in a file whose header sample area is 0");
+    if (header.IsShard() && !header.IsSamplesShard())
+        Fail(at, name + ": surface samples in a photon shard (the samples shard holds them)");
     if (count > kMaxSampleChunk)
         Fail(at + pl::kSampleChunkCountField, name + ": " + std::to_string(count) +
                                                   " samples exceed the limit of " +
@@ -297,12 +361,14 @@ void PhotonReader::Impl::ReadChunk(uint64_t at, std::vector<Photon> *out) {
         Fail(at + pl::kChunkPayloadLengthField,
              name + ": payload length " + std::to_string(payloadLength) + " is not " +
                  std::to_string(count) + " records of " + std::to_string(pl::kRecordBytes));
-    if (firstPath != totals.pathCount)
+    const uint64_t expectedFirst = header.FirstPath() + totals.pathCount;
+    if (firstPath != expectedFirst)
         Fail(at + pl::kChunkFirstPathField, name + ": starts at path " + std::to_string(firstPath) +
-                                                ", expected " + std::to_string(totals.pathCount));
-    if (pathCount > header.emittedCount - totals.pathCount)
+                                                ", expected " + std::to_string(expectedFirst));
+    if (pathCount > header.CoveredPaths() - totals.pathCount)
         Fail(at + pl::kChunkPathCountField, name + ": covers paths beyond the " +
-                                                std::to_string(header.emittedCount) + " emitted");
+                                                std::to_string(header.CoveredPaths()) +
+                                                " of the file");
     const uint64_t payloadAt = at + pl::kChunkHeaderBytes;
     if (in.FileSize() >= 0 && payloadLength > uint64_t(in.FileSize()) - payloadAt)
         Fail(uint64_t(in.FileSize()), "truncated: the file ends inside the payload of " + name +
@@ -365,10 +431,13 @@ void PhotonReader::Impl::ReadTrailer(uint64_t at) {
     expect(t.sampleCount, totals.sampleCount, pl::kTrailerSampleCountField, "sample count");
     expect(t.sampleChunkCount, totals.sampleChunkCount, pl::kTrailerSampleChunkCountField,
            "sample chunk count");
-    if (totals.pathCount != header.emittedCount)
+    if (totals.pathCount != header.CoveredPaths())
         Fail(at + pl::kTrailerPathCountField,
              "the chunks cover " + std::to_string(totals.pathCount) + " of the " +
-                 std::to_string(header.emittedCount) + " emitted paths");
+                 std::to_string(header.CoveredPaths()) +
+                 (header.IsShard() ? " paths of the shard" : " emitted paths"));
+    if (header.IsShard() && !header.IsSamplesShard() && !hitsRead)
+        Fail(at, "a photon shard without its side hits ('HITS')");
     for (int c = 0; c < 3; ++c)
         if (t.storedPower[c] != totals.storedPower[c])  // exact: same values, same order
             Fail(at + pl::kTrailerStoredPowerField + 8 * c,
@@ -390,6 +459,11 @@ std::vector<Photon> ReadAllPhotons(const std::string &path, PhotonHeader *header
                                    PhotonTrailer *trailer, std::vector<SurfaceSample> *samples,
                                    const std::function<void(uint64_t)> &progress) {
     PhotonReader reader(path);
+    if (reader.header().IsShard())
+        throw FormatError(path, pl::kHeaderBodyOffset + pl::kShardIndexField,
+                          "is shard " + std::to_string(reader.header().shardIndex) + "/" +
+                              std::to_string(reader.header().shardCount) +
+                              " of a sharded emission: mg-layer reads all its shards together");
     std::vector<Photon> all, chunk;
     while (reader.NextChunk(&chunk)) {
         all.insert(all.end(), chunk.begin(), chunk.end());

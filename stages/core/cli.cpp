@@ -168,6 +168,18 @@ std::string SizeText(uint64_t bytes) {
     return s;
 }
 
+void ParsePartOf(const std::string &option, const std::string &text, bool allowIndexN,
+                 uint32_t *index, uint32_t *count) {
+    unsigned long long i = 0, n = 0;
+    int used = 0;
+    if (std::sscanf(text.c_str(), "%llu/%llu%n", &i, &n, &used) != 2 || used != int(text.size()) ||
+        text[0] == '-' || n < 1 || n > 65536 || i > (allowIndexN ? n : n - 1))
+        throw UsageError(option + " " + text + ": expected I/N with 0 <= I < N" +
+                         (allowIndexN ? " (or I = N)" : "") + ", 1 <= N <= 65536");
+    *index = uint32_t(i);
+    *count = uint32_t(n);
+}
+
 uint64_t ParseSize(const std::string &text) {
     if (text.empty()) throw UsageError("empty size");
     char *end = nullptr;

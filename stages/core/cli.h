@@ -62,6 +62,10 @@ std::string SizeText(uint64_t bytes);
 
 // Parses "512M", "2G", "1024" (bytes) into bytes.
 uint64_t ParseSize(const std::string &text);
+// Parses "I/N" (--shard, --tile): 0 <= I <= maxIndex(N), 1 <= N <= 65536; throws UsageError
+// naming the option. maxIndex is N - 1, or N where a last extra part exists (the samples shard).
+void ParsePartOf(const std::string &option, const std::string &text, bool allowIndexN,
+                 uint32_t *index, uint32_t *count);
 // Parses "a,b,c,d" into integers.
 std::vector<int> ParseIntList(const std::string &text, size_t expected);
 

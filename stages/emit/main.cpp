@@ -18,6 +18,12 @@
 //                     emitter holds a wave of 4 chunks per thread; threads are capped so the
 //                     wave fits (stored photons per path <= 1/(1 - largest albedo), at most
 //                     --max-bounces); the output bytes do not depend on it
+//   --shard I/N       photon shard I of N (0 <= I < N): only the chunks [C I/N, C (I+1)/N) of
+//                     the whole run's C chunks, and the triangle sides they hit, in a shard file
+//                     (photon format 2.1); I = N is the samples shard, written from the hits of
+//                     all N photon shards (--hits-from). mg-layer reads the N + 1 shards as the
+//                     whole file (same layer bytes). Default: the whole emission in one file
+//   --hits-from F...  the N photon shards, for --shard N/N
 //   --stats FILE      JSON summary: parameters, counts, timings, peak RSS ("-": stdout)
 //   --light-units U   KHR_lights_punctual intensities in W/sr (default), candela (Blender's
 //                     exporter's default: / 683) or watts (a Blender light's power: / 4 pi);
@@ -34,7 +40,9 @@
 #include <thread>
 
 #include "formats/common/content_hash.h"
+#include "formats/common/format_error.h"
 #include "formats/photons/photon_file.h"
+#include "formats/photons/photon_set.h"
 #include "stages/core/cli.h"
 #include "stages/core/progress.h"
 #include "stages/core/stats.h"
@@ -57,6 +65,9 @@ const char kHelp[] =
     "                    disc; mg-layer's area estimate needs them)\n"
     "  --threads T       worker threads (default: all cores)\n"
     "  --memory SIZE     peak-memory budget, e.g. 256M (default: half the physical memory)\n"
+    "  --shard I/N       photon shard I of N (0 <= I < N), or the samples shard (I = N,\n"
+    "                    with --hits-from); mg-layer reads all N + 1 as one file\n"
+    "  --hits-from F...  the N photon shards the samples shard N/N needs\n"
     "  --stats FILE      write a JSON summary\n"
     "  --light-units U   punctual intensities: W/sr (default), candela (Blender's exporter:\n"
     "                    W/sr = cd / 683) or watts (a Blender light's power: / 4 pi)\n"
@@ -64,13 +75,42 @@ const char kHelp[] =
     "  --no-scene-notes  do not list the scene's unmodelled features\n"
     "  --quiet           no progress output\n";
 
+// The photon shards' side hits ORed, after checking they are the N photon shards of the
+// emission this run describes (header: the samples shard's own).
+std::vector<uint8_t> ReadShardHits(const std::vector<std::string> &paths,
+                                   const mg::PhotonHeader &header) {
+    mg::PhotonSetReader reader(paths, false);
+    const mg::PhotonHeader &h = reader.header();
+    const char *differs = h.sceneHash != header.sceneHash     ? "another scene"
+                          : h.seed != header.seed              ? "another --seed"
+                          : h.emittedCount != header.emittedCount ? "another --photons"
+                          : h.chunkPhotons != header.chunkPhotons ? "another --chunk"
+                          : h.maxBounces != header.maxBounces  ? "another --max-bounces"
+                          : h.sampleArea != header.sampleArea  ? "other --surface-samples"
+                                                               : nullptr;
+    const mg::PhotonSetPart first = mg::OrderPhotonSet(paths, false)[0];
+    if (differs)
+        throw mg::FormatError(reader.path(), mg::FormatError::kNoOffset,
+                              std::string("the photon shards were emitted with ") + differs +
+                                  " than this samples shard");
+    if (first.header.shardCount != header.shardCount)
+        throw mg::FormatError(reader.path(), mg::FormatError::kNoOffset,
+                              "a shard of " + std::to_string(first.header.shardCount) +
+                                  ", not " + std::to_string(header.shardCount) + " shards");
+    std::vector<mg::Photon> chunk;
+    while (reader.NextChunk(&chunk)) {
+    }
+    return reader.sideHits();
+}
+
 }  // namespace
 
 int main(int argc, char **argv) {
     return mg::RunMain("mg-emit", [&] {
         mg::EmitOptions opt;
         std::vector<std::string> positional;
-        std::string output, statsPath, memoryText, lightUnits = "W/sr";
+        std::string output, statsPath, memoryText, lightUnits = "W/sr", shardText;
+        std::vector<std::string> hitsFrom;
         uint64_t maxBounces = opt.maxBounces, chunk = opt.chunkPaths;
         bool quiet = false, allowMissingTextures = false, noSceneNotes = false;
         mg::ArgParser args("mg-emit", kHelp);
@@ -85,6 +125,8 @@ int main(int argc, char **argv) {
         args.AddOption("--memory", &memoryText);
         args.AddOption("--light-units", &lightUnits);
         args.AddOption("--stats", &statsPath);
+        args.AddOption("--shard", &shardText);
+        args.AddList("--hits-from", &hitsFrom);
         args.AddFlag("--quiet", &quiet);
         args.AddFlag("--allow-missing-textures", &allowMissingTextures);
         args.AddFlag("--no-scene-notes", &noSceneNotes);
@@ -98,6 +140,15 @@ int main(int argc, char **argv) {
             throw mg::UsageError("--surface-samples must be in 0..2^36");
         opt.maxBounces = uint32_t(maxBounces);
         opt.chunkPaths = uint32_t(chunk);
+        if (!shardText.empty())
+            mg::ParsePartOf("--shard", shardText, true, &opt.shardIndex, &opt.shardCount);
+        const bool samplesShard = opt.shardCount > 0 && opt.shardIndex == opt.shardCount;
+        if (samplesShard != args.Given("--hits-from"))
+            throw mg::UsageError("--hits-from goes with the samples shard --shard N/N, and it "
+                                 "with --hits-from");
+        if (samplesShard && opt.surfaceSamples == 0)
+            throw mg::UsageError("--shard N/N writes the surface samples: not with "
+                                 "--surface-samples 0");
 
         const uint64_t budget = args.Given("--memory") ? mg::ParseSize(memoryText)
                                                        : mg::PhysicalMemoryBytes() / 2;
@@ -135,12 +186,18 @@ int main(int argc, char **argv) {
             opt.threads = maxThreads;
         }
 
-        if (output != "-")
+        // The samples shard needs the photon shards' hits: they must be this run's shards.
+        std::vector<uint8_t> sides;
+        const mg::PhotonHeader header = mg::MakePhotonHeader(scene, opt);
+        if (samplesShard) sides = ReadShardHits(hitsFrom, header);
+        if (output != "-" && !samplesShard)
             mg::CheckPhotonFileFits(output, mg::EstimatePhotonFile(scene, opt),
                                     mg::FreeBytesFor(output));
-        mg::PhotonWriter writer(output, mg::MakePhotonHeader(scene, opt));
-        mg::Progress progress("emit", opt.photons, quiet);
-        mg::EmitStats stats = mg::EmitPhotons(scene, opt, &writer, [&](uint64_t n) { progress.Add(n); });
+        mg::PhotonWriter writer(output, header);
+        mg::Progress progress("emit", header.CoveredPaths(), quiet);
+        mg::EmitStats stats =
+            samplesShard ? mg::EmitSamplesShard(scene, opt, sides, &writer)
+                         : mg::EmitPhotons(scene, opt, &writer, [&](uint64_t n) { progress.Add(n); });
         mg::PhotonTrailer trailer = writer.Close();
         progress.Finish();
 
@@ -149,7 +206,8 @@ int main(int argc, char **argv) {
             params.Set("scene", positional[0]).Set("output", output).Set("photons", opt.photons)
                 .Set("seed", opt.seed).Set("max_bounces", uint64_t(opt.maxBounces))
                 .Set("chunk", uint64_t(opt.chunkPaths)).Set("threads", opt.threads)
-                .Set("surface_samples", mg::SurfaceSamplePoints(scene, opt));
+                .Set("surface_samples", mg::SurfaceSamplePoints(scene, opt))
+                .Set("shard", shardText.empty() ? std::string("none") : shardText);
             const mg::SurfaceSampleStats &ss = stats.samples;
             mg::JsonObject samples;
             samples.Set("points", ss.points).Set("records", ss.records)

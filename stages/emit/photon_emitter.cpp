@@ -53,6 +53,15 @@ uint64_t SurfaceSamplePoints(const Scene &scene, const EmitOptions &options) {
                                                                      : options.surfaceSamples;
 }
 
+void ShardChunkRange(uint64_t chunks, uint32_t index, uint32_t count, uint64_t *first,
+                     uint64_t *end) {
+    // floor(C i / n) without overflow: C = q n + r.
+    const uint64_t q = chunks / count, r = chunks % count;
+    auto at = [&](uint64_t i) { return q * i + (r * i) / count; };
+    *first = at(index);
+    *end = at(uint64_t(index) + 1);
+}
+
 PhotonHeader MakePhotonHeader(const Scene &scene, const EmitOptions &options) {
     LightDistribution lights(scene);
     PhotonHeader h;
@@ -67,6 +76,20 @@ PhotonHeader MakePhotonHeader(const Scene &scene, const EmitOptions &options) {
     h.surfaceArea = SurfaceArea(scene);
     const uint64_t points = SurfaceSamplePoints(scene, options);
     h.sampleArea = points > 0 && h.surfaceArea > 0 ? h.surfaceArea / double(points) : 0;
+    if (options.shardCount > 0) {
+        h.shardIndex = options.shardIndex;
+        h.shardCount = options.shardCount;
+        if (options.shardIndex == options.shardCount) {
+            h.shardFirstPath = options.photons;
+        } else {
+            const uint64_t chunk = std::max<uint32_t>(1, options.chunkPaths);
+            uint64_t c0, c1;
+            ShardChunkRange((options.photons + chunk - 1) / chunk, options.shardIndex,
+                            options.shardCount, &c0, &c1);
+            h.shardFirstPath = std::min(options.photons, c0 * chunk);
+            h.shardPathCount = std::min(options.photons, c1 * chunk) - h.shardFirstPath;
+        }
+    }
     return h;
 }
 
@@ -80,6 +103,8 @@ EmitStats EmitPhotons(const Scene &scene, const EmitOptions &options, PhotonWrit
         throw std::runtime_error(scene.path + ": the scene has no light with non-zero power");
     const uint64_t n = options.photons, chunk = std::max<uint32_t>(1, options.chunkPaths);
     const uint64_t chunks = (n + chunk - 1) / chunk;
+    uint64_t c0 = 0, c1 = chunks;
+    if (options.shardCount > 0) ShardChunkRange(chunks, options.shardIndex, options.shardCount, &c0, &c1);
     tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
     // A wave of chunks is traced in parallel, then written in order: memory stays bounded
     // by the wave size whatever N is.
@@ -88,8 +113,8 @@ EmitStats EmitPhotons(const Scene &scene, const EmitOptions &options, PhotonWrit
     std::vector<uint64_t> rays(wave);
     Vec3d storedPower;
     SideHits hits(scene.TriangleCount());
-    for (uint64_t w0 = 0; w0 < chunks; w0 += wave) {
-        uint64_t w1 = std::min(chunks, w0 + wave);
+    for (uint64_t w0 = c0; w0 < c1; w0 += wave) {
+        uint64_t w1 = std::min(c1, w0 + wave);
         arena.execute([&] {
             tbb::parallel_for(w0, w1, [&](uint64_t c) {
                 auto &buf = buffers[c - w0];
@@ -109,11 +134,36 @@ EmitStats EmitPhotons(const Scene &scene, const EmitOptions &options, PhotonWrit
         }
     }
     std::vector<std::vector<Photon>>().swap(buffers);
-    if (writer->header().sampleArea > 0)
+    if (options.shardCount > 0) {
+        std::vector<uint8_t> sides(hits.size());
+        for (size_t t = 0; t < sides.size(); ++t) sides[t] = hits.Get(uint32_t(t));
+        writer->WriteSideHits(sides);
+    } else if (writer->header().sampleArea > 0) {
         stats.samples = WriteSurfaceSamples(scene, tracer, hits, SurfaceSamplePoints(scene, options),
                                             options.seed, options.threads, writer);
+    }
     stats.storedPower = Rgb(storedPower);
-    stats.emitted = n;
+    stats.emitted = writer->header().CoveredPaths();
+    stats.seconds = NowSeconds() - start;
+    return stats;
+}
+
+EmitStats EmitSamplesShard(const Scene &scene, const EmitOptions &options,
+                           const std::vector<uint8_t> &sides, PhotonWriter *writer) {
+    const double start = NowSeconds();
+    if (sides.size() != scene.TriangleCount())
+        throw std::runtime_error(scene.path + ": the shards' side hits are of " +
+                                 std::to_string(sides.size()) + " triangles, the scene has " +
+                                 std::to_string(scene.TriangleCount()));
+    RayTracer tracer(scene);
+    SideHits hits(scene.TriangleCount());
+    for (size_t t = 0; t < sides.size(); ++t) {
+        if (sides[t] & 1) hits.Mark(uint32_t(t), true);
+        if (sides[t] & 2) hits.Mark(uint32_t(t), false);
+    }
+    EmitStats stats;
+    stats.samples = WriteSurfaceSamples(scene, tracer, hits, SurfaceSamplePoints(scene, options),
+                                        options.seed, options.threads, writer);
     stats.seconds = NowSeconds() - start;
     return stats;
 }

@@ -25,7 +25,17 @@ struct EmitOptions {
     // DefaultSurfaceSamples(scene); 0: none (mg-layer then offers only --estimate paper).
     static constexpr uint64_t kAutoSurfaceSamples = ~uint64_t(0);
     uint64_t surfaceSamples = kAutoSurfaceSamples;
+    // Shard shardIndex of shardCount (0: the whole emission): photon shard i < shardCount
+    // traces the chunks [C i / n, C (i+1) / n) of the C chunks (so the shards' chunks are the
+    // whole file's) and records the sides they hit; shardIndex == shardCount is the samples
+    // shard (EmitSamplesShard), written from the photon shards' hits.
+    uint32_t shardIndex = 0;
+    uint32_t shardCount = 0;
 };
+
+// The chunks [*first, *end) of photon shard `index` of `count`, out of `chunks`.
+void ShardChunkRange(uint64_t chunks, uint32_t index, uint32_t count, uint64_t *first,
+                     uint64_t *end);
 
 // The point count options.surfaceSamples asks for on this scene.
 uint64_t SurfaceSamplePoints(const Scene &scene, const EmitOptions &options);
@@ -49,6 +59,11 @@ uint64_t TracePhotonPaths(const Scene &scene, const RayTracer &tracer,
 // sides the photons reached). `progress(done)` is called as paths finish.
 EmitStats EmitPhotons(const Scene &scene, const EmitOptions &options, PhotonWriter *writer,
                       const std::function<void(uint64_t)> &progress = {});
+
+// The samples shard: the surface samples of the whole emission, from the photon shards' side
+// hits ORed (`sides`, one entry per triangle; exactly the hits one unsharded run records).
+EmitStats EmitSamplesShard(const Scene &scene, const EmitOptions &options,
+                           const std::vector<uint8_t> &sides, PhotonWriter *writer);
 
 PhotonHeader MakePhotonHeader(const Scene &scene, const EmitOptions &options);
 

@@ -34,6 +34,7 @@
 #include "formats/common/format_error.h"
 #include "stages/core/cli.h"
 #include "stages/core/stats.h"
+#include "formats/photons/photon_set.h"
 #include "stages/layer/layer0_common.h"
 #include "stages/layer/layer_builder.h"
 #include "stages/layer/spill_file.h"
@@ -305,11 +306,11 @@ struct StreamChunk {
     std::vector<SurfaceSample> samples;
 };
 template <typename State, typename F, typename G>
-void StreamPhotons(const std::string &path, uint64_t expected, tbb::task_arena &arena,
+void StreamPhotons(const std::vector<std::string> &paths, uint64_t expected, tbb::task_arena &arena,
                    tbb::enumerable_thread_specific<State> &states, F &&f, bool samples, G &&g,
                    PassProgress &progress) {
     using Chunk = std::shared_ptr<StreamChunk>;
-    PhotonReader reader(path);
+    PhotonSetReader reader(paths);
     uint64_t seen = 0;
     bool inSamples = false;
     arena.execute([&] {
@@ -340,12 +341,13 @@ void StreamPhotons(const std::string &path, uint64_t expected, tbb::task_arena &
     });
     if (samples) reader.trailer();  // the rest of the file, checked
     if (seen != expected)
-        throw FormatError(path, FormatError::kNoOffset, "the photon file changed between two reads");
+        throw FormatError(paths[0], FormatError::kNoOffset, "the photon file changed between two reads");
 }
 
 }  // namespace
 
-std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath, float radius0,
+std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string> &photonPaths,
+                                                  float radius0,
                                                   const LayerOptions &options,
                                                   const PartitionOptions &partition,
                                                   LayerBuildStats *stats,
@@ -363,9 +365,9 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     uint64_t sampleCount = 0;
     {
         // The counts the trailer claims size the bars (the reads check them).
-        const PhotonTrailer claimed = PeekPhotonTrailer(photonPath);
+        const PhotonTrailer claimed = PeekPhotonSet(photonPaths);
         progress.Begin("extent", claimed.storedCount + claimed.sampleCount);
-        PhotonReader reader(photonPath);
+        PhotonSetReader reader(photonPaths);
         while (reader.NextChunk(&chunk)) {
             for (const Photon &p : chunk) extent.Add(p);
             progress.Add(chunk.size());
@@ -374,6 +376,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         while (reader.NextSampleChunk(&samples)) progress.Add(samples.size());
         sampleArea = reader.header().sampleArea;
         sampleCount = reader.trailer().sampleCount;
+        ps.photonContentHash = reader.trailer().contentHash;
     }
     const bool area = options.estimate == LayerEstimateKind::kArea;
     if (area && !(sampleArea > 0))
@@ -383,7 +386,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         throw std::invalid_argument("the edge correction applies to the paper estimate only");
     const uint64_t total = extent.count;
     if (total >= (uint64_t(1) << 32))
-        throw FormatError(photonPath, FormatError::kNoOffset, "more than 2^32-1 photons");
+        throw FormatError(photonPaths[0], FormatError::kNoOffset, "more than 2^32-1 photons");
     const layer0::Grid grid = layer0::MakeGrid(extent, radius0, options, sampleArea);
     // Halo of the pruning: a photon of the range needs every photon within s of it. In fine
     // cells, computed coordinates carry at most 1/4 cell of float rounding each (they stay
@@ -404,7 +407,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         std::vector<uint64_t> buckets;
         buf.reserve(std::min<uint64_t>(runPhotons, total));
         buckets.reserve(std::min<uint64_t>(runPhotons, total));
-        PhotonReader reader(photonPath);
+        PhotonSetReader reader(photonPaths);
         uint64_t seen = 0;
         while (reader.NextChunk(&chunk)) {
             for (const Photon &p : chunk) {
@@ -421,7 +424,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         }
         SpillRun(buf, buckets, &spill);
         if (seen != total)
-            throw FormatError(photonPath, FormatError::kNoOffset,
+            throw FormatError(photonPaths[0], FormatError::kNoOffset,
                               "the photon file changed between two reads");
     }
     std::vector<Photon>().swap(chunk);
@@ -547,7 +550,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
     tbb::enumerable_thread_specific<ScatterState> partial(
         [&] { return ScatterState{Sums(nSites), layer0::SampleCounts(area ? nSites : 0)}; });
     StreamPhotons(
-        photonPath, total, arena, partial,
+        photonPaths, total, arena, partial,
         [&](const Photon &p, ScatterState &local) {
             const layer0::FixedPower power = layer0::ToFixed(grid, p.power);
             scatter.ForEachSite(p, [&](uint32_t j, const Vec3 &x, const Vec3 &n) {
@@ -572,7 +575,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath,
         progress.Begin("extents", total);
         using Extents = std::vector<double>;
         tbb::enumerable_thread_specific<Extents> partialMax([&] { return Extents(nSites, -1); });
-        StreamPhotons(photonPath, total, arena, partialMax,
+        StreamPhotons(photonPaths, total, arena, partialMax,
                       [&](const Photon &p, Extents &local) {
                           scatter.ForEachSite(p, [&](uint32_t j, const Vec3 &x, const Vec3 &) {
                               local[j] = std::max(local[j], layer0::ExtentToward(p.position, x, side[j]));

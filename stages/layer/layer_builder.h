@@ -123,6 +123,9 @@ struct PartitionStats {
     uint64_t scatterListBytes = 0;
     double boundsSeconds = 0, partitionSeconds = 0, loadSeconds = 0, pruneSeconds = 0,
            scatterSeconds = 0;
+    // The photon file's content hash as read in pass 1 (a shard set's: the whole file's), the
+    // layer's parent hash.
+    uint64_t photonContentHash = 0;
 };
 
 // Layer 0 from a photon file (a regular file: it is read three or four times) without holding
@@ -134,7 +137,9 @@ struct PartitionStats {
 // bit-identical to BuildLayer0 on the same photons (ALGORITHM.md §2; README.md here explains why).
 // Progress: the passes "extent", "runs", "pruning", "estimates" and (edge correction)
 // "extents"; the caller reports writing after.
-std::vector<LayerEstimate> BuildLayer0Partitioned(const std::string &photonPath, float radius0,
+// photonPaths: one whole photon file or the shards of one emission (photon_set.h), read as one.
+std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string> &photonPaths,
+                                                  float radius0,
                                                   const LayerOptions &options,
                                                   const PartitionOptions &partition,
                                                   LayerBuildStats *stats,

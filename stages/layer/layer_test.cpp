@@ -892,7 +892,7 @@ TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
         po.spillDirectory = ::testing::TempDir();
         PartitionStats ps;
         std::vector<LayerEstimate> part =
-            BuildLayer0Partitioned(photonPath, r0, opt, po, &partStats, &ps);
+            BuildLayer0Partitioned({photonPath}, r0, opt, po, &partStats, &ps);
         EXPECT_EQ(ps.runs, (n + po.runPhotons - 1) / po.runPhotons);
         EXPECT_GT(ps.ranges, 20u);
         EXPECT_EQ(ps.loadedPhotons, n) << "each photon is read back once";

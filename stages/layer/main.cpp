@@ -1,6 +1,7 @@
 // mg-layer: one level of the irradiance-estimate mipmap (ALGORITHM.md §2).
 //
-// Reads:  PHOTONS (photon file v2) -> writes layer 0, or
+// Reads:  PHOTONS (photon file v2) -> writes layer 0 (several files: the shards of one
+//         emission, mg-emit --shard, in any order; the same bytes as from the whole file), or
 //         L(k-1)  (layer file v2)  -> writes layer k, from that layer only;
 //         told apart by their magic, "-" (stdin) too
 // Writes: a layer file v2 (formats/layer/README.md); "-" is stdout, a device or a FIFO is
@@ -56,6 +57,7 @@
 #include "formats/common/format_error.h"
 #include "formats/layer/layer_file.h"
 #include "formats/photons/photon_file.h"
+#include "formats/photons/photon_set.h"
 #include "stages/core/cli.h"
 #include "stages/core/progress.h"
 #include "stages/core/stats.h"
@@ -67,6 +69,7 @@ namespace {
 
 const char kHelp[] =
     "usage: mg-layer PHOTONS -o L0 [options]      build layer 0 from photons\n"
+    "       mg-layer SHARD... -o L0 [options]     the same from the shards of an emission\n"
     "       mg-layer L(k-1) -o Lk [options]       build layer k from layer k-1\n"
     "  -o LAYER             output layer file (\"-\" = stdout)\n"
     "  --estimate E         area|paper (default area: divide by the sampled area that passes\n"
@@ -162,7 +165,7 @@ int main(int argc, char **argv) {
         int threads = 0, maxLevels = 16;
         bool quiet = false, edgeCorrection = false;
         mg::ArgParser args("mg-layer", kHelp);
-        args.AddPositional(&positional, 1, 1, "PHOTONS or L(k-1), the input file");
+        args.AddPositional(&positional, 1, 65537, "PHOTONS or L(k-1), the input file");
         args.AddOption("-o", &output);
         args.AddOption("--estimate", &estimateName);
         args.AddOption("--radius", &radius);
@@ -215,7 +218,14 @@ int main(int argc, char **argv) {
         // One bar per pass, "layer N: <pass>" (README.md here, "Progress").
         std::unique_ptr<mg::PassProgress> progress;
         mg::PartitionStats partitionStats;
-        if (IsLayerFile(input)) {
+        if (positional.size() > 1)
+            for (const std::string &p : positional) {
+                if (p == "-") throw mg::UsageError("shards are read from files, not stdin");
+                if (IsLayerFile(p))
+                    throw mg::FormatError(p, 0, "a layer file among photon shards: give one "
+                                                "layer alone (layer k) or the shards (layer 0)");
+            }
+        if (positional.size() == 1 && IsLayerFile(input)) {
             if (args.Given("--radius")) throw mg::UsageError("--radius applies to layer 0 only");
             if (edgeCorrection) throw mg::UsageError("--edge-correction applies to layer 0 only");
             mg::IrradianceLayer parent(input);
@@ -262,9 +272,10 @@ int main(int argc, char **argv) {
             const std::string spillDir = mg::SpillDirectoryFor(tempDir, output);
             std::unique_ptr<StdinCopy> stdinCopy;
             if (input == "-") stdinCopy = std::make_unique<StdinCopy>(spillDir);
-            const std::string photonPath = stdinCopy ? stdinCopy->path() : input;
+            std::vector<std::string> photonPaths = positional;
+            if (stdinCopy) photonPaths = {stdinCopy->path()};
             mg::PhotonHeader photonHeader;
-            mg::PhotonTrailer trailer = mg::PeekPhotonTrailer(photonPath, &photonHeader);
+            mg::PhotonTrailer trailer = mg::PeekPhotonSet(photonPaths, &photonHeader);
             if (opt.estimate == mg::LayerEstimateKind::kArea && !(photonHeader.sampleArea > 0))
                 throw mg::FormatError(input, mg::FormatError::kNoOffset,
                                       "has no surface samples (mg-emit --surface-samples 0): the "
@@ -291,15 +302,16 @@ int main(int argc, char **argv) {
                     throw mg::UsageError(std::string("--memory: ") + e.what());
                 }
                 po.spillDirectory = spillDir;
-                estimates = mg::BuildLayer0Partitioned(photonPath, h.radius, opt, po, &stats,
+                estimates = mg::BuildLayer0Partitioned(photonPaths, h.radius, opt, po, &stats,
                                                        &partitionStats, progress.get());
+                trailer.contentHash = partitionStats.photonContentHash;
             } else {
                 mg::SampleSet samples;
                 samples.area = photonHeader.sampleArea;
                 const bool area = opt.estimate == mg::LayerEstimateKind::kArea;
                 progress->Begin("reading", trailer.storedCount + (area ? trailer.sampleCount : 0));
                 std::vector<mg::Photon> photons =
-                    mg::ReadAllPhotons(photonPath, nullptr, &trailer, area ? &samples.samples : nullptr,
+                    mg::ReadAllPhotonSet(photonPaths, nullptr, &trailer, area ? &samples.samples : nullptr,
                                        [&](uint64_t k) { progress->Add(k); });
                 readSeconds = mg::NowSeconds() - t0;
                 estimates = mg::BuildLayer0(photons, samples, h.radius, opt, &stats, progress.get());

@@ -133,6 +133,10 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
     set_tests_properties(stages_cli.memory.${part} PROPERTIES TIMEOUT 600)
   endforeach()
 
+  # Sharded emission: mg-layer over the shards = over the whole file (issue 14).
+  mg_stages_test(shards shards.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                 ${PROJECT_SOURCE_DIR}/scenes/room-area.gltf ${MG_STAGES_WORK}/shards)
+
   # The whole pipeline.
   foreach(mode default keep bad-scene)
     mg_stages_test(run.${mode} run.sh ${MG_STAGES_BIN} ${MG_STAGES_WORK}/run.${mode} ${mode})
