@@ -34,6 +34,11 @@
 //                        is averaged over every s-th estimate of its cells, s = floor((F / its
 //                        spacing)^2) (default 0: every estimate; 0.75, the coarser layers'
 //                        spacing, reads layer 0 at every 9th); stages/render/README.md
+//   --tile I/N           tile I of N (0 <= I < N <= height): the band of rows
+//                        [H I/N, H (I+1)/N) as --crop renders it, the guide planned over the
+//                        whole image, so each pixel is the untiled render's (tiles.h)
+//   --assemble TILE...   no rendering: join the N tiles' EXRs (any order) into -o OUT.exr, the
+//                        bytes of the untiled render (--png, --exposure, --quiet apply)
 //   --seed S, --threads T, --crop X0,Y0,X1,Y1, --png OUT.png, --exposure E (0 = auto),
 //   --no-verify-layers (skip estimate checksums at open), --memory SIZE (default half of
 //   physical memory; photons mode refuses a map that does not fit; layer pages are dropped
@@ -58,6 +63,7 @@
 #include "stages/core/stats.h"
 #include "stages/core/stdio_args.h"
 #include "stages/layer/layer_builder.h"
+#include "stages/render/tiles.h"
 #include "stages/render/integrator.h"
 
 namespace {
@@ -72,6 +78,7 @@ double ProcessCpuSeconds() {
 
 const char kHelp[] =
     "usage: mg-render SCENE -o OUT.exr --gather MODE [options]\n"
+    "       mg-render --assemble TILE.exr... -o OUT.exr [--png OUT.png]  join --tile renders\n"
     "  -o OUT               .exr (every channel and parameter) or .png (the preview only);\n"
     "                       \"-\" = EXR on stdout\n"
     "  --gather MODE        footprint|atlas|nearest|photons|path|rays-only (default footprint)\n"
@@ -114,6 +121,9 @@ const char kHelp[] =
     "                       renders sharing it share them whatever M, mode or sampling\n"
     "  --threads T          worker threads (default: all cores)\n"
     "  --crop X0,Y0,X1,Y1   render only this window (the rest stays black)\n"
+    "  --tile I/N           render band I of N of the rows (0 <= I < N <= height); its\n"
+    "                       pixels are the untiled render's; join them with --assemble\n"
+    "  --assemble TILE...   join the N tiles' EXRs into -o OUT.exr (the untiled bytes)\n"
     "  --png OUT.png        tone-mapped sRGB preview\n"
     "  --exposure E         preview exposure, 0 = auto (default 0)\n"
     "  --no-verify-layers   skip the layers' estimate checksums at open\n"
@@ -161,11 +171,52 @@ bool FrameFromInsideWhenEnclosed(mg::Scene *scene, const mg::RayTracer &tracer) 
     return true;
 }
 
+// --assemble: the tiles joined, written as the untiled render would be.
+int Assemble(const mg::ArgParser &args, const std::vector<std::string> &positional,
+             const std::vector<std::string> &tiles, const std::string &output,
+             const std::string &png, double exposure, const std::string &statsPath, bool quiet) {
+    if (!positional.empty())
+        throw mg::UsageError("--assemble joins tiles: no SCENE (" + positional[0] + ")");
+    if (tiles.empty()) throw mg::UsageError("--assemble needs the tiles' EXRs");
+    for (const char *option :
+         {"--gather", "--layers", "--photons", "--fg-samples", "--spp", "--camera",
+          "--light-units", "--width", "--height", "--footprint", "--guided-footprint",
+          "--footprint-rays", "--gather-sampling", "--guide-mix", "--guide-level",
+          "--guide-probe-share", "--light-samples", "--knn", "--knn-radius", "--max-depth",
+          "--max-anisotropy", "--footprint-thinning", "--seed", "--camera-seed", "--threads",
+          "--crop", "--tile", "--memory", "--no-verify-layers", "--allow-missing-textures",
+          "--no-scene-notes"})
+        if (args.Given(option))
+            throw mg::UsageError(std::string(option) + " does not apply to --assemble (the "
+                                 "tiles carry their parameters)");
+    if (ExtensionOf(output) != "" && ExtensionOf(output) != "exr")
+        throw mg::UsageError("--assemble writes an EXR: -o " + output);
+    const double t0 = mg::NowSeconds();
+    const mg::Image image = mg::AssembleTiles(tiles);
+    mg::WriteExr(output, image);
+    if (!png.empty()) {
+        const float e = exposure > 0 ? float(exposure) : mg::AutoExposure(image);
+        mg::WritePng(png, image.width, image.height, mg::ToneMapSrgb(image, e));
+    }
+    if (!statsPath.empty()) {
+        mg::JsonObject params, times, root;
+        params.Set("tiles", tiles).Set("output", output);
+        times.Set("total_s", mg::NowSeconds() - t0);
+        root.Set("stage", "mg-render --assemble").Set("parameters", params).Set("times", times)
+            .Set("peak_rss_bytes", mg::PeakRssBytes());
+        root.WriteFile(statsPath);
+    }
+    if (!quiet)
+        std::fprintf(stderr, "mg-render: %zu tiles joined -> %s\n", tiles.size(), output.c_str());
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char **argv) {
     return mg::RunMain("mg-render", [&] {
-        std::vector<std::string> positional, layerPaths;
+        std::vector<std::string> positional, layerPaths, tilePaths;
+        std::string tileText;
         std::string guidedFootprint = "cosine", footprintRays = "pixel";
         std::string output, gather = "footprint", photonPath, footprint = "solid-angle", crop, png,
                             statsPath;
@@ -185,7 +236,7 @@ int main(int argc, char **argv) {
         mg::ArgParser args("mg-render", kHelp);
         args.AddFlag("--no-verify-layers", &noVerify);
         args.AddOption("--memory", &memoryText);
-        args.AddPositional(&positional, 1, 1, "SCENE");
+        args.AddPositional(&positional, 0, 1, "SCENE");
         args.AddOption("-o", &output);
         args.AddOption("--gather", &gather);
         args.AddList("--layers", &layerPaths);
@@ -213,6 +264,8 @@ int main(int argc, char **argv) {
         args.AddOption("--camera-seed", &cameraSeed);
         args.AddOption("--threads", &opt.threads);
         args.AddOption("--crop", &crop);
+        args.AddOption("--tile", &tileText);
+        args.AddList("--assemble", &tilePaths);
         args.AddOption("--png", &png);
         args.AddOption("--exposure", &exposure);
         args.AddOption("--stats", &statsPath);
@@ -221,6 +274,11 @@ int main(int argc, char **argv) {
         args.AddFlag("--no-scene-notes", &noSceneNotes);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o OUT.exr is required");
+        if (args.Given("--assemble")) return Assemble(args, positional, tilePaths, output, png,
+                                                      exposure, statsPath, quiet);
+        if (positional.empty()) throw mg::UsageError("missing argument: mg-render needs SCENE");
+        if (!tileText.empty() && !crop.empty())
+            throw mg::UsageError("--tile and --crop: a tile is its own crop window");
         mg::RefuseStdin(positional[0], "the scene", "a glTF names its buffers and images by path");
         mg::RefuseStdin(photonPath, "--photons", "the photon file is read twice");
         mg::AtMostOneStdout({{"-o", output}, {"--png", png}, {"--stats", statsPath}});
@@ -315,6 +373,16 @@ int main(int argc, char **argv) {
                     "--crop must be X0,Y0,X1,Y1 inside the image with X0<X1, Y0<Y1");
             for (int i = 0; i < 4; ++i) opt.crop[i] = c[i];
         }
+        if (!tileText.empty()) {
+            uint32_t tileIndex, tileCount;
+            mg::ParsePartOf("--tile", tileText, false, &tileIndex, &tileCount);
+            if (int64_t(tileCount) > height)
+                throw mg::UsageError("--tile " + tileText + ": more tiles than the " +
+                                     std::to_string(height) + " rows");
+            const mg::TileWindow w = mg::TileOf(width, height, tileIndex, tileCount);
+            crop = mg::CropText(w);
+            opt.crop[0] = w.x0, opt.crop[1] = w.y0, opt.crop[2] = w.x1, opt.crop[3] = w.y1;
+        }
 
         mg::RayTracer tracer(scene);
         // No camera: the default framing looks from outside the bounds, from where an enclosed
@@ -400,7 +468,11 @@ int main(int argc, char **argv) {
         uint64_t guidePlanned = 0;
         if (guide) {
             const double tp = mg::NowSeconds();
-            guidePlanned = mg::PlanGuide(scene, tracer, guide.get(), opt);
+            // A tile plans over the whole image: an anchor's probes follow every pixel's use
+            // of it, as in the untiled render, so the tile's pixels are that render's.
+            mg::RenderOptions planOptions = opt;
+            if (!tileText.empty()) std::fill(planOptions.crop, planOptions.crop + 4, 0);
+            guidePlanned = mg::PlanGuide(scene, tracer, guide.get(), planOptions);
             guidePlanSeconds = mg::NowSeconds() - tp;
         }
         // What the lazily built anchors may still add (within the guide's share).
@@ -465,6 +537,7 @@ int main(int argc, char **argv) {
         attr("max_anisotropy", std::to_string(maxAnisotropy));
         attr("footprint_thinning", std::to_string(thinning));
         attr("crop", crop.empty() ? "none" : crop);
+        if (!tileText.empty()) image.SetAttribute(mg::kTileAttribute, tileText);
         attr("scene", positional[0]);
         attr("scene_hash", mg::HashToHex(scene.contentHash));
         attr("camera", scene.camera.name);
@@ -510,6 +583,7 @@ int main(int argc, char **argv) {
                 .Set("layers", layerPaths)
                 .Set("photons", photonPath)
                 .Set("crop", crop)
+                .Set("tile", tileText.empty() ? std::string("none") : tileText)
                 .Set("camera", scene.camera.name)
                 .Set("camera_index", scene.cameraIndex)
                 .Set("light_units", mg::LightUnitsName(loadOptions.lightUnits));

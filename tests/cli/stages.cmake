@@ -137,6 +137,10 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
   mg_stages_test(shards shards.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
                  ${PROJECT_SOURCE_DIR}/scenes/room-area.gltf ${MG_STAGES_WORK}/shards)
 
+  # Tiled rendering: the tiles joined = the untiled render (issue 14).
+  mg_stages_test(tiles tiles.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE} ${MG_STAGES_INPUTS}
+                 ${MG_STAGES_WORK}/tiles)
+
   # The whole pipeline.
   foreach(mode default keep bad-scene)
     mg_stages_test(run.${mode} run.sh ${MG_STAGES_BIN} ${MG_STAGES_WORK}/run.${mode} ${mode})
