@@ -25,6 +25,8 @@
 //                       ALGORITHM.md §2, whose fixed-area estimate loses up to half its value at
 //                       edges and corners (README.md here, "Edge correction")
 //   --max-levels N      refuse to build level >= N (default 16)
+//   --stop-before-copy  layer k: when it would be a copy of its parent (mg-run's end of the
+//                       chain), write nothing and exit 3, as at the radius rule (mg-slurm)
 //   --threads T         worker threads (default all); output bytes do not depend on it
 //   --memory SIZE       peak-memory budget, e.g. 256M or 2G (default: half the physical
 //                       memory). Layer 0 from a photon file whose in-memory build would not fit
@@ -81,6 +83,8 @@ const char kHelp[] =
     "  --edge-correction    layer 0, paper estimate: correct for the part of the disc off\n"
     "                       the surface (edges); implies --estimate paper; off by default\n"
     "  --max-levels N       refuse to build level >= N (default 16)\n"
+    "  --stop-before-copy   layer k: exit 3 (nothing written) when it would copy its\n"
+    "                       parent, where mg-run ends the chain\n"
     "  --threads T          worker threads (default: all cores)\n"
     "  --memory SIZE        peak-memory budget, e.g. 256M, 2G (default: half the physical\n"
     "                       memory); layer 0 is built out of core when it would not fit\n"
@@ -163,7 +167,7 @@ int main(int argc, char **argv) {
         double radius = 0, spacing = -1, factor = mg::kDefaultFactor,
                threshold = mg::kDefaultNormalThreshold;
         int threads = 0, maxLevels = 16;
-        bool quiet = false, edgeCorrection = false;
+        bool quiet = false, edgeCorrection = false, stopBeforeCopy = false;
         mg::ArgParser args("mg-layer", kHelp);
         args.AddPositional(&positional, 1, 65537, "PHOTONS or L(k-1), the input file");
         args.AddOption("-o", &output);
@@ -179,6 +183,7 @@ int main(int argc, char **argv) {
         args.AddOption("--stats", &statsPath);
         args.AddFlag("--quiet", &quiet);
         args.AddFlag("--edge-correction", &edgeCorrection);
+        args.AddFlag("--stop-before-copy", &stopBeforeCopy);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o LAYER is required");
         mg::AtMostOneStdout({{"-o", output}, {"--stats", statsPath}});
@@ -250,7 +255,16 @@ int main(int argc, char **argv) {
                 return 3;
             }
             // A copy of the parent is still written (scripts that stop by the radius rule get
-            // the chain they always got), with a note; mg-run stops before it.
+            // the chain they always got), with a note; mg-run stops before it, and so does
+            // --stop-before-copy (exit 3, nothing written: the chain mg-run makes).
+            if (stopBeforeCopy && mg::NextLayerIsCopy(parent, opt)) {
+                if (!quiet)
+                    std::fprintf(stderr,
+                                 "mg-layer: %s: the chain is complete: level %u would be a copy "
+                                 "of level %u; nothing written (exit status 3)\n",
+                                 input.c_str(), ph.level + 1, ph.level);
+                return 3;
+            }
             if (!quiet && mg::NextLayerIsCopy(parent, opt))
                 std::fprintf(stderr,
                              "mg-layer: note: %s: level %u will be a copy of level %u (no two "

@@ -141,6 +141,9 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
   mg_stages_test(tiles tiles.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE} ${MG_STAGES_INPUTS}
                  ${MG_STAGES_WORK}/tiles)
 
+  # mg-slurm on a private single-node Slurm (skipped without slurm-wlm and munge).
+  mg_stages_test(slurm slurm.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE} ${MG_STAGES_WORK}/slurm)
+
   # The whole pipeline.
   foreach(mode default keep bad-scene)
     mg_stages_test(run.${mode} run.sh ${MG_STAGES_BIN} ${MG_STAGES_WORK}/run.${mode} ${mode})

@@ -119,6 +119,12 @@ void DescribePhotons(const std::string &path, bool verify, FileInfo *info) {
     f.Vector("bounds upper", "bounds_upper", List(h.sceneBounds.upper));
     f.Vector("origin", "origin", List(h.origin));
     f.U64("seed", "seed", h.seed);
+    if (h.IsShard()) {
+        f.Text("shard", "shard", std::to_string(h.shardIndex) + "/" + std::to_string(h.shardCount) +
+                                     (h.IsSamplesShard() ? " (the samples)" : ""));
+        f.U64("shard first path", "shard_first_path", h.shardFirstPath);
+        f.U64("shard paths", "shard_path_count", h.shardPathCount);
+    }
     f.U64("max bounces", "max_bounces", h.maxBounces);
     f.U64("chunk paths", "chunk_photons", h.chunkPhotons);
     f.Number("power scale", "power_scale", h.powerScale);
