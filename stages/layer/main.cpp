@@ -283,6 +283,8 @@ int main(int argc, char **argv) {
             progress = std::make_unique<mg::PassProgress>("layer " + std::to_string(h.level), quiet);
             estimates = mg::BuildNextLayer(parent, h.radius, opt, &stats, progress.get());
         } else try {
+            if (stopBeforeCopy)
+                throw mg::UsageError("--stop-before-copy applies to layer k (from layer k-1)");
             const std::string spillDir = mg::SpillDirectoryFor(tempDir, output);
             std::unique_ptr<StdinCopy> stdinCopy;
             if (input == "-") stdinCopy = std::make_unique<StdinCopy>(spillDir);

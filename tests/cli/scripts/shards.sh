@@ -39,6 +39,19 @@ L "$W/mem.mglayer" -o "$W/mem1.mglayer"
 L "$W/whole.mglayer" -o "$W/whole1.mglayer"
 cmp "$W/whole1.mglayer" "$W/mem1.mglayer" || fail "layer 1 differs"
 
+# --stop-before-copy: the chain up to where mg-run ends it, then exit 3 and nothing written.
+k=1
+while :; do
+    run "$bin/mg-layer" "$W/whole$k.mglayer" -o "$W/whole$((k + 1)).mglayer" --quiet --stop-before-copy
+    [ "$rc" -eq 0 ] || break
+    k=$((k + 1))
+    [ "$k" -lt 16 ] || fail "--stop-before-copy: no end of the chain by level 16"
+done
+expect_rc 3
+expect_no_output "$W/whole$((k + 1)).mglayer"
+run "$bin/mg-layer" "$W/whole.mgph" -o "$W/x.mglayer" --stop-before-copy --quiet
+[ "$rc" -eq 2 ] || fail "--stop-before-copy on photons: exit $rc, expected 2"
+
 # More shards than chunks: 3 chunks in 5 shards, two of them empty.
 E "$scene" -o "$W/small.mgph" --photons 20000 --chunk 8192
 emit_shards "$W/t" 5 --photons 20000 --chunk 8192
