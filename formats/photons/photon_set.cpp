@@ -35,8 +35,8 @@ void CheckSameEmission(const PhotonSetPart &a, const PhotonSetPart &b) {
     pl::SerializeHeaderBody(b.header, y);
     const std::string than = " than " + a.path + " (shard " + PartName(a.header) + ")";
     if (a.header.sceneHash != b.header.sceneHash)
-        Refuse(b.path, pl::kSceneHashField, "shard " + PartName(b.header) +
-                                                " was emitted for another scene" + than);
+        Refuse(b.path, pl::kSceneHashField,
+               "shard " + PartName(b.header) + " was emitted for another scene" + than);
     if (a.header.seed != b.header.seed)
         Refuse(b.path, pl::kSeedField,
                "shard " + PartName(b.header) + " was emitted with another seed" + than);
@@ -67,9 +67,10 @@ std::vector<PhotonSetPart> OrderPhotonSet(const std::vector<std::string> &paths,
             throw FormatError(p.path, pl::kFlagsOffset,
                               "a whole photon file, not a shard: give it alone");
     for (size_t i = 1; i < parts.size(); ++i) CheckSameEmission(parts[0], parts[i]);
-    std::stable_sort(parts.begin(), parts.end(), [](const PhotonSetPart &a, const PhotonSetPart &b) {
-        return a.header.shardIndex < b.header.shardIndex;
-    });
+    std::stable_sort(parts.begin(), parts.end(),
+                     [](const PhotonSetPart &a, const PhotonSetPart &b) {
+                         return a.header.shardIndex < b.header.shardIndex;
+                     });
     for (size_t i = 1; i < parts.size(); ++i)
         if (parts[i].header.shardIndex == parts[i - 1].header.shardIndex)
             Refuse(parts[i].path, pl::kShardIndexField,

@@ -32,7 +32,7 @@ std::vector<PhotonSetPart> OrderPhotonSet(const std::vector<std::string> &paths,
 PhotonTrailer PeekPhotonSet(const std::vector<std::string> &paths, PhotonHeader *header = nullptr);
 
 class PhotonSetReader {
-  public:
+   public:
     // "-" is allowed as the one path of a whole file.
     explicit PhotonSetReader(const std::vector<std::string> &paths, bool requireSamples = true);
     ~PhotonSetReader();
@@ -50,7 +50,7 @@ class PhotonSetReader {
     const std::string &path() const;  // the first part's
     size_t parts() const;
 
-  private:
+   private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };

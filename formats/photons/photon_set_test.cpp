@@ -1,9 +1,10 @@
 // Shards (2.1) and the set reader: a set of shards reads as the whole file, trailer and content
 // hash included; bad sets are refused.
+#include "formats/photons/photon_set.h"
+
 #include <gtest/gtest.h>
 
 #include "formats/common/content_hash.h"
-#include "formats/photons/photon_set.h"
 #include "formats/photons/photon_test_util.h"
 
 namespace mg {
@@ -23,8 +24,8 @@ struct ShardFixture {
     }
     // Shard i of n gets chunks [5i/n, 5(i+1)/n); the samples shard has the samples.
     std::string Shard(uint32_t i, uint32_t n, PhotonHeader base, const std::string &tag = "") {
-        const std::string path = TempPath("set_" + tag + std::to_string(i) + "of" +
-                                          std::to_string(n) + ".mgph");
+        const std::string path =
+            TempPath("set_" + tag + std::to_string(i) + "of" + std::to_string(n) + ".mgph");
         PhotonHeader s = base;
         s.shardIndex = i;
         s.shardCount = n;
