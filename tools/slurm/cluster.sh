@@ -37,7 +37,7 @@ dir=$(cd "$dir" && pwd)
 chmod 755 "$dir" "$dir/munge"
 d=$(dirname "$dir")
 while [ "$d" != / ]; do
-    [ "$(stat -c %A "$d" | cut -c10)" = x ] ||
+    case $(stat -c %A "$d" | cut -c10) in x|t) ;; *) false ;; esac ||
         { echo "cluster.sh: $d is not o+x: munged refuses a socket below it" >&2; exit 77; }
     d=$(dirname "$d")
 done

@@ -2,7 +2,8 @@
 # summary.sh OUTDIR T0 T1 JOBID...: OUTDIR/summary.json after mg-slurm's jobs (mg-run's
 # summary plus the jobs): each task's wall time (its own clock, OUTDIR/slurm/times), each stage's
 # peak RSS (its --stats), and the scheduler's overhead: the wall time from submission (T0) to the
-# end (T1) minus the critical path (the longest task of each job, one job after the other).
+# end (T1) minus the stages' spans (first task's start to last task's end, one stage after the
+# other): the time spent submitting, waiting for a dependency to be seen, starting jobs, polling.
 set -euo pipefail
 out=$1 t0=$2 t1=$3
 shift 3
@@ -25,10 +26,12 @@ critical = 0.0
 for key, label in [("emit", "emit_s"), ("chain", "layers_s"), ("tile", "render_s"),
                    ("assemble", "assemble_s")]:
     mine = [t for n, t in tasks.items() if n.split(".")[0] == key and t["end"] >= t0]
-    longest = max((t["wall_s"] for t in mine), default=0.0)
-    times[label] = longest
+    # The stage's span: its first task's start to its last task's end (tasks may wait for CPUs).
+    span = max((t["end"] for t in mine), default=0.0) - min((t["start"] for t in mine), default=0.0)
+    times[label] = span
+    times[label.replace("_s", "_longest_task_s")] = max((t["wall_s"] for t in mine), default=0.0)
     times[label.replace("_s", "_task_sum_s")] = sum(t["wall_s"] for t in mine)
-    critical += longest
+    critical += span
 times["total_s"] = t1 - t0
 peaks = {}
 for path in sorted(glob.glob(os.path.join(out, "shards", "emit.*.json"))):
@@ -51,7 +54,7 @@ summary = {
     "scene": param("scene"), "photons": int(param("photons") or 0), "gather": param("gather"),
     "shards": int(param("shards") or 0), "tiles": int(param("tiles") or 0),
     "times": times,
-    "scheduler": {"wall_s": t1 - t0, "critical_path_s": critical,
+    "scheduler": {"wall_s": t1 - t0, "stages_s": critical,
                   "overhead_s": (t1 - t0) - critical, "jobs": sys.argv[4:]},
     "sizes": {"layers": len(layers),
               "layer_files_bytes": sum(os.path.getsize(os.path.join(out, l)) for l in layers),
