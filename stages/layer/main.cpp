@@ -1,6 +1,7 @@
 // mg-layer: one level of the irradiance-estimate mipmap (ALGORITHM.md §2).
 //
-// Reads:  PHOTONS (photon file v2) -> writes layer 0, or
+// Reads:  PHOTONS (photon file v2) -> writes layer 0 (several files: the shards of one
+//         emission, mg-emit --shard, in any order; the same bytes as from the whole file), or
 //         L(k-1)  (layer file v2)  -> writes layer k, from that layer only;
 //         told apart by their magic, "-" (stdin) too
 // Writes: a layer file v2 (formats/layer/README.md); "-" is stdout, a device or a FIFO is
@@ -24,6 +25,8 @@
 //                       ALGORITHM.md §2, whose fixed-area estimate loses up to half its value at
 //                       edges and corners (README.md here, "Edge correction")
 //   --max-levels N      refuse to build level >= N (default 16)
+//   --stop-before-copy  layer k: when it would be a copy of its parent (mg-run's end of the
+//                       chain), write nothing and exit 3, as at the radius rule (mg-slurm)
 //   --threads T         worker threads (default all); output bytes do not depend on it
 //   --memory SIZE       peak-memory budget, e.g. 256M or 2G (default: half the physical
 //                       memory). Layer 0 from a photon file whose in-memory build would not fit
@@ -56,6 +59,7 @@
 #include "formats/common/format_error.h"
 #include "formats/layer/layer_file.h"
 #include "formats/photons/photon_file.h"
+#include "formats/photons/photon_set.h"
 #include "stages/core/cli.h"
 #include "stages/core/progress.h"
 #include "stages/core/stats.h"
@@ -67,6 +71,7 @@ namespace {
 
 const char kHelp[] =
     "usage: mg-layer PHOTONS -o L0 [options]      build layer 0 from photons\n"
+    "       mg-layer SHARD... -o L0 [options]     the same from the shards of an emission\n"
     "       mg-layer L(k-1) -o Lk [options]       build layer k from layer k-1\n"
     "  -o LAYER             output layer file (\"-\" = stdout)\n"
     "  --estimate E         area|paper (default area: divide by the sampled area that passes\n"
@@ -78,6 +83,8 @@ const char kHelp[] =
     "  --edge-correction    layer 0, paper estimate: correct for the part of the disc off\n"
     "                       the surface (edges); implies --estimate paper; off by default\n"
     "  --max-levels N       refuse to build level >= N (default 16)\n"
+    "  --stop-before-copy   layer k: exit 3 (nothing written) when it would copy its\n"
+    "                       parent, where mg-run ends the chain\n"
     "  --threads T          worker threads (default: all cores)\n"
     "  --memory SIZE        peak-memory budget, e.g. 256M, 2G (default: half the physical\n"
     "                       memory); layer 0 is built out of core when it would not fit\n"
@@ -160,9 +167,9 @@ int main(int argc, char **argv) {
         double radius = 0, spacing = -1, factor = mg::kDefaultFactor,
                threshold = mg::kDefaultNormalThreshold;
         int threads = 0, maxLevels = 16;
-        bool quiet = false, edgeCorrection = false;
+        bool quiet = false, edgeCorrection = false, stopBeforeCopy = false;
         mg::ArgParser args("mg-layer", kHelp);
-        args.AddPositional(&positional, 1, 1, "PHOTONS or L(k-1), the input file");
+        args.AddPositional(&positional, 1, 65537, "PHOTONS or L(k-1), the input file");
         args.AddOption("-o", &output);
         args.AddOption("--estimate", &estimateName);
         args.AddOption("--radius", &radius);
@@ -176,6 +183,7 @@ int main(int argc, char **argv) {
         args.AddOption("--stats", &statsPath);
         args.AddFlag("--quiet", &quiet);
         args.AddFlag("--edge-correction", &edgeCorrection);
+        args.AddFlag("--stop-before-copy", &stopBeforeCopy);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o LAYER is required");
         mg::AtMostOneStdout({{"-o", output}, {"--stats", statsPath}});
@@ -215,7 +223,14 @@ int main(int argc, char **argv) {
         // One bar per pass, "layer N: <pass>" (README.md here, "Progress").
         std::unique_ptr<mg::PassProgress> progress;
         mg::PartitionStats partitionStats;
-        if (IsLayerFile(input)) {
+        if (positional.size() > 1)
+            for (const std::string &p : positional) {
+                if (p == "-") throw mg::UsageError("shards are read from files, not stdin");
+                if (IsLayerFile(p))
+                    throw mg::FormatError(p, 0, "a layer file among photon shards: give one "
+                                                "layer alone (layer k) or the shards (layer 0)");
+            }
+        if (positional.size() == 1 && IsLayerFile(input)) {
             if (args.Given("--radius")) throw mg::UsageError("--radius applies to layer 0 only");
             if (edgeCorrection) throw mg::UsageError("--edge-correction applies to layer 0 only");
             mg::IrradianceLayer parent(input);
@@ -240,7 +255,16 @@ int main(int argc, char **argv) {
                 return 3;
             }
             // A copy of the parent is still written (scripts that stop by the radius rule get
-            // the chain they always got), with a note; mg-run stops before it.
+            // the chain they always got), with a note; mg-run stops before it, and so does
+            // --stop-before-copy (exit 3, nothing written: the chain mg-run makes).
+            if (stopBeforeCopy && mg::NextLayerIsCopy(parent, opt)) {
+                if (!quiet)
+                    std::fprintf(stderr,
+                                 "mg-layer: %s: the chain is complete: level %u would be a copy "
+                                 "of level %u; nothing written (exit status 3)\n",
+                                 input.c_str(), ph.level + 1, ph.level);
+                return 3;
+            }
             if (!quiet && mg::NextLayerIsCopy(parent, opt))
                 std::fprintf(stderr,
                              "mg-layer: note: %s: level %u will be a copy of level %u (no two "
@@ -259,12 +283,15 @@ int main(int argc, char **argv) {
             progress = std::make_unique<mg::PassProgress>("layer " + std::to_string(h.level), quiet);
             estimates = mg::BuildNextLayer(parent, h.radius, opt, &stats, progress.get());
         } else try {
+            if (stopBeforeCopy)
+                throw mg::UsageError("--stop-before-copy applies to layer k (from layer k-1)");
             const std::string spillDir = mg::SpillDirectoryFor(tempDir, output);
             std::unique_ptr<StdinCopy> stdinCopy;
             if (input == "-") stdinCopy = std::make_unique<StdinCopy>(spillDir);
-            const std::string photonPath = stdinCopy ? stdinCopy->path() : input;
+            std::vector<std::string> photonPaths = positional;
+            if (stdinCopy) photonPaths = {stdinCopy->path()};
             mg::PhotonHeader photonHeader;
-            mg::PhotonTrailer trailer = mg::PeekPhotonTrailer(photonPath, &photonHeader);
+            mg::PhotonTrailer trailer = mg::PeekPhotonSet(photonPaths, &photonHeader);
             if (opt.estimate == mg::LayerEstimateKind::kArea && !(photonHeader.sampleArea > 0))
                 throw mg::FormatError(input, mg::FormatError::kNoOffset,
                                       "has no surface samples (mg-emit --surface-samples 0): the "
@@ -291,15 +318,16 @@ int main(int argc, char **argv) {
                     throw mg::UsageError(std::string("--memory: ") + e.what());
                 }
                 po.spillDirectory = spillDir;
-                estimates = mg::BuildLayer0Partitioned(photonPath, h.radius, opt, po, &stats,
+                estimates = mg::BuildLayer0Partitioned(photonPaths, h.radius, opt, po, &stats,
                                                        &partitionStats, progress.get());
+                trailer.contentHash = partitionStats.photonContentHash;
             } else {
                 mg::SampleSet samples;
                 samples.area = photonHeader.sampleArea;
                 const bool area = opt.estimate == mg::LayerEstimateKind::kArea;
                 progress->Begin("reading", trailer.storedCount + (area ? trailer.sampleCount : 0));
                 std::vector<mg::Photon> photons =
-                    mg::ReadAllPhotons(photonPath, nullptr, &trailer, area ? &samples.samples : nullptr,
+                    mg::ReadAllPhotonSet(photonPaths, nullptr, &trailer, area ? &samples.samples : nullptr,
                                        [&](uint64_t k) { progress->Add(k); });
                 readSeconds = mg::NowSeconds() - t0;
                 estimates = mg::BuildLayer0(photons, samples, h.radius, opt, &stats, progress.get());
