@@ -49,7 +49,7 @@ uint64_t TracePhotonPaths(const Scene &scene, const RayTracer &tracer,
 }
 
 uint64_t SurfaceSamplePoints(const Scene &scene, const EmitOptions &options) {
-    return options.surfaceSamples == EmitOptions::kAutoSurfaceSamples ? DefaultSurfaceSamples(scene)
+    return options.surfaceSamples == EmitOptions::kAutoSurfaceSamples ? DefaultSurfaceSamples(scene, options.photons)
                                                                      : options.surfaceSamples;
 }
 

@@ -88,8 +88,8 @@ double SurfaceArea(const Scene &scene) {
     return area;
 }
 
-uint64_t DefaultSurfaceSamples(const Scene &scene) {
-    const double r0 = double(kDefaultRadiusFraction) * double(scene.Diagonal());
+uint64_t DefaultSurfaceSamples(const Scene &scene, uint64_t photonPaths) {
+    const double r0 = double(DefaultRadius0(scene.Diagonal(), photonPaths));
     const double area = SurfaceArea(scene);
     if (!(r0 > 0) || !(area > 0)) return 0;
     const double n = kDefaultSamplesPerDisc * area / (kPiD * r0 * r0);

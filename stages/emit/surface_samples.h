@@ -42,7 +42,7 @@ constexpr int kPointProbes = 4;
 // The one-sided area of every triangle (alpha-masked ones included), in double.
 double SurfaceArea(const Scene &scene);
 // The default point count: kDefaultSamplesPerDisc per disc of the default r_0.
-uint64_t DefaultSurfaceSamples(const Scene &scene);
+uint64_t DefaultSurfaceSamples(const Scene &scene, uint64_t photonPaths);
 
 // Which sides of each triangle stored a photon: bit 0 the counter-clockwise (front) side, bit 1
 // the back. Set from many threads while photons are traced (a set: the result is the same in

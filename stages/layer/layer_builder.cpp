@@ -364,7 +364,7 @@ LayerHeader Layer0Header(const PhotonHeader &photons, const PhotonTrailer &trail
     LayerHeader h;
     const float diagonal = Length(photons.sceneBounds.Diagonal());
     h.level = 0;
-    h.radius = radius0 > 0 ? radius0 : kDefaultRadiusFraction * diagonal;
+    h.radius = radius0 > 0 ? radius0 : DefaultRadius0(diagonal, photons.emittedCount);
     h.sceneHash = photons.sceneHash;
     h.parentHash = trailer.contentHash;
     h.origin = photons.origin;

@@ -77,6 +77,22 @@ bool Interior(const Vec3 &p, float side, float margin) {
     return p.x > margin && p.y > margin && p.x < side - margin && p.y < side - margin;
 }
 
+TEST(Layer0, DefaultRadiusShrinksWithThePhotonsAbove1e6) {
+    // r_0 = 0.03 diagonal up to 1e6 emitted paths, then x sqrt(1e6 / N): the photons per disc
+    // stay those of 1e6 paths (stages/core/defaults.h).
+    PhotonHeader ph;
+    ph.sceneBounds.Extend({0, 0, 0});
+    ph.sceneBounds.Extend({3, 4, 12});  // diagonal 13
+    PhotonTrailer pt;
+    for (const auto &[paths, radius] : std::vector<std::pair<uint64_t, double>>{
+             {1000, 0.39}, {1000000, 0.39}, {4000000, 0.195}, {100000000, 0.039}}) {
+        ph.emittedCount = paths;
+        EXPECT_NEAR(Layer0Header(ph, pt, 0, LayerOptions()).radius, radius, 1e-5) << paths;
+    }
+    ph.emittedCount = 4000000;
+    EXPECT_FLOAT_EQ(Layer0Header(ph, pt, 0.5f, LayerOptions()).radius, 0.5f) << "--radius wins";
+}
+
 TEST(Layer0, UniformPlaneGivesAnalyticIrradiance) {
     const uint64_t n = 400000;
     const float side = 1, power = 8, r0 = 0.05f;

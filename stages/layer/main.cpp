@@ -14,7 +14,8 @@
 //                       (README.md here, "The area estimate"). paper: ALGORITHM.md §2 exactly
 //                       (the disc area pi r_0^2, plain means). Layer k follows its parent; the
 //                       option there may only repeat it. --edge-correction implies paper
-//   --radius R0         layer-0 radius (default 0.03 x the scene's bounding-box diagonal)
+//   --radius R0         layer-0 radius (default 0.03 x the scene's bounding-box diagonal,
+//                       x sqrt(1e6 / N) for N > 1e6 emitted paths: stages/core/defaults.h)
 //   --spacing S         site spacing as a fraction of the layer radius
 //                       (default 0.25 for layer 0, 0.75 for layer k)
 //   --factor F          r_k = F * r_(k-1) (default 2)
@@ -76,7 +77,8 @@ const char kHelp[] =
     "  -o LAYER             output layer file (\"-\" = stdout)\n"
     "  --estimate E         area|paper (default area: divide by the sampled area that passes\n"
     "                       the photons' tests; paper: the disc pi r0^2, plain means)\n"
-    "  --radius R0          layer-0 radius (default 0.03 x scene diagonal)\n"
+    "  --radius R0          layer-0 radius (default 0.03 x scene diagonal, x sqrt(1e6 / N)\n"
+    "                       above N = 1e6 emitted photon paths)\n"
     "  --spacing S          site spacing / layer radius (default 0.25 layer 0, 0.75 layer k)\n"
     "  --factor F           radius factor between layers (default 2)\n"
     "  --normal-threshold T related normals: n.n >= T (default 0.9)\n"

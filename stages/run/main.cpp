@@ -20,7 +20,8 @@
 // Options:
 //   -o OUTDIR          output directory (required; created; not "-")
 //   --photons N        photons to emit (default 1000000)
-//   --radius R0        layer-0 radius (default: mg-layer's, 0.03 x scene diagonal)
+//   --radius R0        layer-0 radius (default: mg-layer's, 0.03 x scene diagonal, shrinking as
+//                      1 / sqrt(photons) above 1e6)
 //   --max-levels N     at most N layers, 1..100 (default 16)
 //   --layers-from DIR  render from the chain in DIR (mg-render --layers DIR): no emission, no
 //                      layers; refused when it was built for another scene
@@ -62,7 +63,8 @@ const char kHelp[] =
     "bundled default scene (scenes/room-spot.gltf).\n"
     "  -o OUTDIR          output directory (created); finished steps in it are reused\n"
     "  --photons N        photons to emit (default 1000000)\n"
-    "  --radius R0        layer-0 radius (default 0.03 x scene diagonal)\n"
+    "  --radius R0        layer-0 radius (default 0.03 x scene diagonal, x sqrt(1e6 / N)\n"
+    "                     above N = 1e6 photons)\n"
     "  --max-levels N     at most N layers, 1..100 (default 16)\n"
     "  --layers-from DIR  render from the layer chain in DIR (e.g. an earlier OUTDIR): no\n"
     "                     emission, no layers; refused when built for another scene\n"
