@@ -51,8 +51,8 @@ for part in $parts; do
             --tag paper --out "$out/bias/paper" ;;
     defaults)
         "$bench" equal-time --scene living-room \
-            --configs 1e6:1:200,1e6:4:64,1e6:8:32,1e6:16:16,1e6:32:8,3e6:32:16 \
-            --path-spp 16,64,256,1024 --budgets 30,120 --ref-cache "$out/reference" \
+            --configs 1e6:1:200,1e6:4:64,1e6:16:16,1e6:32:8,3e6:32:16,3e6:64:16,1e7:64:32,1e7:128:32 \
+            --path-spp 64,256,1024,4096,8192,16384 --budgets 30,120 --ref-cache "$out/reference" \
             --threads "$threads" --out "$out/defaults"
         "$bench" equal-time --scene cornell-box --configs 1e6:1:200,1e6:4:64,1e6:16:16,1e6:32:8,3e5:16:16 \
             --path-spp 16,64 --ref-cache "$out/reference" --threads "$threads" --out "$out/defaults" ;;
