@@ -1,5 +1,6 @@
 #include "tools/bench/maps.h"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "stages/run/pipeline.h"
@@ -53,6 +54,10 @@ StageRun RenderWith(const StageRunner &runner, const std::string &scene, const s
                                      std::to_string(samples),
                                      "--height",
                                      std::to_string(height)};
+    // The paper's benchmark and the sweep are per-pixel gather counts at one camera sample;
+    // mg-render's own default is 16 spp (README "Defaults"), so say it unless the caller does.
+    if (std::find(extra.begin(), extra.end(), "--spp") == extra.end())
+        args.insert(args.end(), {"--spp", "1"});
     args.insert(args.end(), extra.begin(), extra.end());
     if (mode == "photons" && maps) {
         args.insert(args.end(), {"--photons", maps->photonFile});

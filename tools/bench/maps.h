@@ -31,8 +31,8 @@ class MapCache {
     std::map<uint64_t, std::pair<std::string, StageRun>> photons_;
 };
 
-// mg-render SCENE -o exr --gather mode --fg-samples M --height H, with the maps the mode needs,
-// and `extra` arguments.
+// mg-render SCENE -o exr --gather mode --fg-samples M --height H --spp 1 (unless `extra` sets
+// --spp), with the maps the mode needs, and `extra` arguments.
 StageRun RenderWith(const StageRunner &runner, const std::string &scene, const std::string &mode,
                     int samples, int height, const PreparedMaps *maps, const std::string &exr,
                     const std::vector<std::string> &extra = {});
