@@ -57,8 +57,6 @@ Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDis
     return e;
 }
 
-namespace {
-
 // Radiance leaving the gather hit toward the shading point by path tracing: the unbiased
 // reference. Emission is not added at the hits: next-event estimation counts it.
 Rgb PathRadiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
@@ -87,6 +85,8 @@ Rgb PathRadiance(const Scene &scene, const RayTracer &tracer, const LightDistrib
     }
     return radiance;
 }
+
+namespace {
 
 constexpr uint64_t kCameraStream = 0x63616d6572617321ull;
 

@@ -71,6 +71,13 @@ Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDis
                      const Vec3 &p, const Vec3 &ng, const Vec3 &ns, Rng &rng, int lightSamples,
                      uint64_t *shadowRays);
 
+// Radiance leaving the surface point y toward the previous vertex by path tracing (next-event
+// estimation at every vertex, Russian roulette on the albedo, at most o.maxDepth vertices, with
+// o.lightSamples shadow rays each): path mode's estimate at a gather hit, and mg-bench map's truth.
+Rgb PathRadiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
+                 SurfacePoint y, Rng &rng, const RenderOptions &o, uint64_t *shadowRays,
+                 uint64_t *pathRays);
+
 // The camera pre-pass of guided gathering: one ray through each pixel's centre (of the crop
 // window when set), and for each hit the anchor it will use, credited with spp × M gather rays;
 // then GatherGuide::Plan builds those anchors' records, in parallel. Deterministic (no random

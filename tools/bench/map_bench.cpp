@@ -39,32 +39,6 @@ const char kHelp[] =
     "  --shared DIR       where the living room and modern hall are\n"
     "  --threads T, --out DIR, --verbose\n";
 
-// Radiance leaving y toward the previous vertex by path tracing (next-event estimation at each
-// vertex, Russian roulette on the albedo), as mg-render's path mode computes it.
-Rgb PathRadiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
-                 SurfacePoint y, Rng &rng) {
-    Rgb radiance(0, 0, 0), throughput(1, 1, 1);
-    const float eps = scene.RayEpsilon();
-    uint64_t shadowRays = 0;
-    for (int depth = 0; depth < 64; ++depth) {
-        radiance += throughput * y.albedo *
-                    DirectIrradiance(scene, tracer, lights, y.p, y.ng, y.ns, rng, 4, &shadowRays) /
-                    kPi;
-        const float q = std::min(MaxComponent(y.albedo), 1.0f);
-        if (!(q > 0) || rng.Uniform() >= q) break;
-        throughput = throughput * y.albedo / q;
-        Vec3 t1, t2;
-        OrthonormalBasis(y.ns, &t1, &t2);
-        const Vec3 dir = ToWorld(CosineHemisphere(rng.Uniform(), rng.Uniform()), t1, t2, y.ns);
-        if (Dot(dir, y.ng) <= 0) break;
-        RayHit hit;
-        const Vec3 org = y.p + y.ng * eps;
-        if (!tracer.Intersect(org, dir, 0.0f, INFINITY, &hit)) break;
-        y = MakeSurfacePoint(scene, hit.triangle, hit.u, hit.v, dir, org + dir * hit.t);
-    }
-    return radiance;
-}
-
 struct MapSamples {
     std::vector<double> map, path;  // R+G+B irradiance per pixel; both 0 where nothing was hit
 };
@@ -79,6 +53,7 @@ MapSamples MapAtCameraHits(const Scene &scene, const LayerStack &layers, int lev
     const Camera &cam = scene.camera;
     const float tanY = std::tan(0.5f * cam.yfov), aspect = float(w) / float(h);
     const float eps = scene.RayEpsilon();
+    RenderOptions paths;  // path mode's defaults: 4 shadow rays a vertex, at most 64 vertices
     tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
     arena.execute([&] {
         tbb::parallel_for(0, h, [&](int y) {
@@ -98,7 +73,7 @@ MapSamples MapAtCameraHits(const Scene &scene, const LayerStack &layers, int lev
                 const LayerEstimate *e = NearestFacing(layers, level, gh);
                 Rgb map(0, 0, 0);
                 if (e) map = Rgb(e->irradiance[0], e->irradiance[1], e->irradiance[2]);
-                uint64_t shadowRays = 0;
+                uint64_t shadowRays = 0, pathRays = 0;
                 Rgb direct = DirectIrradiance(scene, tracer, lights, sp.p, sp.ng, sp.ns, rng, 64,
                                               &shadowRays);
                 Vec3d indirect;
@@ -114,7 +89,8 @@ MapSamples MapAtCameraHits(const Scene &scene, const LayerStack &layers, int lev
                     const SurfacePoint ys =
                         MakeSurfacePoint(scene, g.triangle, g.u, g.v, d, org + d * g.t);
                     if (MaxComponent(ys.albedo) <= 0) continue;  // next-event estimation has it
-                    indirect += Vec3d(PathRadiance(scene, tracer, lights, ys, rng));
+                    indirect += Vec3d(PathRadiance(scene, tracer, lights, ys, rng, paths,
+                                                   &shadowRays, &pathRays));
                 }
                 const Rgb e2 = direct + Rgb(indirect * (kPiD / samples));
                 out.map[pixel] = double(map.x) + map.y + map.z;
