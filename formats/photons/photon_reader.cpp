@@ -11,6 +11,7 @@
 #include "formats/common/format_error.h"
 #include "formats/photons/photon_file.h"
 #include "formats/photons/photon_layout.h"
+#include "formats/photons/read_all.h"
 
 namespace mg {
 
@@ -464,23 +465,7 @@ std::vector<Photon> ReadAllPhotons(const std::string &path, PhotonHeader *header
                           "is shard " + std::to_string(reader.header().shardIndex) + "/" +
                               std::to_string(reader.header().shardCount) +
                               " of a sharded emission: mg-layer reads all its shards together");
-    std::vector<Photon> all, chunk;
-    while (reader.NextChunk(&chunk)) {
-        all.insert(all.end(), chunk.begin(), chunk.end());
-        if (progress) progress(chunk.size());
-    }
-    if (samples) {
-        samples->clear();
-        std::vector<SurfaceSample> part;
-        while (reader.NextSampleChunk(&part)) {
-            samples->insert(samples->end(), part.begin(), part.end());
-            if (progress) progress(part.size());
-        }
-    }
-    const PhotonTrailer &t = reader.trailer();  // reads and checks the rest of the file
-    if (header) *header = reader.header();
-    if (trailer) *trailer = t;
-    return all;
+    return ReadAllFrom(reader, header, trailer, samples, progress);
 }
 
 PhotonTrailer PeekPhotonTrailer(const std::string &path, PhotonHeader *header,

@@ -7,6 +7,7 @@
 #include "formats/common/content_hash.h"
 #include "formats/common/format_error.h"
 #include "formats/photons/photon_layout.h"
+#include "formats/photons/read_all.h"
 
 namespace mg {
 
@@ -261,23 +262,7 @@ std::vector<Photon> ReadAllPhotonSet(const std::vector<std::string> &paths, Phot
                                      PhotonTrailer *trailer, std::vector<SurfaceSample> *samples,
                                      const std::function<void(uint64_t)> &progress) {
     PhotonSetReader reader(paths);
-    std::vector<Photon> all, chunk;
-    while (reader.NextChunk(&chunk)) {
-        all.insert(all.end(), chunk.begin(), chunk.end());
-        if (progress) progress(chunk.size());
-    }
-    if (samples) {
-        samples->clear();
-        std::vector<SurfaceSample> part;
-        while (reader.NextSampleChunk(&part)) {
-            samples->insert(samples->end(), part.begin(), part.end());
-            if (progress) progress(part.size());
-        }
-    }
-    const PhotonTrailer &t = reader.trailer();
-    if (header) *header = reader.header();
-    if (trailer) *trailer = t;
-    return all;
+    return ReadAllFrom(reader, header, trailer, samples, progress);
 }
 
 }  // namespace mg

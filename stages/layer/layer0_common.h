@@ -98,7 +98,8 @@ inline bool OnSameSheet(const Grid &g, const Vec3 &d, const Vec3 &m, const Vec3 
 
 // ---- The estimate: the same terms for the in-memory gather and the out-of-core scatter ----
 // Whether a photon adds to the estimate of site x with normal n: within r_0, related normal,
-// arriving on the front side (Christensen's estimate, ALGORITHM.md §2).
+// arriving on the front side (Christensen's estimate, ALGORITHM.md §2), on x's own sheet (the
+// area estimate's; the paper's grid has an infinite tolerance).
 inline bool Contributes(const Grid &g, const Vec3 &photon, const Vec3 &photonNormal,
                         const Vec3 &photonDir, const Vec3 &x, const Vec3 &n) {
     const Vec3 d = photon - x;
@@ -140,7 +141,8 @@ inline double ExtentToward(const Vec3 &photon, const Vec3 &x, const Vec3d &u) {
 double CoveredFraction(const Vec3d &u, double maxExtent, float radius0);
 // ---- The area estimate (README.md here, "The area estimate") ----
 // Whether a surface sample counts toward the area of site x with normal n: the photons' tests
-// but the direction (a sample has none): within r_0, related normal. Sets *d2 to the distance².
+// but the direction (a sample has none): within r_0, related normal, on x's own sheet. Sets *d2
+// to the distance².
 inline bool SampleAccepted(const Grid &g, const SurfaceSample &s, const Vec3 &x, const Vec3 &n,
                            float *d2) {
     const Vec3 d = s.position - x;

@@ -109,7 +109,7 @@ uint64_t PlanGuide(const Scene &scene, const RayTracer &tracer, GatherGuide *gui
         y1 = std::min(h, o.crop[3]);
     }
     const Camera &cam = scene.camera;
-    const float tanY = std::tan(0.5f * cam.yfov), aspect = float(w) / float(h);
+    const CameraRays cameraRays(cam, w, h);
     const double perHit = double(std::max(1, o.spp)) * std::max(1, o.gatherSamples);
     std::vector<double> usage(guide->anchors(), 0.0);
     std::mutex merge;
@@ -120,9 +120,7 @@ uint64_t PlanGuide(const Scene &scene, const RayTracer &tracer, GatherGuide *gui
             std::vector<std::pair<int64_t, double>> found;
             for (int y = rows.begin(); y != rows.end(); ++y)
                 for (int x = x0; x < x1; ++x) {
-                    const float ndcX = (2 * (x + 0.5f) / w - 1) * tanY * aspect;
-                    const float ndcY = (1 - 2 * (y + 0.5f) / h) * tanY;
-                    const Vec3 dir = Normalize(cam.forward + cam.right * ndcX + cam.up * ndcY);
+                    const Vec3 dir = cameraRays.Direction(x + 0.5f, y + 0.5f);
                     RayHit hit;
                     if (!tracer.Intersect(cam.position, dir, 0.0f, INFINITY, &hit)) continue;
                     const SurfacePoint sp = MakeSurfacePoint(scene, hit.triangle, hit.u, hit.v, dir,
@@ -164,7 +162,7 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
         y1 = std::min(h, o.crop[3]);
     }
     const Camera &cam = scene.camera;
-    const float tanY = std::tan(0.5f * cam.yfov), aspect = float(w) / float(h);
+    const CameraRays camera(cam, w, h);
     const float eps = scene.RayEpsilon();
     const std::vector<int> pixelStrata = GatherStrataColumns(o.spp);
     const int M = std::max(1, o.gatherSamples);
@@ -195,9 +193,7 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                         for (int s = 0; s < o.spp; ++s) {
                             float jx = cameraRng.Uniform(), jy = cameraRng.Uniform(), sx, sy;
                             PixelSamplePosition(o.spp, pixelStrata, s, jx, jy, &sx, &sy);
-                            float ndcX = (2 * (x + sx) / w - 1) * tanY * aspect;
-                            float ndcY = (1 - 2 * (y + sy) / h) * tanY;
-                            Vec3 dir = Normalize(cam.forward + cam.right * ndcX + cam.up * ndcY);
+                            const Vec3 dir = camera.Direction(x + sx, y + sy);
                             RayHit hit;
                             ++cameraRays;
                             if (!tracer.Intersect(cam.position, dir, 0.0f, INFINITY, &hit))

@@ -6,6 +6,7 @@
 // world = internal + origin, with the subtraction done in double precision, so that a scene
 // 10^5 units from the world origin keeps float precision. Files written by the stages store
 // internal-frame positions and record `origin` in their headers.
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -59,6 +60,25 @@ struct Camera {
     float yfov = 0.8f;      // radians
     float aspect = 1.0f;    // width / height, from the file (0 when the file leaves it open)
     bool fromFile = false;  // false: the default framing of the scene's bounds
+};
+
+// The pinhole camera's ray directions through image positions (px, py), in pixels of a w x h
+// image with row 0 at the top: one definition for the render, the guide's pre-pass and
+// mg-bench map, so that each sees exactly the others' rays.
+class CameraRays {
+   public:
+    CameraRays(const Camera &cam, int w, int h)
+        : cam_(cam), w_(w), h_(h), tanY_(std::tan(0.5f * cam.yfov)), aspect_(float(w) / float(h)) {}
+    Vec3 Direction(float px, float py) const {
+        const float ndcX = (2 * px / w_ - 1) * tanY_ * aspect_;
+        const float ndcY = (1 - 2 * py / h_) * tanY_;
+        return Normalize(cam_.forward + cam_.right * ndcX + cam_.up * ndcY);
+    }
+
+   private:
+    const Camera &cam_;
+    int w_, h_;
+    float tanY_, aspect_;
 };
 
 struct Scene {

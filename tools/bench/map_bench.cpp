@@ -51,7 +51,7 @@ MapSamples MapAtCameraHits(const Scene &scene, const LayerStack &layers, int lev
     out.map.assign(size_t(w) * h, 0);
     out.path.assign(size_t(w) * h, 0);
     const Camera &cam = scene.camera;
-    const float tanY = std::tan(0.5f * cam.yfov), aspect = float(w) / float(h);
+    const CameraRays cameraRays(cam, w, h);
     const float eps = scene.RayEpsilon();
     RenderOptions paths;  // path mode's defaults: 4 shadow rays a vertex, at most 64 vertices
     tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
@@ -61,9 +61,7 @@ MapSamples MapAtCameraHits(const Scene &scene, const LayerStack &layers, int lev
             for (int x = 0; x < w; ++x) {
                 const size_t pixel = size_t(y) * w + x;
                 Rng rng(7, pixel);
-                const float ndcX = (2 * (x + 0.5f) / w - 1) * tanY * aspect;
-                const float ndcY = (1 - 2 * (y + 0.5f) / h) * tanY;
-                const Vec3 dir = Normalize(cam.forward + cam.right * ndcX + cam.up * ndcY);
+                const Vec3 dir = cameraRays.Direction(x + 0.5f, y + 0.5f);
                 RayHit hit;
                 if (!tracer.Intersect(cam.position, dir, 0.0f, INFINITY, &hit)) continue;
                 const SurfacePoint sp = MakeSurfacePoint(scene, hit.triangle, hit.u, hit.v, dir,
