@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "formats/common/mapped_file.h"
-#include "stages/core/math.h"
-#include "stages/core/morton.h"
+#include "formats/common/math.h"
+#include "formats/common/morton.h"
 
 namespace mg {
 

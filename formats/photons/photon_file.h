@@ -10,7 +10,7 @@
 
 #include "formats/common/atomic_file.h"
 #include "formats/common/binary_io.h"
-#include "stages/core/math.h"
+#include "formats/common/math.h"
 
 namespace mg {
 

@@ -12,8 +12,8 @@
 
 #include "formats/common/format_error.h"
 #include "formats/photons/photon_file.h"
-#include "stages/core/rng.h"
-#include "stages/core/sampling.h"
+#include "formats/common/rng.h"
+#include "formats/common/sampling.h"
 #include "tests/support/scratch_dir.h"
 
 namespace mg {

@@ -1,0 +1,21 @@
+# cmake -DROOT=<source dir> -P check_layering.cmake: fails listing every file under formats/
+# that includes a file under stages/ (formats sit at the bottom: README.md, "Layout").
+file(GLOB_RECURSE sources LIST_DIRECTORIES false
+     "${ROOT}/formats/*.h" "${ROOT}/formats/*.cpp" "${ROOT}/formats/*.cc" "${ROOT}/formats/*.inc")
+set(offenders "")
+foreach(f ${sources})
+  file(STRINGS "${f}" lines REGEX "^[ \t]*#[ \t]*include[ \t]*[\"<]stages/")
+  foreach(line ${lines})
+    file(RELATIVE_PATH rel "${ROOT}" "${f}")
+    list(APPEND offenders "${rel}: ${line}")
+  endforeach()
+endforeach()
+list(LENGTH sources count)
+if(count EQUAL 0)
+  message(FATAL_ERROR "no sources found under ${ROOT}/formats")
+endif()
+if(offenders)
+  list(JOIN offenders "\n  " text)
+  message(FATAL_ERROR "files under formats/ include stages/:\n  ${text}")
+endif()
+message(STATUS "${count} files under formats/, none includes stages/")
