@@ -59,10 +59,10 @@
 #include "formats/layer/layer_chain.h"
 #include "formats/photons/photon_file.h"
 #include "stages/core/cli.h"
+#include "stages/core/defaults.h"
 #include "stages/core/progress.h"
 #include "stages/core/stats.h"
 #include "stages/core/stdio_args.h"
-#include "stages/layer/layer_builder.h"
 #include "stages/render/tiles.h"
 #include "stages/render/integrator.h"
 
