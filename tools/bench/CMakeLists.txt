@@ -11,3 +11,5 @@ mg_executable(mg-bench SOURCES main.cpp LINKS mg_bench)
 # mg-bench spawns its sibling stages.
 add_dependencies(mg-bench mg-emit mg-layer mg-render)
 mg_gtest(bench_test SOURCES bench_test.cpp LINKS mg_bench mg_test_support)
+# mg-layer-query-bench: the layer file's queries on synthetic layers against point_index.h.
+mg_executable(mg-layer-query-bench SOURCES layer_query_bench.cpp LINKS mg_format_layer)

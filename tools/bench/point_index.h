@@ -1,8 +1,7 @@
 #pragma once
 // In-memory fixed-radius indexes over the same points a layer file holds: the alternatives
-// the memory-mapped layer's query is measured against (ideas from
-// formats/layer/layer_query_bench.cpp, which measures synthetic layers; mg-bench layers
-// measures the real chain).
+// the memory-mapped layer's query is measured against, on synthetic layers by
+// mg-layer-query-bench (layer_query_bench.cpp here) and on the real chain by mg-bench layers.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>

@@ -1,5 +1,6 @@
 // mg-layer-query-bench: measures fixed-radius and nearest queries on mapped layer files
-// against in-memory alternatives over the same points, in one run.
+// against in-memory alternatives over the same points (tools/bench/point_index.h, which
+// mg-bench layers also measures against), in one run.
 //
 // Reads nothing; writes temporary layer files under --dir and removes them.
 // Options (defaults):
@@ -20,15 +21,18 @@
 #include <functional>
 #include <random>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "formats/common/format_error.h"
 #include "formats/layer/layer_file.h"
 #include "formats/layer/layer_file_detail.h"
+#include "tools/bench/point_index.h"
 
 namespace mg {
 namespace {
+
+using bench::HashGrid;
+using bench::ImplicitKdTree;
 
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) {
@@ -56,96 +60,6 @@ std::vector<LayerEstimate> WallEstimates(size_t n, float radius, uint64_t seed) 
     }
     return v;
 }
-
-// Implicit kd-tree: the array itself, median-split on the widest axis; leaves of <= 8.
-class ImplicitKdTree {
-   public:
-    explicit ImplicitKdTree(std::vector<Vec3> pts) : p_(std::move(pts)), axis_(p_.size()) {
-        Build(0, p_.size());
-    }
-    template <typename F>
-    void ForEachWithin(const Vec3 &q, float r, F &&f) const {
-        const float r2 = r * r;
-        size_t stack[128][2];
-        int top = 0;
-        stack[top][0] = 0, stack[top][1] = p_.size(), ++top;
-        while (top > 0) {
-            --top;
-            size_t lo = stack[top][0], hi = stack[top][1];
-            if (hi - lo <= kLeaf) {
-                for (size_t i = lo; i < hi; ++i) Test(q, r2, i, f);
-                continue;
-            }
-            size_t mid = lo + (hi - lo) / 2;
-            Test(q, r2, mid, f);
-            float d = q[axis_[mid]] - p_[mid][axis_[mid]];
-            if (d <= r) stack[top][0] = lo, stack[top][1] = mid, ++top;
-            if (d >= -r) stack[top][0] = mid + 1, stack[top][1] = hi, ++top;
-        }
-    }
-
-   private:
-    static constexpr size_t kLeaf = 8;
-    template <typename F>
-    void Test(const Vec3 &q, float r2, size_t i, F &f) const {
-        float dx = p_[i].x - q.x, dy = p_[i].y - q.y, dz = p_[i].z - q.z;
-        if (dx * dx + dy * dy + dz * dz <= r2) f(i);
-    }
-    void Build(size_t lo, size_t hi) {
-        if (hi - lo <= kLeaf) return;
-        Bounds3 b;
-        for (size_t i = lo; i < hi; ++i) b.Extend(p_[i]);
-        Vec3 d = b.Diagonal();
-        int a = d.x >= d.y && d.x >= d.z ? 0 : (d.y >= d.z ? 1 : 2);
-        size_t mid = lo + (hi - lo) / 2;
-        std::nth_element(p_.begin() + lo, p_.begin() + mid, p_.begin() + hi,
-                         [a](const Vec3 &u, const Vec3 &v) { return u[a] < v[a]; });
-        axis_[mid] = uint8_t(a);
-        Build(lo, mid);
-        Build(mid + 1, hi);
-    }
-    std::vector<Vec3> p_;
-    std::vector<uint8_t> axis_;
-};
-
-// The obvious grid: std::unordered_map from a cell key to the indices in that cell.
-class HashMapGrid {
-   public:
-    HashMapGrid(const std::vector<Vec3> &pts, float cell) : p_(pts), inv_(1 / cell) {
-        for (size_t i = 0; i < p_.size(); ++i) cells_[Key(Cell(p_[i]))].push_back(uint32_t(i));
-    }
-    template <typename F>
-    void ForEachWithin(const Vec3 &q, float r, F &&f) const {
-        const float r2 = r * r;
-        auto lo = Cell(q - Vec3(r, r, r)), hi = Cell(q + Vec3(r, r, r));
-        for (int64_t z = lo[2]; z <= hi[2]; ++z)
-            for (int64_t y = lo[1]; y <= hi[1]; ++y)
-                for (int64_t x = lo[0]; x <= hi[0]; ++x) {
-                    auto it = cells_.find(Key({x, y, z}));
-                    if (it == cells_.end()) continue;
-                    for (uint32_t i : it->second) {
-                        float dx = p_[i].x - q.x, dy = p_[i].y - q.y, dz = p_[i].z - q.z;
-                        if (dx * dx + dy * dy + dz * dz <= r2) f(i);
-                    }
-                }
-    }
-
-   private:
-    struct C3 {
-        int64_t c[3];
-        int64_t operator[](int a) const { return c[a]; }
-    };
-    C3 Cell(const Vec3 &p) const {
-        return {{int64_t(std::floor((p.x + 8) * inv_)), int64_t(std::floor((p.y + 8) * inv_)),
-                 int64_t(std::floor((p.z + 8) * inv_))}};
-    }
-    static uint64_t Key(const C3 &c) {
-        return uint64_t(c[0]) | uint64_t(c[1]) << 21 | uint64_t(c[2]) << 42;
-    }
-    std::vector<Vec3> p_;
-    float inv_;
-    std::unordered_map<uint64_t, std::vector<uint32_t>> cells_;
-};
 
 double Median(std::vector<double> v) {
     std::sort(v.begin(), v.end());
@@ -191,7 +105,8 @@ bool RunLayer(const Options &o, const char *label, size_t n, uint64_t seed) {
     const float r = std::sqrt(50.0f * 6.0f / (float(n) * kPi));
     std::vector<LayerEstimate> est = WallEstimates(n, r, seed);
     std::vector<Vec3> pts(n);
-    for (size_t i = 0; i < n; ++i) pts[i] = est[i].Position();
+    Bounds3 bounds;
+    for (size_t i = 0; i < n; ++i) bounds.Extend(pts[i] = est[i].Position());
     std::mt19937_64 rng(seed + 1);
     std::vector<Vec3> qs(o.queries);
     for (Vec3 &q : qs) q = RandomOnWalls(rng);
@@ -254,20 +169,16 @@ bool RunLayer(const Options &o, const char *label, size_t n, uint64_t seed) {
     double kdBuild = Seconds(b0, Clock::now());
     rows.push_back(
         Measure("implicit kd-tree (in memory)", o, qs, r, [&](const Vec3 &q, float radius) {
-            size_t h = 0;
-            kd.ForEachWithin(q, radius, [&](size_t) { ++h; });
-            return h;
+            return kd.ForEachWithin(q, radius, [](const Vec3 &) {});
         }));
     for (float factor : {1.0f, 2.0f}) {
         b0 = Clock::now();
-        HashMapGrid grid(pts, factor * r);
+        HashGrid grid(pts, factor * r, bounds);
         double gridBuild = Seconds(b0, Clock::now());
         char name[64];
         std::snprintf(name, sizeof name, "unordered_map grid, cell %.0fr", double(factor));
         rows.push_back(Measure(name, o, qs, r, [&](const Vec3 &q, float radius) {
-            size_t h = 0;
-            grid.ForEachWithin(q, radius, [&](size_t) { ++h; });
-            return h;
+            return grid.ForEachWithin(q, radius, [](const Vec3 &) {});
         }));
         std::printf("  %-36s build %7.1f ms\n", name, gridBuild * 1e3);
     }
