@@ -89,7 +89,7 @@ void PutHeaderFields(ByteWriter &w, const LayerHeader &h, const Grid &g, uint64_
     for (int a = 0; a < 3; ++a) w.Write(h.origin[a]);
     w.Write(h.radius0);
     w.Write(h.factor);
-    w.Write(h.spacing);
+    w.Write(h.spacingFraction);
     w.Write(h.normalThreshold);
     w.Write(h.emittedPhotons);
     for (int a = 0; a < 3; ++a) w.Write(g.origin[a]);
@@ -320,7 +320,7 @@ IrradianceLayer::IrradianceLayer(const std::string &path)
     for (int a = 0; a < 3; ++a) h.origin[a] = r.Read<double>();
     h.radius0 = r.Read<float>();
     h.factor = r.Read<float>();
-    h.spacing = r.Read<float>();
+    h.spacingFraction = r.Read<float>();
     h.normalThreshold = r.Read<float>();
     h.emittedPhotons = r.Read<uint64_t>();
     const uint64_t gridOffset = r.Offset();

@@ -60,12 +60,16 @@ struct LayerHeader {
     float sceneDiagonal = 0;
     // Parameters used.
     float radius0 = 0;      // r_0
-    float factor = 2;       // r_k = r_0 * factor^k
-    float spacing = 0.25f;  // site spacing as a fraction of r_k
+    float factor = 2;       // r_k = r_{k-1} * factor (NextLayerRadius)
+    float spacingFraction = 0.25f;  // site spacing as a fraction of r_k (a distance: s_k r_k)
     float normalThreshold = 0.9f;
     uint64_t emittedPhotons = 0;  // N of the photon file at the root of the chain
     LayerEstimateKind estimate = LayerEstimateKind::kArea;
 };
+
+// The radius of the level after one of radius `parentRadius`: the one rule every user of r_k
+// follows (the builder's headers, the renderer's test chains), r_k = r_0 factor^k step by step.
+inline float NextLayerRadius(float parentRadius, float factor) { return parentRadius * factor; }
 
 // Writes a layer atomically ("-" = stdout). Sorts `estimates` into cell order, builds the cell
 // table, checksums each section. Returns the content hash written into the header. Throws
@@ -73,7 +77,8 @@ struct LayerHeader {
 uint64_t WriteLayerFile(const std::string &path, LayerHeader header,
                         std::vector<LayerEstimate> estimates);
 
-// Cells are ordered by MortonCode3 (stages/core/morton.h; 21 bits each, x in bit 0).
+// Cells are ordered by MortonCode3 (formats/common/morton.h; 21 bits each, x in bit 0) of
+// their coordinates, layer_detail::CellCoord.
 
 // A mapped layer file. Opening checks the header, section table and cell-table checksums
 // and bounds (so queries never read outside the file) but does not touch the estimates;
@@ -176,7 +181,8 @@ using mg::SpreadBits3;
 inline uint64_t HashSlot(uint64_t key, int shift) {
     return shift >= 64 ? 0 : (key * kHashMultiplier) >> shift;
 }
-// The cell of a coordinate: computed in double by writer and reader alike.
+// The cell of a coordinate: computed in double by writer and reader alike (the layer file's
+// convention; the builder's photon grids use FineCellCode, stages/layer/morton_point_grid.h).
 inline int64_t CellCoord(float v, double origin, double invCellSize, int64_t dims) {
     double g = std::floor((double(v) - origin) * invCellSize);
     return g < 0 ? 0 : (g >= double(dims) ? dims - 1 : int64_t(g));

@@ -99,7 +99,7 @@ LayerHeader MakeHeader(float radius) {
     h.sceneDiagonal = 1.7320508f;
     h.radius0 = radius / 8;
     h.factor = 2;
-    h.spacing = 0.75f;
+    h.spacingFraction = 0.75f;
     h.normalThreshold = 0.9f;
     h.emittedPhotons = 1000000;
     h.estimate = LayerEstimateKind::kPaper;  // not the default: the round trip must keep it
@@ -194,7 +194,7 @@ TEST(LayerFile, RoundTripKeepsEveryEstimateAndHeaderField) {
     EXPECT_EQ(g.sceneDiagonal, h.sceneDiagonal);
     EXPECT_EQ(g.radius0, h.radius0);
     EXPECT_EQ(g.factor, h.factor);
-    EXPECT_EQ(g.spacing, h.spacing);
+    EXPECT_EQ(g.spacingFraction, h.spacingFraction);
     EXPECT_EQ(g.normalThreshold, h.normalThreshold);
     EXPECT_EQ(g.estimate, LayerEstimateKind::kPaper);
     EXPECT_EQ(g.emittedPhotons, h.emittedPhotons);

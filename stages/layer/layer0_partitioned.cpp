@@ -184,8 +184,7 @@ class BucketTable {
                     if ((dx | dy | dz) == 0 || nx < 0 || ny < 0 || nz < 0 || nx > maxCoord ||
                         ny > maxCoord || nz > maxCoord)
                         continue;
-                    const uint64_t nc = SpreadBits3(uint32_t(nx)) | SpreadBits3(uint32_t(ny)) << 1 |
-                                        SpreadBits3(uint32_t(nz)) << 2;
+                    const uint64_t nc = MortonCode3(uint32_t(nx), uint32_t(ny), uint32_t(nz));
                     const size_t n = Index(nc);
                     if (n < codes_.size() && codes_[n] == nc) out->push_back(n);
                 }

@@ -69,7 +69,7 @@ Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &opt
     g.sampleArea = sampleArea;
     g.sheetTolerance = options.estimate == LayerEstimateKind::kArea ? kSheetTolerance * radius0
                                                                      : INFINITY;
-    g.spacing = radius0 * (options.spacing >= 0 ? options.spacing : kDefaultSpacing0);
+    g.spacing = radius0 * options.SpacingFractionFor(0);
     g.radius0 = radius0;
     g.thr = options.normalThreshold;
     g.edgeCorrection = options.edgeCorrection;
@@ -371,7 +371,7 @@ LayerHeader Layer0Header(const PhotonHeader &photons, const PhotonTrailer &trail
     h.sceneDiagonal = diagonal;
     h.radius0 = h.radius;
     h.factor = options.factor;
-    h.spacing = options.spacing >= 0 ? options.spacing : kDefaultSpacing0;
+    h.spacingFraction = options.SpacingFractionFor(0);
     h.normalThreshold = options.normalThreshold;
     h.emittedPhotons = photons.emittedCount;
     h.estimate = options.estimate;
@@ -381,11 +381,11 @@ LayerHeader Layer0Header(const PhotonHeader &photons, const PhotonTrailer &trail
 LayerHeader NextLayerHeader(const LayerHeader &parent, const LayerOptions &options) {
     LayerHeader h = parent;
     h.level = parent.level + 1;
-    h.radius = parent.radius * options.factor;
+    h.radius = NextLayerRadius(parent.radius, options.factor);
     h.parentHash = parent.contentHash;
     h.factor = options.factor;
     h.normalThreshold = options.normalThreshold;
-    h.spacing = options.spacing >= 0 ? options.spacing : kDefaultSpacingK;
+    h.spacingFraction = options.SpacingFractionFor(h.level);
     return h;
 }
 
@@ -450,9 +450,9 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, const S
 }
 
 bool NextLayerIsCopy(const IrradianceLayer &parent, const LayerOptions &options) {
-    const float radius = parent.header().radius * options.factor;
+    const float radius = NextLayerRadius(parent.header().radius, options.factor);
     const float reach =
-        radius * std::max(1.0f, options.spacing >= 0 ? options.spacing : kDefaultSpacingK);
+        radius * std::max(1.0f, options.SpacingFractionFor(parent.header().level + 1));
     for (uint64_t i = 0; i < parent.size(); ++i) {
         const Vec3 x = parent[i].Position(), nx = parent[i].Normal();
         bool related = false;
@@ -470,7 +470,7 @@ std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float r
                                           PassProgress *progressOrNull) {
     PassProgress quiet("", true);
     PassProgress &progress = progressOrNull ? *progressOrNull : quiet;
-    const float spacing = radius * (options.spacing >= 0 ? options.spacing : kDefaultSpacingK);
+    const float spacing = radius * options.SpacingFractionFor(parent.header().level + 1);
     const float thr = options.normalThreshold;
     const float parentRadius = parent.header().radius;
     const bool byArea = parent.header().estimate == LayerEstimateKind::kArea;

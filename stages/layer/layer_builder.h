@@ -31,7 +31,7 @@ struct LayerOptions {
     // here, "The area estimate"). kPaper: ALGORITHM.md §2 exactly (disc area, plain means).
     LayerEstimateKind estimate = LayerEstimateKind::kArea;
     float radius0 = 0;   // 0: kDefaultRadiusFraction * diagonal
-    float spacing = -1;  // fraction of r_k; <0: the default of the level
+    float spacingFraction = -1;  // site spacing / r_k; <0: the default of the level
     float factor = kDefaultFactor;
     float normalThreshold = kDefaultNormalThreshold;
     int threads = 0;
@@ -39,6 +39,13 @@ struct LayerOptions {
     // of its disc that photons cover, found from the photons' extent toward the side their
     // centroid leans away from (README.md here, "Edge correction").
     bool edgeCorrection = false;
+
+    // The spacing fraction level `level` is built with (spacingFraction, or the level's default);
+    // the site spacing is this times r_k, a distance.
+    float SpacingFractionFor(uint32_t level) const {
+        return spacingFraction >= 0 ? spacingFraction
+                                    : (level == 0 ? kDefaultSpacing0 : kDefaultSpacingK);
+    }
 };
 
 struct LayerBuildStats {

@@ -573,7 +573,7 @@ TEST(LayerKArea, WeightsUndoTheCrowdingOfSites) {
         WriteLayerFile(path, HeaderFor(0.5f, 0, kind), est);
         IrradianceLayer parent(path);
         LayerOptions opt;
-        opt.spacing = 0;  // every estimate becomes a site
+        opt.spacingFraction = 0;  // every estimate becomes a site
         auto next = BuildNextLayer(parent, 1.0f, opt, nullptr);
         bool found = false;
         for (const auto &x : next)
@@ -726,7 +726,7 @@ TEST(LayerK, OnlyEstimatesFullyInsideTheDiscContribute) {
     WriteLayerFile(path, HeaderFor(0.5f, 0), est);
     IrradianceLayer parent(path);
     LayerOptions opt;
-    opt.spacing = 0;  // every estimate becomes a site
+    opt.spacingFraction = 0;  // every estimate becomes a site
     auto next = BuildNextLayer(parent, 1.0f, opt, nullptr);
     ASSERT_EQ(next.size(), 3u);
     bool found = false;
@@ -895,7 +895,7 @@ TEST(Layer0Partitioned, SameBytesAsTheInMemoryBuild) {
                      std::to_string(c.rangePhotons) + " edge correction " +
                      std::to_string(c.edgeCorrection) + " " + LayerEstimateKindName(c.estimate));
         LayerOptions opt;
-        opt.spacing = c.spacing;
+        opt.spacingFraction = c.spacing;
         opt.normalThreshold = c.threshold;
         opt.edgeCorrection = c.edgeCorrection;
         opt.estimate = c.estimate;

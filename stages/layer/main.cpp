@@ -211,7 +211,7 @@ int main(int argc, char **argv) {
         if (edgeCorrection && opt.estimate != mg::LayerEstimateKind::kPaper)
             throw mg::UsageError("--edge-correction corrects the paper estimate (--estimate paper); "
                                  "the area estimate needs none");
-        opt.spacing = float(spacing);
+        opt.spacingFraction = float(spacing);
         opt.factor = float(factor);
         opt.normalThreshold = float(threshold);
         opt.threads = threads;
@@ -355,7 +355,7 @@ int main(int argc, char **argv) {
                 .Set("level", uint64_t(h.level))
                 .Set("radius", double(h.radius))
                 .Set("radius0", double(h.radius0))
-                .Set("spacing", double(h.spacing))
+                .Set("spacing", double(h.spacingFraction))
                 .Set("factor", double(h.factor))
                 .Set("normal_threshold", double(h.normalThreshold))
                 .Set("estimate", mg::LayerEstimateKindName(h.estimate))

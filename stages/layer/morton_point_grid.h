@@ -51,14 +51,18 @@ class MortonPointGrid {
 };
 
 
-// Morton code of p's fine cell: the single definition Build() and the out-of-core partition use.
+// Morton code (MortonCode3) of p's fine cell: the single definition Build() and the out-of-core
+// partition use. The builder's cell convention: float (p - origin) / cell, truncated, clamped
+// to [0, kMaxCoord]. The layer file's grid (layer_detail::CellCoord: double, floor, clamped to
+// its dims) is a different grid with its own origin and cell size; making them one would move
+// points between cells here, so the pruning order and the layer-0 bytes would change.
 inline uint64_t FineCellCode(const Vec3 &p, const Vec3 &origin, float fineCell) {
     uint32_t c[3];
     for (int a = 0; a < 3; ++a) {
         float f = (p[a] - origin[a]) / fineCell;
         c[a] = f > 0 ? uint32_t(std::min<float>(f, float(MortonPointGrid::kMaxCoord))) : 0;
     }
-    return SpreadBits3(c[0]) | SpreadBits3(c[1]) << 1 | SpreadBits3(c[2]) << 2;
+    return MortonCode3(c[0], c[1], c[2]);
 }
 
 template <typename F>
@@ -85,8 +89,7 @@ void MortonPointGrid::ForEachCandidateSpan(const Vec3 &p, float r, int level, F 
     for (int64_t z = lo[2]; z <= hi[2]; ++z)
         for (int64_t y = lo[1]; y <= hi[1]; ++y)
             for (int64_t x = lo[0]; x <= hi[0]; ++x) {
-                uint64_t code = SpreadBits3(uint32_t(x)) | SpreadBits3(uint32_t(y)) << 1 |
-                                SpreadBits3(uint32_t(z)) << 2;
+                uint64_t code = MortonCode3(uint32_t(x), uint32_t(y), uint32_t(z));
                 uint64_t first = code << shift, last = (code + 1) << shift;
                 auto b = std::lower_bound(codes_.begin(), codes_.end(), first);
                 auto e = std::lower_bound(b, codes_.end(), last);

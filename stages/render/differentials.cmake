@@ -3,7 +3,7 @@
 mg_library(mg_differentials
   SOURCES ${CMAKE_CURRENT_LIST_DIR}/differentials.cpp ${CMAKE_CURRENT_LIST_DIR}/gather_directions.cpp
           ${CMAKE_CURRENT_LIST_DIR}/guide_distribution.cpp
-  LINKS mg_core)
+  LINKS mg_format_layer mg_core)
 mg_gtest(differentials_test
   SOURCES ${CMAKE_CURRENT_LIST_DIR}/differentials_test.cpp
   LINKS mg_differentials)

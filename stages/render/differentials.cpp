@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "formats/layer/layer_file.h"
+
 namespace mg {
 
 // FootprintFormula Methods
@@ -109,13 +111,17 @@ LayerChoice ChooseLayer(float R, const std::vector<float> &radii) {
         choice.nearestOnly = true;
         return choice;
     }
-    // Closest in log scale: step up while R is beyond the geometric mean of this radius and
-    // the next (compared squared, in double, so no logarithm and no overflow).
+    choice.layer = std::clamp(ClosestLayer(R, radii) - 1, 0, numLayers - 1);
+    return choice;
+}
+
+int ClosestLayer(float R, const std::vector<float> &radii) {
+    // Step up while R is beyond the geometric mean of this radius and the next (compared
+    // squared, in double, so no logarithm and no overflow).
     const double r2 = double(R) * double(R);
     int k = 0;
-    while (k + 1 < numLayers && r2 > double(radii[k]) * double(radii[k + 1])) ++k;
-    choice.layer = std::clamp(k - 1, 0, numLayers - 1);
-    return choice;
+    while (k + 1 < int(radii.size()) && r2 > double(radii[k]) * double(radii[k + 1])) ++k;
+    return k;
 }
 
 EllipseAxes FootprintAxes(const Footprint &fp, const Vec3 &n) {
@@ -166,10 +172,10 @@ LayerChoice ChooseFootprintLayer(const Footprint &fp, const std::vector<float> &
 
 std::vector<float> LayerRadii(float r0, float f, int numLayers) {
     std::vector<float> radii(std::max(numLayers, 0));
-    double r = r0;
+    float r = r0;
     for (float &radius : radii) {
-        radius = float(r);
-        r *= f;
+        radius = r;
+        r = NextLayerRadius(r, f);
     }
     return radii;
 }

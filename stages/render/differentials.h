@@ -109,6 +109,11 @@ struct LayerChoice {
 // Exactly at the geometric midpoint the finer layer wins.
 LayerChoice ChooseLayer(float R, const std::vector<float> &radii);
 
+// The closest-layer rule itself (ChooseLayer's k; atlas mode's layer, Christensen's rule): the
+// k whose r_k is closest to R in log scale, the finer one at a geometric midpoint; 0 for R
+// below r_0, NaN or no layers.
+int ClosestLayer(float R, const std::vector<float> &radii);
+
 // The ellipse's principal semi-axes (the singular vectors of [a b]): unit directions in the
 // plane of a, b and lengths, major ≥ minor. A disc footprint (a = b = 0) has both = radius,
 // in two directions perpendicular to n (the hit's normal, used only then and for a segment).
@@ -128,7 +133,8 @@ Footprint ClampAnisotropy(const Footprint &fp, const Vec3 &n, float maxAniso);
 // whole footprint (its major axis) is below r_0. `fp` must come from ClampAnisotropy.
 LayerChoice ChooseFootprintLayer(const Footprint &fp, const std::vector<float> &radii);
 
-// The radii r_k = r_0 f^k, k = 0..L−1.
+// The radii r_0, r_1, ... r_{L-1} of a chain built with factor f, as the layer builder makes
+// them (NextLayerRadius, formats/layer/layer_file.h).
 std::vector<float> LayerRadii(float r0, float f, int numLayers);
 
 // Footprint Ellipse Definitions

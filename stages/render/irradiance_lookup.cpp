@@ -41,22 +41,13 @@ bool ParseGatherMode(const std::string &name, GatherMode *out) {
     return false;
 }
 
-bool OnHitSurface(const LayerEstimate &e, const GatherHit &hit, float normalThreshold) {
-    const Vec3 n = DecodeOct16Unnormalized(e.normal);
-    if (!(Dot(hit.direction, n) < 0) || !RelatedOct16(e.normal, hit.n, normalThreshold))
-        return false;
-    const Vec3 d = e.Position() - hit.p;
-    const float h = Dot(d, hit.n);
-    return h * h <= (1 - normalThreshold * normalThreshold) * Dot(d, d);
-}
-
 const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const GatherHit &hit) {
     // From the chosen layer to finer ones only, within each layer's own reach: a coarser
     // layer's reach crosses walls (a light in a closed box would light the room outside).
     for (int k = std::min(first, int(layers.size()) - 1); k >= 0; --k) {
         const IrradianceLayer &layer = layers[k];
-        const float threshold = layers.normalThreshold(k);
-        auto accept = [&](const LayerEstimate &e) { return OnHitSurface(e, hit, threshold); };
+        const HitSurface surface(hit, layers.normalThreshold(k));
+        auto accept = [&](const LayerEstimate &e) { return surface.Accepts(e); };
         int64_t i = layer.Nearest(hit.p, layers.radii()[k], accept);
         if (i >= 0) return &layer[uint64_t(i)];
     }
@@ -161,25 +152,27 @@ class FootprintRegion {
 };
 
 // FootprintLookup's per-estimate test: within R of y (|d|² ≤ R² in float, as ForEachWithin),
-// inside the ellipse (FootprintEllipse::Contains), and on the hit's surface as OnHitSurface
-// defines it (facing the ray, related normal, offset within the tangent-plane cone), summing the
-// irradiance of those that pass in index order, in double -- and, for area layers, the
-// irradiance times the estimate's area and the areas. Three kernels run it over a list of
-// estimates: a scalar one (the definition), SSE2 four at a time and AVX2 eight at a time, chosen at run time
-// (FootprintKernel). All three do the same float operations in the same order, so the same
-// estimates pass, and only passing estimates are added, in index order, so the sums are
-// bit-identical (tests compare them).
+// inside the ellipse (FootprintEllipse::Contains), and on the hit's surface (HitSurface: offset
+// within the tangent-plane cone, facing the ray, related normal), summing the irradiance of
+// those that pass in index order, in double -- and, for area layers, the irradiance times the
+// estimate's area and the areas. Three kernels run it over a list of estimates: a scalar one
+// (the definition, calling HitSurface::Accepts), SSE2 four at a time and AVX2 eight at a time,
+// chosen at run time (FootprintKernel). All three do the same float operations in the same
+// order, so the same estimates pass, and only passing estimates are added, in index order, so
+// the sums are bit-identical (tests compare them with each other and with OnHitSurface).
 struct EllipseTest {
-    EllipseTest(const Vec3 &p_, float radius, const FootprintEllipse &ellipse, const Vec3 &dir_,
-                const Vec3 &n_, float normalThreshold, bool weighted_)
-        : p(p_), dir(dir_), n(n_), r2(radius * radius), discR2(ellipse.Radius2()),
-          cone(1 - normalThreshold * normalThreshold), thr2(1 - cone), disc(ellipse.IsDisc()),
-          weighted(weighted_) {
+    EllipseTest(const HitSurface &surface_, float radius, const FootprintEllipse &ellipse,
+                bool weighted_)
+        : surface(surface_), p(surface_.p), dir(surface_.dir), n(surface_.n),
+          r2(radius * radius), discR2(ellipse.Radius2()), cone(surface_.cone),
+          thr2(surface_.related2), disc(ellipse.IsDisc()), weighted(weighted_) {
         if (!disc) {
             a = ellipse.DualA();
             b = ellipse.DualB();
         }
     }
+    HitSurface surface;
+    // The SIMD kernels' copies of surface's constants (p, dir, n, cone, thr2 = related2).
     Vec3 p, dir, n, a, b;
     float r2, discR2, cone, thr2;
     bool disc, weighted;
@@ -231,13 +224,7 @@ void SumScalar(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
                         beta = t.b.x * dx + t.b.y * dy + t.b.z * dz;
             if (!(alpha * alpha + beta * beta <= 1.0f)) continue;
         }
-        const float h = t.n.x * dx + t.n.y * dy + t.n.z * dz;
-        if (!(h * h <= t.cone * d2)) continue;
-        const Vec3 v = DecodeOct16Unnormalized(e.normal);
-        if (!(t.dir.x * v.x + t.dir.y * v.y + t.dir.z * v.z < 0)) continue;
-        const float nv = t.n.x * v.x + t.n.y * v.y + t.n.z * v.z,
-                    vv = v.x * v.x + v.y * v.y + v.z * v.z;
-        if (!(nv >= 0) || !(nv * nv >= t.thr2 * vv)) continue;
+        if (!t.surface.Accepts(Vec3(dx, dy, dz), d2, DecodeOct16Unnormalized(e.normal))) continue;
         s->Add(e, t.weighted);
     }
 }
@@ -479,12 +466,12 @@ class NearestLookup : public IrradianceLookup {
             float R = fp.radius;
             if (layers_.estimate() == LayerEstimateKind::kArea && options_.maxAnisotropy > 0)
                 R = Length(ClampAnisotropy(fp, hit.n, options_.maxAnisotropy).b);
-            layer = ClosestLayer(R);
+            layer = ClosestLayer(R, layers_.radii());
         }
         ++c->lookups;
         const IrradianceLayer &l = layers_[layer];
-        const float threshold = layers_.normalThreshold(layer);
-        auto related = [&](const LayerEstimate &e) { return OnHitSurface(e, hit, threshold); };
+        const HitSurface surface(hit, layers_.normalThreshold(layer));
+        auto related = [&](const LayerEstimate &e) { return surface.Accepts(e); };
         // An estimate stands for its own disc: search within the layer's radius.
         int64_t i = l.Nearest(hit.p, layers_.radii()[layer], related);
         if (i >= 0) {
@@ -499,14 +486,6 @@ class NearestLookup : public IrradianceLookup {
     }
 
    private:
-    // The layer whose radius is closest to R in log scale (Christensen's atlas rule).
-    int ClosestLayer(float R) const {
-        const auto &r = layers_.radii();
-        int best = 0;
-        for (int k = 1; k < int(r.size()); ++k)
-            if (std::fabs(std::log(R / r[k])) < std::fabs(std::log(R / r[best]))) best = k;
-        return best;
-    }
     const LayerStack &layers_;
     LookupOptions options_;
     bool atlas_;
@@ -519,7 +498,7 @@ class FootprintLookup : public IrradianceLookup {
     FootprintLookup(const LayerStack &layers, const LookupOptions &o)
         : layers_(layers), options_(o) {
         for (size_t k = 0; k < layers.size(); ++k)
-            strides_.push_back(ThinningStride(o.thinningSpacing, layers[k].header().spacing));
+            strides_.push_back(ThinningStride(o.thinningSpacing, layers[k].header().spacingFraction));
     }
 
     Rgb Irradiance(const GatherHit &hit, LookupCounters *c) const override {
@@ -548,15 +527,13 @@ class FootprintLookup : public IrradianceLookup {
         }
         const IrradianceLayer &layer = layers_[choice.layer];
         const FootprintEllipse ellipse(fp);
-        const EllipseTest test(hit.p, fp.radius, ellipse, hit.direction, hit.n,
-                               layers_.normalThreshold(choice.layer), byArea);
+        const HitSurface surface(hit, layers_.normalThreshold(choice.layer));
+        const EllipseTest test(surface, fp.radius, ellipse, byArea);
         const SumFn sum = KernelFunction(gKernel.load(std::memory_order_relaxed));
         EllipseSums acc;
         EstimateList list;
 
-        const float threshold = layers_.normalThreshold(choice.layer);
-        FootprintRegion region(layer, hit.p, fp.radius, ellipse, hit.n,
-                               1 - threshold * threshold);
+        FootprintRegion region(layer, hit.p, fp.radius, ellipse, hit.n, surface.cone);
         int64_t rowY = -1, rowZ = -1;
         bool rowKept = false;
         const uint32_t stride = strides_[size_t(choice.layer)];

@@ -103,11 +103,36 @@ bool SetFootprintKernel(FootprintKernel kernel);
 // estimate of its cells, in visiting order, as if the layer had been built at `thinning`.
 uint32_t ThinningStride(float thinningSpacing, float layerSpacing);
 
-// Whether an estimate can stand for the irradiance at a gather hit: it faces the ray, its
-// normal is related to the hit's (n.n >= t) and its offset lies within the same cone of the
-// hit's tangent plane (h^2 <= (1 - t^2)|d|^2), so it lies on the hit's surface, not across a
-// corner, a thin wall or a nearby parallel surface.
-bool OnHitSurface(const LayerEstimate &e, const GatherHit &hit, float normalThreshold);
+// Whether an estimate can stand for the irradiance at a gather hit ("related to the hit"): its
+// offset d from the hit lies within the cone of the hit's tangent plane (h^2 <= (1 - t^2)|d|^2,
+// h = n.d), it faces the ray and its normal is related to the hit's (n.v >= t, as RelatedOct16
+// tests it), so it lies on the hit's surface, not across a corner, a thin wall or a nearby
+// parallel surface. The one definition: OnHitSurface (nearest, atlas, fallbacks) and the
+// footprint kernels (SSE2 and AVX2 do these float operations lane by lane) all use it.
+struct HitSurface {
+    HitSurface(const GatherHit &hit, float normalThreshold)
+        : p(hit.p), n(hit.n), dir(hit.direction), cone(1 - normalThreshold * normalThreshold),
+          related2(normalThreshold * normalThreshold) {}
+    // d = position - p, d2 = its squared length (d.x^2 + d.y^2 + d.z^2 in that order) and
+    // v = DecodeOct16Unnormalized(normal).
+    bool Accepts(const Vec3 &d, float d2, const Vec3 &v) const {
+        const float h = n.x * d.x + n.y * d.y + n.z * d.z;
+        if (!(h * h <= cone * d2)) return false;
+        if (!(dir.x * v.x + dir.y * v.y + dir.z * v.z < 0)) return false;
+        const float nv = n.x * v.x + n.y * v.y + n.z * v.z, vv = v.x * v.x + v.y * v.y + v.z * v.z;
+        return nv >= 0 && nv * nv >= related2 * vv;
+    }
+    bool Accepts(const LayerEstimate &e) const {
+        const Vec3 d(e.position[0] - p.x, e.position[1] - p.y, e.position[2] - p.z);
+        return Accepts(d, d.x * d.x + d.y * d.y + d.z * d.z, DecodeOct16Unnormalized(e.normal));
+    }
+    Vec3 p, n, dir;
+    float cone;      // 1 - t^2
+    float related2;  // t^2
+};
+inline bool OnHitSurface(const LayerEstimate &e, const GatherHit &hit, float normalThreshold) {
+    return HitSurface(hit, normalThreshold).Accepts(e);
+}
 
 // The nearest estimate on the hit's surface (OnHitSurface, with each layer's own normal
 // threshold) within r_k, searching layer `first` and then the finer ones (never coarser: their

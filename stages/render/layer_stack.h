@@ -19,6 +19,8 @@ class LayerStack {
 
     size_t size() const { return layers_.size(); }
     const IrradianceLayer &operator[](size_t k) const { return *layers_[k]; }
+    // radii()[k] = layer k's header().radius, r_k (NextLayerRadius made it): a copy in one
+    // array for the layer choice (ChooseLayer, ClosestLayer).
     const std::vector<float> &radii() const { return radii_; }
     // The normal threshold layer k was built with (its header): lookups relate normals as the
     // layer's own sites and sums did.

@@ -170,7 +170,7 @@ void DescribeLayer(const std::string &path, bool verify, const unsigned char *pr
     f.Number("scene diagonal", "scene_diagonal", h.sceneDiagonal);
     f.Number("radius 0", "radius0", h.radius0);
     f.Number("factor", "factor", h.factor);
-    f.Number("spacing", "spacing", h.spacing);
+    f.Number("spacing", "spacing", h.spacingFraction);
     f.Number("normal threshold", "normal_threshold", h.normalThreshold);
     f.U64("emitted photons", "emitted_photons", h.emittedPhotons);
 }
