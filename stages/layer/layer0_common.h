@@ -59,19 +59,19 @@ struct SortedPhotons {
     MortonPointGrid index;
     size_t size() const { return positions.size(); }
 };
-// Sorts `in` (given in input order); returns the permutation: sorted i came from in[order[i]].
-// Adds kSortUnits per photon to `progress`: kSortIndexUnits over the Morton sort, the rest
-// over the reordering (their shares of the time, measured on room-spot).
+// Sorts `in` (given in input order) into `out`: Morton order of the grid's fine cells, input
+// order within a cell. Adds kSortUnits per photon to `progress`: kSortIndexUnits over the
+// Morton sort, the rest over the reordering (their shares of the time, measured on room-spot).
 constexpr uint64_t kSortUnits = 28, kSortIndexUnits = 16;
-std::vector<uint32_t> SortPhotons(const std::vector<Photon> &in, const Grid &grid,
-                                  SortedPhotons *out, PassProgress *progress = nullptr);
+void SortPhotons(const std::vector<Photon> &in, const Grid &grid, SortedPhotons *out,
+                 PassProgress *progress = nullptr);
 // What the out-of-core pruning spills and loads of a photon: all that pruning reads.
 struct PrunePoint {
     Vec3 position, normal;
 };
 // The same order for pruning only: dirs and power stay empty.
-std::vector<uint32_t> SortPrunePoints(const std::vector<PrunePoint> &in, const Grid &grid,
-                                      SortedPhotons *out, PassProgress *progress = nullptr);
+void SortPrunePoints(const std::vector<PrunePoint> &in, const Grid &grid, SortedPhotons *out,
+                     PassProgress *progress = nullptr);
 
 // Site `site` marks the related photons within the spacing (what a site does in PruneSites).
 void MarkAround(const SortedPhotons &set, const Grid &grid, uint32_t site,

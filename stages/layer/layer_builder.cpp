@@ -17,27 +17,6 @@ namespace mg {
 
 namespace {
 
-// The pruning loop of ALGORITHM.md §2, shared by PruneSites and layer 0. Sequential by nature:
-// whether a candidate is a site depends on every earlier site.
-template <typename Neighbours>
-void PruneLoop(const std::vector<Vec3> &positions, const std::vector<Vec3> &normals, float spacing,
-               float normalThreshold, size_t begin, size_t end, std::vector<uint8_t> *marked,
-               std::vector<uint32_t> *sites, Neighbours &&neighbours) {
-    const float s2 = spacing * spacing;
-    std::vector<uint8_t> &m = *marked;
-    for (size_t i = begin; i < end; ++i) {
-        if (m[i]) continue;
-        sites->push_back(uint32_t(i));
-        m[i] = 1;
-        const Vec3 p = positions[i], n = normals[i];
-        neighbours(uint32_t(i), [&](uint32_t j) {
-            if (m[j]) return;
-            if (LengthSquared(positions[j] - p) <= s2 && Dot(normals[j], n) >= normalThreshold)
-                m[j] = 1;
-        });
-    }
-}
-
 
 // Smallest grid level whose cell is at least `r`, given a fine cell size.
 int LevelFor(float fineCell, float r) {
@@ -47,17 +26,6 @@ int LevelFor(float fineCell, float r) {
 }
 
 }  // namespace
-
-std::vector<uint32_t> PruneSites(
-    const std::vector<Vec3> &positions, const std::vector<Vec3> &normals, float spacing,
-    float normalThreshold,
-    const std::function<void(uint32_t, const std::function<void(uint32_t)> &)> &neighbours) {
-    std::vector<uint8_t> marked(positions.size(), 0);
-    std::vector<uint32_t> sites;
-    PruneLoop(positions, normals, spacing, normalThreshold, 0, positions.size(), &marked, &sites,
-              [&](uint32_t i, const std::function<void(uint32_t)> &f) { neighbours(i, f); });
-    return sites;
-}
 
 namespace layer0 {
 
@@ -100,8 +68,8 @@ Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &opt
 
 namespace {
 template <typename Record, bool kFull>
-std::vector<uint32_t> SortRecords(const std::vector<Record> &in, const Grid &grid,
-                                  SortedPhotons *out, PassProgress *progress) {
+void SortRecords(const std::vector<Record> &in, const Grid &grid, SortedPhotons *out,
+                 PassProgress *progress) {
     // Spatially coherent, deterministic visiting order: Morton order of a fine grid, input
     // order within a cell. Progress: kSortUnits per record.
     out->positions.resize(in.size());
@@ -128,18 +96,17 @@ std::vector<uint32_t> SortRecords(const std::vector<Record> &in, const Grid &gri
         }
         if (progress) progress->Add((e - b) * (kSortUnits - kSortIndexUnits));
     }
-    return order;
 }
 }  // namespace
 
-std::vector<uint32_t> SortPhotons(const std::vector<Photon> &in, const Grid &grid,
-                                  SortedPhotons *out, PassProgress *progress) {
-    return SortRecords<Photon, true>(in, grid, out, progress);
+void SortPhotons(const std::vector<Photon> &in, const Grid &grid, SortedPhotons *out,
+                 PassProgress *progress) {
+    SortRecords<Photon, true>(in, grid, out, progress);
 }
 
-std::vector<uint32_t> SortPrunePoints(const std::vector<PrunePoint> &in, const Grid &grid,
-                                      SortedPhotons *out, PassProgress *progress) {
-    return SortRecords<PrunePoint, false>(in, grid, out, progress);
+void SortPrunePoints(const std::vector<PrunePoint> &in, const Grid &grid, SortedPhotons *out,
+                     PassProgress *progress) {
+    SortRecords<PrunePoint, false>(in, grid, out, progress);
 }
 
 void MarkAround(const SortedPhotons &set, const Grid &grid, uint32_t site,

@@ -67,14 +67,42 @@ struct SampleSet {
     double area = 0;  // PhotonHeader::sampleArea
 };
 
-// Prunes candidates visited in the given order: an unmarked one becomes a site and marks
-// every related candidate within `spacing`. Returns site indices in visiting order.
-// `neighbours(i, f)` must call f(j) for every j within `spacing` of i (a superset is fine,
-// distance is tested here).
-std::vector<uint32_t> PruneSites(
-    const std::vector<Vec3> &positions, const std::vector<Vec3> &normals, float spacing,
-    float normalThreshold,
-    const std::function<void(uint32_t, const std::function<void(uint32_t)> &)> &neighbours);
+// The pruning loop of ALGORITHM.md §2 over candidates [begin, end), shared by PruneSites, layer
+// 0 and layer k: an unmarked candidate becomes a site (appended to `sites`) and marks every
+// related candidate within `spacing` (a distance). Sequential by nature: whether a candidate
+// is a site depends on every earlier site. `neighbours(i, f)` must call f(j) for every j
+// within `spacing` of i (a superset is fine, distance is tested here).
+template <typename Neighbours>
+void PruneLoop(const std::vector<Vec3> &positions, const std::vector<Vec3> &normals, float spacing,
+               float normalThreshold, size_t begin, size_t end, std::vector<uint8_t> *marked,
+               std::vector<uint32_t> *sites, Neighbours &&neighbours) {
+    const float s2 = spacing * spacing;
+    std::vector<uint8_t> &m = *marked;
+    for (size_t i = begin; i < end; ++i) {
+        if (m[i]) continue;
+        sites->push_back(uint32_t(i));
+        m[i] = 1;
+        const Vec3 p = positions[i], n = normals[i];
+        neighbours(uint32_t(i), [&](uint32_t j) {
+            if (m[j]) return;
+            if (LengthSquared(positions[j] - p) <= s2 && Dot(normals[j], n) >= normalThreshold)
+                m[j] = 1;
+        });
+    }
+}
+
+// Prunes all candidates visited in the given order (PruneLoop over every one). Returns site
+// indices in visiting order.
+template <typename Neighbours>
+std::vector<uint32_t> PruneSites(const std::vector<Vec3> &positions,
+                                 const std::vector<Vec3> &normals, float spacing,
+                                 float normalThreshold, Neighbours &&neighbours) {
+    std::vector<uint8_t> marked(positions.size(), 0);
+    std::vector<uint32_t> sites;
+    PruneLoop(positions, normals, spacing, normalThreshold, 0, positions.size(), &marked, &sites,
+              neighbours);
+    return sites;
+}
 
 // The header of layer 0 built from a photon file (radius0 <= 0: the default fraction of the
 // scene diagonal), and of the layer after `parent`: every parameter the build will use.
@@ -136,11 +164,12 @@ struct PartitionStats {
 };
 
 // Layer 0 from a photon file (a regular file: it is read three or four times) without holding
-// the photons in memory. Pass 1 finds the photons' extent (so the grid is the in-memory build's);
-// pass 2 spills sorted runs of (position, normal) bucketed by a coarse Morton cell; pass 3 prunes
-// in ranges of buckets in Morton order, each with a halo of the buckets within the spacing;
-// pass 4 streams the photon file again and scatters each photon into the sums of the sites
-// within r_0 (a fifth pass finds the extents of the edge correction). The estimates are
+// the photons in memory. "extent" reads the photons' extent (so the grid is the in-memory
+// build's); "runs" reads them again and spills sorted runs of (position, normal) bucketed by a
+// coarse Morton cell; "pruning" prunes in ranges of buckets in Morton order, each with a halo of
+// the buckets within the spacing; "site lists" files the sites by cell; "estimates" streams
+// the photon file a third time and scatters each photon into the sums of the sites within r_0;
+// with the edge correction, "extents" reads it a fourth time for each site's extents. The estimates are
 // bit-identical to BuildLayer0 on the same photons (ALGORITHM.md §2; README.md here explains why).
 // Progress: the passes "extent", "runs", "pruning", "estimates" and (edge correction)
 // "extents"; the caller reports writing after.

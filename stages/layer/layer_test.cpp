@@ -693,7 +693,7 @@ TEST(Pruning, SitesAreSpacedAndCoverEveryCandidate) {
         pos[i] = {rng.Uniform(), rng.Uniform(), rng.Uniform() * 0.1f};
         nrm[i] = choices[rng.NextU32() % 3];
     }
-    auto all = [&](uint32_t, const std::function<void(uint32_t)> &f) {
+    auto all = [&](uint32_t, auto &&f) {
         for (uint32_t j = 0; j < uint32_t(n); ++j) f(j);
     };
     auto sites = PruneSites(pos, nrm, spacing, thr, all);

@@ -38,7 +38,7 @@
 //                       parent fits.
 //   --temp-dir DIR      scratch files (default: the output's directory; $TMPDIR or /tmp for
 //                       stdout). They are unlinked as soon as created, so none is left behind.
-//                       Photons from stdin are first copied there (the build reads them twice).
+//                       Photons from stdin are first copied there (layer 0 reads them more than once).
 //   --stats FILE        JSON summary (memory_budget_bytes, peak_rss_bytes, the partition);
 //                       --quiet: no progress
 // Exit:   0 a layer written (with a note when it is a copy of its parent: no two related
@@ -112,7 +112,7 @@ bool IsLayerFile(const std::string &path) {
     return n == 8 && std::memcmp(magic, mg::kLayerMagic, 8) == 0;
 }
 
-// Photons from stdin copied to a named scratch file (PhotonReader reads the file twice); removed
+// Photons from stdin copied to a named scratch file (layer 0 reads the file more than once); removed
 // when this goes out of scope, on error too, and by the signal handler (a registered temporary).
 class StdinCopy {
    public:

@@ -6,11 +6,6 @@
 namespace mg {
 
 
-std::vector<uint32_t> MortonPointGrid::Build(const std::vector<Vec3> &points, const Bounds3 &bounds,
-                                             float fineCell) {
-    return Build(points, bounds.Empty() ? Vec3() : bounds.lower, fineCell);
-}
-
 std::vector<uint32_t> MortonPointGrid::Build(const std::vector<Vec3> &points, const Vec3 &origin,
                                              float fineCell,
                                              const std::function<void(uint64_t)> &progress) {

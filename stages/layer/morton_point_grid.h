@@ -17,17 +17,14 @@ namespace mg {
 class MortonPointGrid {
    public:
     // Sorts nothing itself: Build() returns the permutation that sorts `points` (stable, so
-    // ties keep input order) and keeps the sorted codes. The caller reorders its data.
-    std::vector<uint32_t> Build(const std::vector<Vec3> &points, const Bounds3 &bounds,
-                                float fineCell);
-    // The same with the grid origin given (the out-of-core build loads subsets of the photons
-    // but must index them on the grid of the whole set). A stable LSD radix sort of the codes;
-    // `progress` receives points.size() units in all, spread over its passes.
+    // ties keep input order) and keeps the sorted codes. The caller reorders its data. The grid
+    // origin is given (the out-of-core build loads subsets of the photons but must index them on
+    // the grid of the whole set). A stable LSD radix sort of the codes; `progress` receives
+    // points.size() units in all, spread over its passes.
     std::vector<uint32_t> Build(const std::vector<Vec3> &points, const Vec3 &origin,
                                 float fineCell,
                                 const std::function<void(uint64_t)> &progress = {});
 
-    float fineCell() const { return fineCell_; }
     // Calls f(sortedIndex) for points (in sorted order) within cells overlapping the box of
     // radius r around p, at grid level l (cell = fineCell * 2^l). The caller tests distance.
     template <typename F>
