@@ -44,6 +44,10 @@ struct Grid {
     bool edgeCorrection = false;          // LayerOptions::edgeCorrection
     LayerEstimateKind estimate = LayerEstimateKind::kArea;
     double sampleArea = 0;  // a_s of the photon file's surface samples (the area estimate)
+    // The area estimate's adaptive radius (FinishEstimate): inner discs of r_0 / 2 and r_0 / 4
+    // (their radii², 0 when off) whose sums are kept beside the r_0 disc's.
+    float innerRadius2[kInnerDiscs] = {0, 0};
+    float confidence = 0;  // LayerOptions::adaptiveConfidence
     // Fixed-point units (powers of two) of the sums: power and in-plane offsets are rounded to
     // integers once per photon, so a sum of any number of them (up to the photon count) is exact
     // in int64 and does not depend on the order of its terms.
@@ -112,12 +116,17 @@ struct SiteSums {
     int64_t power[3] = {0, 0, 0};
     int64_t offset[3] = {0, 0, 0};  // in-plane offsets from the site (edge correction only)
     uint64_t count = 0;
+    // The same power and count over the inner discs (Grid::innerRadius2; area estimate only).
+    int64_t innerPower[kInnerDiscs][3] = {{0, 0, 0}, {0, 0, 0}};
+    uint64_t innerCount[kInnerDiscs] = {0, 0};
     void Add(const SiteSums &o) {
         for (int a = 0; a < 3; ++a) {
             power[a] += o.power[a];
             offset[a] += o.offset[a];
+            for (int i = 0; i < kInnerDiscs; ++i) innerPower[i][a] += o.innerPower[i][a];
         }
         count += o.count;
+        for (int i = 0; i < kInnerDiscs; ++i) innerCount[i] += o.innerCount[i];
     }
 };
 // A photon's power in the grid's fixed-point unit (rounded once: the same integers whichever
@@ -155,13 +164,22 @@ inline bool SampleAccepted(const Grid &g, const SurfaceSample &s, const Vec3 &x,
 // nearest accepting site it is (its Voronoi cell, cell x a_s). Integers: any order, same sums.
 struct SampleCounts {
     std::vector<uint32_t> accepted, cell;
+    // Accepted within the inner discs (Grid::innerRadius2; empty when the radius is fixed).
+    std::vector<uint32_t> innerAccepted[kInnerDiscs];
     uint64_t unassigned = 0;  // samples no site accepts (farther than r_0 from related sites)
-    explicit SampleCounts(size_t sites = 0) : accepted(sites, 0), cell(sites, 0) {}
+    explicit SampleCounts(size_t sites = 0, bool inner = false)
+        : accepted(sites, 0), cell(sites, 0) {
+        if (inner)
+            for (auto &v : innerAccepted) v.assign(sites, 0);
+    }
     void Add(const SampleCounts &o) {
         for (size_t j = 0; j < accepted.size(); ++j) {
             accepted[j] += o.accepted[j];
             cell[j] += o.cell[j];
         }
+        for (int i = 0; i < kInnerDiscs; ++i)
+            for (size_t j = 0; j < innerAccepted[i].size(); ++j)
+                innerAccepted[i][j] += o.innerAccepted[i][j];
         unassigned += o.unassigned;
     }
 };
@@ -175,6 +193,7 @@ class SiteIndex {
               const std::vector<Vec3> &normals);
     void AddSample(const SurfaceSample &s, SampleCounts *counts) const;
     size_t size() const { return x_.size(); }
+    const Grid &grid() const { return grid_; }
 
    private:
     const Grid &grid_;
@@ -190,8 +209,16 @@ SampleCounts CountSamples(const SiteIndex &index, const std::vector<SurfaceSampl
 // when the edge correction is on (maxExtent is then the largest ExtentToward(MissingSide)),
 // area pi r_0^2. Area: E = sum / (accepted x a_s), area cell x a_s; a site that accepts no
 // sample (an island smaller than a sample's share) divides by min(a_s, pi r_0^2) instead.
+// With the adaptive radius (Grid::innerRadius2 set), the area estimate is that of the largest of
+// the discs r_0 / 4, r_0 / 2, r_0 whose confidence interval meets those of all smaller ones
+// (the intersection of confidence intervals rule; README.md here, "Adaptive radius"):
+// `innerAccepted` holds the inner discs' accepted samples (null when the radius is fixed).
 LayerEstimate FinishEstimate(const Grid &g, const Vec3 &x, const Vec3 &n, const SiteSums &sums,
-                             double maxExtent, uint32_t acceptedSamples, uint32_t cellSamples);
+                             double maxExtent, uint32_t acceptedSamples, uint32_t cellSamples,
+                             const uint32_t *innerAccepted = nullptr);
+// The disc the adaptive radius chooses: 0 = r_0 / 4, 1 = r_0 / 2, 2 = r_0 (kInnerDiscs = r_0).
+int ChooseDisc(const Grid &g, const SiteSums &sums, uint32_t acceptedSamples,
+               const uint32_t *innerAccepted);
 
 // The candidates SumSites will visit: its progress units (binary searches only).
 uint64_t CountSiteCandidates(const SortedPhotons &set, const Grid &grid,

@@ -518,8 +518,10 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string>
     // rate is the stream's).
     progress.Begin("site lists", 1);
     const size_t nSites = sitePositions.size();
+    const bool adaptive = area && grid.innerRadius2[0] > 0;
     const uint64_t perCopy =
-        nSites * (sizeof(layer0::SiteSums) + sizeof(double) + (area ? 2 * sizeof(uint32_t) : 0));
+        nSites * (sizeof(layer0::SiteSums) + sizeof(double) +
+                  (area ? (2 + (adaptive ? kInnerDiscs : 0)) * sizeof(uint32_t) : 0));
     const uint64_t siteHeld = nSites * kSiteBytes + table.size() * 24;
     if (siteHeld + perCopy > partition.siteBytes)
         throw std::runtime_error(std::to_string(nSites) + " sites need " +
@@ -547,7 +549,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string>
         layer0::SampleCounts counts;
     };
     tbb::enumerable_thread_specific<ScatterState> partial(
-        [&] { return ScatterState{Sums(nSites), layer0::SampleCounts(area ? nSites : 0)}; });
+        [&] { return ScatterState{Sums(nSites), layer0::SampleCounts(area ? nSites : 0, adaptive)}; });
     StreamPhotons(
         photonPaths, total, arena, partial,
         [&](const Photon &p, ScatterState &local) {
@@ -559,7 +561,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string>
         area, [&](const SurfaceSample &x, ScatterState &local) { sampleIndex->AddSample(x, &local.counts); },
         progress);
     Sums sums(nSites);
-    layer0::SampleCounts counts(area ? nSites : 0);
+    layer0::SampleCounts counts(area ? nSites : 0, adaptive);
     for (const ScatterState &local : partial) {
         for (size_t j = 0; j < nSites; ++j) sums[j].Add(local.sums[j]);
         counts.Add(local.counts);

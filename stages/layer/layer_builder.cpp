@@ -41,6 +41,13 @@ Grid MakeGrid(const PhotonExtent &extent, float radius0, const LayerOptions &opt
     g.radius0 = radius0;
     g.thr = options.normalThreshold;
     g.edgeCorrection = options.edgeCorrection;
+    if (options.estimate == LayerEstimateKind::kArea && options.adaptiveConfidence > 0) {
+        g.confidence = options.adaptiveConfidence;
+        for (int i = 0; i < kInnerDiscs; ++i) {
+            const float r = radius0 / float(2 << i);  // r_0 / 2, r_0 / 4
+            g.innerRadius2[i] = r * r;
+        }
+    }
     g.origin = bounds.Empty() ? Vec3() : bounds.lower;
     g.fine = std::max(g.spacing, radius0 * 1e-3f);
     // Keep the grid within 2^21 cells per axis.
@@ -148,6 +155,13 @@ void AddPhoton(const Grid &g, const Vec3 &photon, const FixedPower &power, const
                const Vec3 &n, SiteSums *sums) {
     for (int a = 0; a < 3; ++a) sums->power[a] += power.c[a];
     ++sums->count;
+    if (g.innerRadius2[0] > 0) {
+        const float d2 = LengthSquared(photon - x);
+        for (int i = 0; i < kInnerDiscs && d2 <= g.innerRadius2[i]; ++i) {
+            for (int a = 0; a < 3; ++a) sums->innerPower[i][a] += power.c[a];
+            ++sums->innerCount[i];
+        }
+    }
     if (!g.edgeCorrection) return;
     // In-plane offset: a full disc of any smooth density has its centroid near x; a disc cut by
     // an edge has it pushed away from the missing part.
@@ -175,11 +189,55 @@ double CoveredFraction(const Vec3d &u, double maxExtent, float radius0) {
     return std::max(f, 0.25);
 }
 
+int ChooseDisc(const Grid &g, const SiteSums &sums, uint32_t acceptedSamples,
+               const uint32_t *innerAccepted) {
+    if (!innerAccepted || !(g.innerRadius2[0] > 0)) return kInnerDiscs;
+    // Where the irradiance is even across a disc of N photons, power P and M samples, an inner
+    // disc of m samples holds n ~ Binomial(N, q) of the photons, q its true share of the area,
+    // which m / M measures with a relative variance of (1 - q) / m (the samples' own binomial
+    // count): n - N m / M has variance N q (1 - q) (1 + N q / m). The test weighs power, in
+    // units of the outer disc's mean photon (p = P / N: then a bright side of heavier photons
+    // counts too), so n is the inner power / p. An inner disc further than `confidence`
+    // standard deviations from its share sees a change of the irradiance inside the outer one
+    // (the edge of a spot or of a shadow): the radius halves and the test repeats inside. The
+    // spread comes from the outer disc's share, not from n, so a low and a high inner disc are
+    // taken alike and an even field is not biased. A disc of fewer than kMinSamples samples is
+    // too small to weigh.
+    constexpr uint32_t kMinSamples = 16;
+    auto total = [](const int64_t *p) { return double(p[0]) + double(p[1]) + double(p[2]); };
+    int chosen = kInnerDiscs;
+    uint64_t outerCount = sums.count;
+    double outerPower = total(sums.power);
+    uint32_t outerSamples = acceptedSamples;
+    for (int d = 0; d < kInnerDiscs; ++d) {  // r_0 / 2, then r_0 / 4
+        const uint32_t m = innerAccepted[d];
+        if (m < kMinSamples || m >= outerSamples || outerCount == 0 || !(outerPower > 0)) break;
+        const double photon = outerPower / double(outerCount),
+                     n = total(sums.innerPower[d]) / photon,
+                     share = double(m) / double(outerSamples),
+                     expected = double(outerCount) * share,
+                     sd = std::sqrt(expected * (1 - share) * (1 + expected / double(m)));
+        if (!(std::fabs(n - expected) > double(g.confidence) * sd)) break;
+        chosen = d;
+        outerCount = sums.innerCount[d];
+        outerPower = total(sums.innerPower[d]);
+        outerSamples = m;
+    }
+    return chosen;
+}
+
 LayerEstimate FinishEstimate(const Grid &g, const Vec3 &x, const Vec3 &n, const SiteSums &sums,
-                             double maxExtent, uint32_t acceptedSamples, uint32_t cellSamples) {
+                             double maxExtent, uint32_t acceptedSamples, uint32_t cellSamples,
+                             const uint32_t *innerAccepted) {
     const double disc = kPiD * double(g.radius0) * g.radius0;
     double divisor = disc, area = disc;
+    const int64_t *power = sums.power;
     if (g.estimate == LayerEstimateKind::kArea) {
+        const int d = ChooseDisc(g, sums, acceptedSamples, innerAccepted);
+        if (d < kInnerDiscs) {
+            power = sums.innerPower[d];
+            acceptedSamples = innerAccepted[d];
+        }
         divisor = acceptedSamples > 0 ? double(acceptedSamples) * g.sampleArea
                                       : std::min(g.sampleArea, disc);
         area = double(cellSamples) * g.sampleArea;
@@ -190,7 +248,7 @@ LayerEstimate FinishEstimate(const Grid &g, const Vec3 &x, const Vec3 &n, const 
     LayerEstimate e;
     for (int a = 0; a < 3; ++a) {
         e.position[a] = x[a];
-        e.irradiance[a] = float(double(sums.power[a]) * scale);
+        e.irradiance[a] = float(double(power[a]) * scale);
     }
     EncodeOct16(n, e.normal);
     e.area = float(area);
@@ -276,6 +334,9 @@ void SiteIndex::AddSample(const SurfaceSample &s, SampleCounts *counts) const {
         if (!SampleAccepted(grid_, s, x_[k], n_[k], &d2)) return;
         const uint32_t j = order_[k];
         ++counts->accepted[j];
+        if (!counts->innerAccepted[0].empty())
+            for (int i = 0; i < kInnerDiscs && d2 <= grid_.innerRadius2[i]; ++i)
+                ++counts->innerAccepted[i][j];
         if (d2 < bestD2 || (d2 == bestD2 && j < best)) bestD2 = d2, best = j;
     });
     if (best == UINT32_MAX) {
@@ -287,7 +348,9 @@ void SiteIndex::AddSample(const SurfaceSample &s, SampleCounts *counts) const {
 
 SampleCounts CountSamples(const SiteIndex &index, const std::vector<SurfaceSample> &samples,
                           tbb::task_arena &arena, PassProgress &progress) {
-    tbb::enumerable_thread_specific<SampleCounts> partial([&] { return SampleCounts(index.size()); });
+    const bool inner = index.grid().innerRadius2[0] > 0;
+    tbb::enumerable_thread_specific<SampleCounts> partial(
+        [&] { return SampleCounts(index.size(), inner); });
     arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<size_t>(0, samples.size(), 4096), [&](auto range) {
             SampleCounts &local = partial.local();
@@ -295,7 +358,7 @@ SampleCounts CountSamples(const SiteIndex &index, const std::vector<SurfaceSampl
             progress.Add(range.size());
         });
     });
-    SampleCounts total(index.size());
+    SampleCounts total(index.size(), inner);
     for (const SampleCounts &local : partial) total.Add(local);
     return total;
 }
@@ -311,7 +374,11 @@ std::vector<LayerEstimate> FinishSites(const Grid &grid, const std::vector<Vec3>
     uint64_t accepted = 0, without = 0;
     for (size_t j = 0; j < out.size(); ++j) {
         const uint32_t a = area ? counts.accepted[j] : 0, c = area ? counts.cell[j] : 0;
-        out[j] = FinishEstimate(grid, positions[j], normals[j], sums[j], maxExtent[j], a, c);
+        uint32_t inner[kInnerDiscs];
+        const bool adaptive = area && !counts.innerAccepted[0].empty();
+        for (int i = 0; adaptive && i < kInnerDiscs; ++i) inner[i] = counts.innerAccepted[i][j];
+        out[j] = FinishEstimate(grid, positions[j], normals[j], sums[j], maxExtent[j], a, c,
+                                adaptive ? inner : nullptr);
         accepted += a;
         without += area && a == 0;
     }

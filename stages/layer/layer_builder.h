@@ -24,6 +24,11 @@ constexpr float kDefaultNormalThreshold = 0.9f;
 // camera hits went from 0.973 to 0.989 of the path-traced irradiance (0.05 r_0: 0.987; 0.008:
 // 0.990), docs/BIAS.md cause 7.
 constexpr float kSheetTolerance = 0.02f;
+// The area estimate's adaptive radius: discs of r_0 / 2 and r_0 / 4 inside the r_0 one, and the
+// count of standard deviations off an even share at which a radius halves (README.md here,
+// "Adaptive radius").
+constexpr int kInnerDiscs = 2;
+constexpr float kDefaultAdaptiveConfidence = 3.0f;
 
 struct LayerOptions {
     // kArea (default): layer 0 divides by the sampled area that passes the photons' tests and
@@ -39,6 +44,9 @@ struct LayerOptions {
     // of its disc that photons cover, found from the photons' extent toward the side their
     // centroid leans away from (README.md here, "Edge correction").
     bool edgeCorrection = false;
+    // The area estimate: the number of standard deviations off an even share at which the
+    // adaptive radius halves (ChooseDisc); 0 = the fixed radius r_0.
+    float adaptiveConfidence = kDefaultAdaptiveConfidence;
 
     // The spacing fraction level `level` is built with (spacingFraction, or the level's default);
     // the site spacing is this times r_k, a distance.

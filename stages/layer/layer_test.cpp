@@ -386,6 +386,57 @@ TEST(Layer0Area, UniformSquareIsExactAtEdgesAndCorners) {
     EXPECT_EQ(stats.samples, samples.samples.size());
 }
 
+TEST(Layer0Area, AdaptiveRadiusKeepsTheEdgeOfASpotSharp) {
+    // The unit square lit at e = 20 left of x = 0.5 and e = 1 right of it (photons of one power:
+    // 400k left, 20k right), r_0 = 0.05. A dim site 0.55..0.95 r_0 from the edge holds a segment
+    // of the bright side in its r_0 disc (7 % of it at 0.75 r_0: about 2.4 e); its r_0 / 2 disc
+    // holds none, and the photons there fall ~6 standard deviations short of the share the
+    // samples give it (at 0.75 r_0), so the adaptive radius takes that disc: e within its noise
+    // (~78 photons and 128 samples a disc: ~12 % a site, ~1.5 % over the band's ~65 discs).
+    // Away from the edge (> 1.1 r_0) the field is even and the radius stays r_0: the same bytes
+    // as the fixed radius but for the test's false alarms (3 standard deviations: well under
+    // 1 % of sites).
+    const float r0 = 0.05f;
+    const double as = kPiD * r0 * r0 / 512;
+    std::vector<Photon> photons =
+        QuadPhotons({0, 0, 0}, {0.5f, 0, 0}, {0, 1, 0}, {0, 0, 1}, 20, 400000, 21);
+    const auto dim = QuadPhotons({0.5f, 0, 0}, {0.5f, 0, 0}, {0, 1, 0}, {0, 0, 1}, 1, 20000, 22);
+    photons.insert(photons.end(), dim.begin(), dim.end());
+    const SampleSet samples = SquareSamples(1, as, 23);
+    LayerOptions fixedRadius;
+    fixedRadius.adaptiveConfidence = 0;
+    const auto adaptive = BuildLayer0(photons, samples, r0, LayerOptions(), nullptr);
+    const auto fixed = BuildLayer0(photons, samples, r0, fixedRadius, nullptr);
+    ASSERT_EQ(adaptive.size(), fixed.size());
+    double sumAdaptive = 0, sumFixed = 0;
+    int band = 0, even = 0, same = 0;
+    for (size_t j = 0; j < fixed.size(); ++j) {
+        const Vec3 p = fixed[j].Position();
+        ASSERT_EQ(std::memcmp(fixed[j].position, adaptive[j].position, sizeof(float) * 3), 0);
+        if (!Interior(p, 1, 1.1f * r0)) continue;  // the square's own edges
+        const float d = (p.x - 0.5f) / r0;
+        if (d > 0.55f && d < 0.95f) {
+            sumAdaptive += adaptive[j].irradiance[0];
+            sumFixed += fixed[j].irradiance[0];
+            ++band;
+        } else if (std::fabs(d) > 1.1f) {
+            ++even;
+            same += std::memcmp(&adaptive[j], &fixed[j], sizeof(LayerEstimate)) == 0;
+        }
+    }
+    const double meanAdaptive = sumAdaptive / band, meanFixed = sumFixed / band;
+    std::printf("dim side 0.55..0.95 r0 from the edge (%d sites): adaptive %.4f, fixed %.4f; "
+                "even field: %d of %d sites unchanged\n",
+                band, meanAdaptive, meanFixed, same, even);
+    ASSERT_GT(band, 60);
+    EXPECT_GT(meanFixed, 1.8) << "the fixed disc reaches across the edge";
+    // Nearer 0.95 r_0 the segment is small (1.13 e at 0.95 r_0) and the test may not see it:
+    // at least nine tenths of the band's excess must go, and nothing may be overcorrected.
+    EXPECT_LT(meanAdaptive - 1, 0.1 * (meanFixed - 1));
+    EXPECT_GT(meanAdaptive, 0.95);
+    EXPECT_GT(same, int(0.99 * even));
+}
+
 TEST(Layer0Area, VoronoiAreasPartitionTheSampledArea) {
     const float r0 = 0.05f;
     const double as = kPiD * r0 * r0 / 512;

@@ -25,6 +25,10 @@
 //                       toward the side their centroid leans away from). A deviation from
 //                       ALGORITHM.md §2, whose fixed-area estimate loses up to half its value at
 //                       edges and corners (README.md here, "Edge correction")
+//   --adaptive-radius C the area estimate's radius per site: r_0 / 2 (then r_0 / 4) where the
+//                       photon count inside it is more than C standard deviations from its share
+//                       of the r_0 disc's, i.e. at a sharp change of the irradiance (default 3;
+//                       0 = r_0 everywhere; README.md here, "Adaptive radius")
 //   --max-levels N      refuse to build level >= N (default 16)
 //   --stop-before-copy  layer k: when it would be a copy of its parent (mg-run's end of the
 //                       chain), write nothing and exit 3, as at the radius rule (mg-slurm)
@@ -84,6 +88,9 @@ const char kHelp[] =
     "  --normal-threshold T related normals: n.n >= T (default 0.9)\n"
     "  --edge-correction    layer 0, paper estimate: correct for the part of the disc off\n"
     "                       the surface (edges); implies --estimate paper; off by default\n"
+    "  --adaptive-radius C  area estimate: halve a site's radius (twice at most) where the\n"
+    "                       photons inside are C standard deviations off an even share\n"
+    "                       (default 3; 0 = the fixed radius r0)\n"
     "  --max-levels N       refuse to build level >= N (default 16)\n"
     "  --stop-before-copy   layer k: exit 3 (nothing written) when it would copy its\n"
     "                       parent, where mg-run ends the chain\n"
@@ -185,6 +192,8 @@ int main(int argc, char **argv) {
         args.AddOption("--stats", &statsPath);
         args.AddFlag("--quiet", &quiet);
         args.AddFlag("--edge-correction", &edgeCorrection);
+        double adaptive = mg::kDefaultAdaptiveConfidence;
+        args.AddOption("--adaptive-radius", &adaptive);
         args.AddFlag("--stop-before-copy", &stopBeforeCopy);
         if (!args.Parse(argc, argv)) return 0;
         if (output.empty()) throw mg::UsageError("-o LAYER is required");
@@ -216,6 +225,12 @@ int main(int argc, char **argv) {
         opt.normalThreshold = float(threshold);
         opt.threads = threads;
         opt.edgeCorrection = edgeCorrection;
+        if (!(adaptive >= 0 && adaptive <= 1e3))
+            throw mg::UsageError("--adaptive-radius must be in [0, 1000]");
+        if (args.Given("--adaptive-radius") && adaptive > 0 &&
+            opt.estimate != mg::LayerEstimateKind::kArea)
+            throw mg::UsageError("--adaptive-radius applies to the area estimate");
+        opt.adaptiveConfidence = opt.estimate == mg::LayerEstimateKind::kArea ? float(adaptive) : 0;
         const std::string &input = positional[0];
         mg::LayerHeader h;
         mg::LayerBuildStats stats;
@@ -235,6 +250,8 @@ int main(int argc, char **argv) {
         if (positional.size() == 1 && IsLayerFile(input)) {
             if (args.Given("--radius")) throw mg::UsageError("--radius applies to layer 0 only");
             if (edgeCorrection) throw mg::UsageError("--edge-correction applies to layer 0 only");
+            if (args.Given("--adaptive-radius"))
+                throw mg::UsageError("--adaptive-radius applies to layer 0 only");
             mg::IrradianceLayer parent(input);
             parent.Verify();  // every estimate is read anyway: a damaged parent must not pass
             const mg::LayerHeader &ph = parent.header();

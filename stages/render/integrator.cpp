@@ -250,7 +250,8 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                     // The footprint follows the density: cosTheta carries pi p.
                                     GatherHit gh{ys.p, ys.ng, dirs[j], g.t,
                                                  o.footprintFollowsPdf ? rays.equivalentCos[j]
-                                                                       : rays.cosTheta[j]};
+                                                                       : rays.cosTheta[j],
+                                                 sp.ng};
                                     l = ys.albedo * lookup->Irradiance(gh, &counters) / kPi;
                                     if (o.afterLookup) o.afterLookup();
                                     acc.estimates += counters.estimatesAveraged - before;

@@ -152,7 +152,11 @@ class FootprintRegion {
 };
 
 // FootprintLookup's per-estimate test: within R of y (|d|² ≤ R² in float, as ForEachWithin),
-// inside the ellipse (FootprintEllipse::Contains), and on the hit's surface (HitSurface: offset
+// inside the ellipse (FootprintEllipse::Contains), above the shading point's horizon (m.d ≥
+// -t m.ω for its normal m, i.e. on the side of its tangent plane it sees: a footprint reaching
+// behind a surface would average light the shading point cannot receive, as where a spot-lit
+// patch of ceiling lies just behind the plane of a box's face, docs/BIAS.md cause 11), and on
+// the hit's surface (HitSurface: offset
 // within the tangent-plane cone, facing the ray, related normal), summing the irradiance of
 // those that pass in index order, in double -- and, for area layers, the irradiance times the
 // estimate's area and the areas. Three kernels run it over a list of estimates: a scalar one
@@ -162,20 +166,30 @@ class FootprintRegion {
 // the sums are bit-identical (tests compare them with each other and with OnHitSurface).
 struct EllipseTest {
     EllipseTest(const HitSurface &surface_, float radius, const FootprintEllipse &ellipse,
-                bool weighted_)
+                const GatherHit &hit, bool weighted_)
         : surface(surface_), p(surface_.p), dir(surface_.dir), n(surface_.n),
-          r2(radius * radius), discR2(ellipse.Radius2()), cone(surface_.cone),
-          thr2(surface_.related2), disc(ellipse.IsDisc()), weighted(weighted_) {
+          horizon(hit.originNormal), r2(radius * radius), discR2(ellipse.Radius2()),
+          cone(surface_.cone), thr2(surface_.related2), disc(ellipse.IsDisc()),
+          weighted(weighted_) {
         if (!disc) {
             a = ellipse.DualA();
             b = ellipse.DualB();
         }
+        // The shading point is p - t dir: its tangent plane is m.d = -t m.dir. Unknown (m = 0):
+        // every estimate passes.
+        const float md = horizon.x * dir.x + horizon.y * dir.y + horizon.z * dir.z;
+        horizonMin = horizon.x == 0 && horizon.y == 0 && horizon.z == 0 ? -INFINITY : -hit.t * md;
     }
     HitSurface surface;
     // The SIMD kernels' copies of surface's constants (p, dir, n, cone, thr2 = related2).
     Vec3 p, dir, n, a, b;
+    Vec3 horizon;  // the shading point's normal m; an estimate passes when m.d >= horizonMin
+    float horizonMin;
     float r2, discR2, cone, thr2;
     bool disc, weighted;
+    bool AboveHorizon(float dx, float dy, float dz) const {
+        return horizon.x * dx + horizon.y * dy + horizon.z * dz >= horizonMin;
+    }
 };
 
 struct EllipseSums {
@@ -224,6 +238,7 @@ void SumScalar(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
                         beta = t.b.x * dx + t.b.y * dy + t.b.z * dz;
             if (!(alpha * alpha + beta * beta <= 1.0f)) continue;
         }
+        if (!t.AboveHorizon(dx, dy, dz)) continue;
         if (!t.surface.Accepts(Vec3(dx, dy, dz), d2, DecodeOct16Unnormalized(e.normal))) continue;
         s->Add(e, t.weighted);
     }
@@ -240,6 +255,8 @@ void SumSse2(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
                  dirZ = _mm_set1_ps(t.dir.z);
     const __m128 nX = _mm_set1_ps(t.n.x), nY = _mm_set1_ps(t.n.y), nZ = _mm_set1_ps(t.n.z);
     const __m128 cone = _mm_set1_ps(t.cone), thr2 = _mm_set1_ps(t.thr2);
+    const __m128 mX = _mm_set1_ps(t.horizon.x), mY = _mm_set1_ps(t.horizon.y),
+                 mZ = _mm_set1_ps(t.horizon.z), horizonMin = _mm_set1_ps(t.horizonMin);
     const __m128i k32767 = _mm_set1_epi32(32767), zeroI = _mm_setzero_si128();
     // The mask of e0..e3 that pass (bit i for e_i); the caller drops bits past the cell's end.
     auto group = [&](const LayerEstimate *e0, const LayerEstimate *e1, const LayerEstimate *e2,
@@ -261,6 +278,9 @@ void SumSse2(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
             const __m128 q = _mm_add_ps(_mm_mul_ps(alpha, alpha), _mm_mul_ps(beta, beta));
             in = _mm_and_ps(in, _mm_cmple_ps(q, one));
         }
+        const __m128 md = _mm_add_ps(_mm_add_ps(_mm_mul_ps(mX, dx), _mm_mul_ps(mY, dy)),
+                                     _mm_mul_ps(mZ, dz));
+        in = _mm_and_ps(in, _mm_cmpge_ps(md, horizonMin));
         const __m128 h = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nX, dx), _mm_mul_ps(nY, dy)),
                                     _mm_mul_ps(nZ, dz));
         in = _mm_and_ps(in, _mm_cmple_ps(_mm_mul_ps(h, h), _mm_mul_ps(cone, d2)));
@@ -327,6 +347,8 @@ void SumAvx2(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
     const __m256 nX = _mm256_set1_ps(t.n.x), nY = _mm256_set1_ps(t.n.y),
                  nZ = _mm256_set1_ps(t.n.z);
     const __m256 cone = _mm256_set1_ps(t.cone), thr2 = _mm256_set1_ps(t.thr2);
+    const __m256 mX = _mm256_set1_ps(t.horizon.x), mY = _mm256_set1_ps(t.horizon.y),
+                 mZ = _mm256_set1_ps(t.horizon.z), horizonMin = _mm256_set1_ps(t.horizonMin);
     const __m256 zero = _mm256_setzero_ps();
     const __m256i k32767 = _mm256_set1_epi32(32767), zeroI = _mm256_setzero_si256();
     // Lanes 0-3 hold e[0..3], lanes 4-7 e[4..7]: the 4x4 transpose runs in each 128-bit half.
@@ -358,6 +380,9 @@ void SumAvx2(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
                 _mm256_add_ps(_mm256_mul_ps(alpha, alpha), _mm256_mul_ps(beta, beta));
             in = _mm256_and_ps(in, _mm256_cmp_ps(qq, one, _CMP_LE_OQ));
         }
+        const __m256 md = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(mX, dx), _mm256_mul_ps(mY, dy)), _mm256_mul_ps(mZ, dz));
+        in = _mm256_and_ps(in, _mm256_cmp_ps(md, horizonMin, _CMP_GE_OQ));
         const __m256 h = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(nX, dx), _mm256_mul_ps(nY, dy)),
                                        _mm256_mul_ps(nZ, dz));
         in = _mm256_and_ps(in,
@@ -528,7 +553,7 @@ class FootprintLookup : public IrradianceLookup {
         const IrradianceLayer &layer = layers_[choice.layer];
         const FootprintEllipse ellipse(fp);
         const HitSurface surface(hit, layers_.normalThreshold(choice.layer));
-        const EllipseTest test(surface, fp.radius, ellipse, byArea);
+        const EllipseTest test(surface, fp.radius, ellipse, hit, byArea);
         const SumFn sum = KernelFunction(gKernel.load(std::memory_order_relaxed));
         EllipseSums acc;
         EstimateList list;

@@ -22,6 +22,9 @@ struct GatherHit {
     Vec3 direction;  // unit gather direction
     float t = 0;     // distance travelled
     float cosTheta;  // of the gather ray at the shading point (sizes the differentials)
+    // The shading point's geometric normal (zero: unknown). The footprint average keeps to the
+    // half-space above the shading point's tangent plane, the only part of the footprint it sees.
+    Vec3 originNormal = Vec3(0, 0, 0);
 };
 
 // Per-thread tallies, summed into the image's extra channels and the stats.

@@ -473,15 +473,23 @@ struct BruteForce {
     uint64_t n = 0;
     double weighted = 0, weight = 0;
 };
+// With hit.originNormal set, only the estimates on the side of the shading point's tangent
+// plane it sees (in double, from the shading point p - t dir); *ambiguous counts those within
+// 1e-5 of that plane, where float rounding may decide either way.
 BruteForce BruteForceFootprint(const IrradianceLayer &layer, const GatherHit &hit,
-                               const Footprint &fp, float threshold) {
+                               const Footprint &fp, float threshold, int *ambiguous = nullptr) {
     const FootprintEllipse ellipse(fp);
+    const Vec3d origin = Vec3d(hit.p) - Vec3d(hit.direction) * double(hit.t),
+                m(hit.originNormal);
     BruteForce b;
     for (uint64_t i = 0; i < layer.size(); ++i) {
         const LayerEstimate &e = layer[i];
         const Vec3 d = e.Position() - hit.p;
         if (!(d.x * d.x + d.y * d.y + d.z * d.z <= fp.radius * fp.radius)) continue;
         if (!ellipse.Contains(d) || !OnHitSurface(e, hit, threshold)) continue;
+        const double height = Dot(Vec3d(e.Position()) - origin, m);
+        if (ambiguous && std::fabs(height) < 1e-5) ++*ambiguous;
+        if (height < 0) continue;
         ++b.n;
         b.weighted += double(e.irradiance[0]) * e.area;
         b.weight += e.area;
@@ -504,7 +512,7 @@ TEST_F(LookupTest, FootprintKernelsAndCellBoundsKeepExactlyTheBruteForceSet) {
     std::printf("footprint kernels on this machine: %zu (best %s)\n", kernels.size(),
                 FootprintKernelName(original));
     Rng rng(7, 7);
-    uint64_t averaged = 0, compared = 0;
+    uint64_t averaged = 0, compared = 0, cut = 0;
     for (int q = 0; q < 400; ++q) {
         const int face = q % 3;
         const Vec3 n = face == 0 ? kUp : face == 1 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
@@ -516,15 +524,31 @@ TEST_F(LookupTest, FootprintKernelsAndCellBoundsKeepExactlyTheBruteForceSet) {
         const float cosIn = 0.05f + 0.95f * rng.Uniform(), phi = 2 * kPi * rng.Uniform();
         const float sinIn = std::sqrt(1 - cosIn * cosIn);
         const Vec3 dir = -(n * cosIn + t1 * (sinIn * std::cos(phi)) + t2 * (sinIn * std::sin(phi)));
-        const GatherHit hit{p, n, dir, 0.2f + 2 * rng.Uniform(), 0.1f + rng.Uniform()};
+        GatherHit hit{p, n, dir, 0.2f + 2 * rng.Uniform(), 0.1f + rng.Uniform()};
+        // Half the queries know the shading point's normal m (dir leaves above its plane):
+        // the horizon then cuts the footprint where the plane crosses it.
+        if (q % 2) {
+            const Vec3 r(rng.Uniform() - 0.5f, rng.Uniform() - 0.5f, rng.Uniform() - 0.5f);
+            Vec3 m = Normalize(dir * 0.3f + r * 2.0f);
+            if (Dot(m, dir) < 0) m = -m;
+            if (Dot(m, dir) > 0.02f) hit.originNormal = m;
+        }
         LookupOptions o = Options(64);
         Footprint fp = ClampAnisotropy(GatherRayFootprint(o.formula, o.gatherSamples, hit.direction,
                                                           hit.cosTheta, hit.t, hit.n, o.maxFootprint),
                                        hit.n, o.maxAnisotropy);
         const LayerChoice choice = ChooseFootprintLayer(fp, radii);
         if (choice.nearestOnly) continue;
-        const BruteForce want =
-            BruteForceFootprint(stack[size_t(choice.layer)], hit, fp, stack.normalThreshold(0));
+        int ambiguous = 0;
+        const BruteForce want = BruteForceFootprint(stack[size_t(choice.layer)], hit, fp,
+                                                    stack.normalThreshold(0), &ambiguous);
+        if (ambiguous) continue;
+        if (hit.originNormal.x != 0 || hit.originNormal.y != 0 || hit.originNormal.z != 0) {
+            GatherHit open = hit;
+            open.originNormal = Vec3(0, 0, 0);
+            cut += BruteForceFootprint(stack[size_t(choice.layer)], open, fp,
+                                       stack.normalThreshold(0)).n - want.n;
+        }
         Rgb first;
         for (size_t k = 0; k < kernels.size(); ++k) {
             ASSERT_TRUE(SetFootprintKernel(kernels[k]));
@@ -548,6 +572,9 @@ TEST_F(LookupTest, FootprintKernelsAndCellBoundsKeepExactlyTheBruteForceSet) {
     SetFootprintKernel(original);
     EXPECT_GT(averaged, 4000u);  // the queries did average something
     EXPECT_GT(compared, 300u);
+    EXPECT_GT(cut, 500u);  // and the horizons did cut estimates off
+    std::printf("estimates averaged %llu, cut by horizons %llu\n", (unsigned long long)averaged,
+                (unsigned long long)cut);
 }
 
 TEST(FootprintThinning, StrideFollowsTheSpacingRatio) {

@@ -31,7 +31,7 @@
 //   --fg-samples M, --spp S, --width W, --height H (default 320), --footprint F,
 //   --gather-sampling S (cosine | guided: passed to mg-render, with the layers for photons mode),
 //   --light-samples N (mg-render), --memory SIZE (every stage), --estimate E and
-//   --edge-correction (mg-layer level 0; the coarser layers follow it),
+//   --edge-correction and --adaptive-radius C (mg-layer level 0; the coarser layers follow it),
 //   --seed S, --threads T, --keep-photons, --quiet, --allow-missing-textures (mg-emit and
 //   mg-render). The scene's notes (unmodelled features) come from mg-emit only.
 //   --force            redo every step, even those steps.json shows finished
@@ -87,6 +87,8 @@ const char kHelp[] =
     "  --memory SIZE      memory budget of each stage (default: each stage's)\n"
     "  --estimate E       mg-layer's estimate: area (default) or paper\n"
     "  --edge-correction  mg-layer's layer-0 edge correction of the paper estimate\n"
+    "  --adaptive-radius C  mg-layer's adaptive radius of the area estimate (default:\n"
+    "                     mg-layer's, 3; 0 = the fixed r0)\n"
     "  --seed S           random seed (default 1)\n"
     "  --threads T        worker threads per stage (default: all cores)\n"
     "  --keep-photons     keep OUTDIR/photons.mgph\n"
@@ -112,7 +114,7 @@ int main(int argc, char **argv) {
                             fgSamples = "16", height = "320", photons = "1000000", seed = "1",
                             threads = "0", lightSamples, memory, gatherSampling, estimate,
                             layersFrom, camera, lightUnits, guidedFootprint,
-                            footprintRays, footprintThinning;
+                            footprintRays, footprintThinning, adaptiveRadius;
         uint64_t photonCount = 1000000;
         int maxLevels = 16;
         bool keepPhotons = false, quiet = false, edgeCorrection = false, force = false,
@@ -144,6 +146,7 @@ int main(int argc, char **argv) {
         args.AddFlag("--edge-correction", &edgeCorrection);
         args.AddFlag("--force", &force);
         args.AddOption("--estimate", &estimate);
+        args.AddOption("--adaptive-radius", &adaptiveRadius);
         args.AddFlag("--quiet", &quiet);
         args.AddFlag("--allow-missing-textures", &allowMissingTextures);
         if (!args.Parse(argc, argv)) return 0;
@@ -175,7 +178,7 @@ int main(int argc, char **argv) {
         const bool fromChain = !layersFrom.empty();
         if (fromChain) {
             for (const char *o : {"--photons", "--radius", "--max-levels", "--estimate",
-                                  "--edge-correction", "--keep-photons"})
+                                  "--edge-correction", "--adaptive-radius", "--keep-photons"})
                 if (args.Given(o))
                     throw mg::UsageError(std::string(o) + " is unused with --layers-from (the "
                                          "chain is made already)");
@@ -330,6 +333,8 @@ int main(int argc, char **argv) {
             if (level == 0 && !radius.empty()) cmd.insert(cmd.end(), {"--radius", radius});
             if (level == 0 && edgeCorrection) cmd.push_back("--edge-correction");
             if (level == 0 && !estimate.empty()) cmd.insert(cmd.end(), {"--estimate", estimate});
+            if (level == 0 && !adaptiveRadius.empty())
+                cmd.insert(cmd.end(), {"--adaptive-radius", adaptiveRadius});
             cmd = with(cmd, true);
             const uint64_t parentHash =
                 level == 0 ? hashOf(emitStep, parentName) : layerHashes.back().second;
