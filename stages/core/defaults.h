@@ -5,6 +5,10 @@
 
 namespace mg {
 
+// The image height of mg-render and mg-run when neither --height nor --width is given (the
+// width follows the camera's aspect): 256 keeps the README's first command near 20 s.
+constexpr int kDefaultImageHeight = 256;
+
 // r_0 defaults to this fraction of the scene's bounding-box diagonal, so a scene at any scale
 // behaves the same (about the paper's 0.05 in a unit room: 0.03 * sqrt(3) = 0.052). mg-layer
 // uses it for r_0 (DefaultRadius0), mg-render for the photons mode's radius cap, mg-emit for the

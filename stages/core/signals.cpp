@@ -16,6 +16,10 @@ namespace {
 char gProgram[64] = "mipgather";
 std::atomic<pid_t> gChild{0};
 std::atomic<int> gForwarded{0};
+std::atomic<bool> gDefer{false};
+std::atomic<int> gDeferred{0};
+static_assert(std::atomic<bool>::is_always_lock_free && std::atomic<int>::is_always_lock_free,
+              "the handler's flags must be lock-free to be async-signal-safe");
 
 // Appends s to buf (of capacity cap) with nothing but async-signal-safe code.
 void Append(char *buf, size_t cap, const char *s) {
@@ -43,6 +47,13 @@ void OnSignal(int sig) {
         gForwarded.compare_exchange_strong(none, sig);
         errno = savedErrno;
         return;
+    }
+    if (gDefer.load() && sig != SIGPIPE) {
+        int none = 0;
+        if (gDeferred.compare_exchange_strong(none, sig)) {
+            errno = savedErrno;
+            return;
+        }
     }
     RemoveTemporariesForSignal();
     if (sig != SIGPIPE) {
@@ -77,6 +88,10 @@ void InstallSignalCleanup(const char *program) {
 void ForwardSignalsTo(pid_t child) { gChild.store(child); }
 
 int ForwardedSignal() { return gForwarded.load(); }
+
+void DeferInterrupts(bool on) { gDefer.store(on); }
+
+int DeferredSignal() { return gDeferred.load(); }
 
 std::string SignalName(int sig) {
     const char *name = ShortName(sig);

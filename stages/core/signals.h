@@ -22,6 +22,13 @@ void ForwardSignalsTo(pid_t child);
 // The first signal passed on to a child, or 0.
 int ForwardedSignal();
 
+// While deferring (mg-render's progressive passes), the first SIGINT, SIGTERM or SIGHUP is only
+// recorded (an atomic store: nothing else runs in the handler), so that the program can finish
+// what it holds and exit by itself; a second one ends the program as above. DeferredSignal()
+// is the recorded signal, or 0. Deferring off again keeps the record.
+void DeferInterrupts(bool on);
+int DeferredSignal();
+
 // "SIGINT", "SIGTERM", ... ("signal N" for others).
 std::string SignalName(int sig);
 

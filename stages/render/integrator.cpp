@@ -166,6 +166,9 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
     const float eps = scene.RayEpsilon();
     const std::vector<int> pixelStrata = GatherStrataColumns(o.spp);
     const int M = std::max(1, o.gatherSamples);
+    const uint64_t seed = PassSeed(o.seed, o.pass),
+                   cameraStream = MixBits(PassSeed(o.cameraSeed, o.pass) ^ kCameraStream);
+    std::atomic<bool> stopped{false};
     std::mutex merge;
     tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
     arena.execute([&] {
@@ -180,11 +183,16 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                 GatherRays rays;
                 LocalGuide local;
                 for (int y = rows.begin(); y != rows.end(); ++y) {
+                    if (o.stopRequested && (stopped.load() || o.stopRequested())) {
+                        stopped.store(true);
+                        break;
+                    }
                     for (int x = x0; x < x1; ++x) {
                         const size_t pixel = size_t(y) * w + x;
+                        if (o.activePixels && !(*o.activePixels)[pixel]) continue;
                         // The camera samples' positions come from their own stream, so that
                         // renders differing only in M, mode or gather sampling share them.
-                        Rng rng(o.seed, pixel), cameraRng(MixBits(o.cameraSeed ^ kCameraStream), pixel);
+                        Rng rng(seed, pixel), cameraRng(cameraStream, pixel);
                         strata.Shuffle(rng);
                         PixelSample acc;
                         int64_t localAnchor = -2;
@@ -303,6 +311,7 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
             });
     });
     out.seconds = NowSeconds() - start;
+    out.complete = !stopped.load();
     return out;
 }
 

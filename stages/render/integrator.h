@@ -5,6 +5,7 @@
 #include <functional>
 #include <vector>
 
+#include "stages/core/rng.h"
 #include "stages/lights/light_distribution.h"
 #include "stages/render/gather_guide.h"
 #include "stages/render/irradiance_lookup.h"
@@ -41,7 +42,21 @@ struct RenderOptions {
     // Called by the rendering thread after each irradiance lookup when set (mg-render's
     // layer-page guard).
     std::function<void()> afterLookup;
+    // Progressive passes (passes.h): pass k draws every stream from PassSeed(seed, k) and
+    // PassSeed(cameraSeed, k); pass 0 from the seeds themselves, so one pass is the plain render.
+    int pass = 0;
+    // When set (width * height entries), only the pixels with a non-zero entry are rendered;
+    // the others stay zero (adaptive sampling stops pixels).
+    const std::vector<uint8_t> *activePixels = nullptr;
+    // Polled before each row when set: once it returns true the remaining rows are skipped and
+    // the result is marked incomplete (an interrupt between passes' rows).
+    std::function<bool()> stopRequested;
 };
+
+// The seed of pass `pass` (RenderOptions::pass): the seed itself for pass 0.
+inline uint64_t PassSeed(uint64_t seed, int pass) {
+    return pass == 0 ? seed : MixBits(seed ^ MixBits(uint64_t(pass) * 0x9e3779b97f4a7c15ull));
+}
 
 // The number of gather rays a footprint's initial differentials are sized by (LookupOptions::
 // gatherSamples).
@@ -63,6 +78,7 @@ struct RenderResult {
     // empty: cosine sampling alone). Both zero without a guide.
     uint64_t guidedPoints = 0, unguidedPoints = 0;
     double seconds = 0;
+    bool complete = true;  // false: stopRequested ended it before every row was done
 };
 
 // Irradiance at p from every light (point, spot, emissive triangles), by shadow rays.

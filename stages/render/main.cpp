@@ -39,6 +39,16 @@
 //                        whole image, so each pixel is the untiled render's (tiles.h)
 //   --assemble TILE...   no rendering: join the N tiles' EXRs (any order) into -o OUT.exr, the
 //                        bytes of the untiled render (--png, --exposure, --quiet apply)
+//   --passes N           progressive passes, each a whole --spp x M render from its own
+//                        seeds (pass 0 = the plain render); the pixels are their means; the cap
+//                        under --time / --noise (default 1; with --noise 16, with --time none)
+//   --time SECONDS       passes while another as long as the last fits in SECONDS since start
+//                        (at least one); --stats records how many ran: --passes N reproduces it
+//   --noise T            adaptive: a pixel whose relative standard error (from the pass-to-pass
+//                        variance, after 4 passes at the least) is under T gets no more passes
+//   Passes and interrupts: SIGINT/SIGTERM/SIGHUP end the pass under way at its next row; the
+//   passes finished are written, marked partial (mipgather.partial, stats), exit 128 + signal;
+//   none finished: nothing written, the same status (stages/render/README.md "Passes")
 //   --seed S, --threads T, --crop X0,Y0,X1,Y1, --png OUT.png, --exposure E (0 = auto),
 //   --no-verify-layers (skip estimate checksums at open), --memory SIZE (default half of
 //   physical memory; photons mode refuses a map that does not fit; layer pages are dropped
@@ -59,12 +69,15 @@
 #include "formats/layer/layer_chain.h"
 #include "formats/photons/photon_file.h"
 #include "stages/core/cli.h"
+#include "stages/core/defaults.h"
 #include "stages/core/progress.h"
+#include "stages/core/signals.h"
 #include "stages/core/stats.h"
 #include "stages/core/stdio_args.h"
 #include "stages/layer/layer_builder.h"
-#include "stages/render/tiles.h"
 #include "stages/render/integrator.h"
+#include "stages/render/passes.h"
+#include "stages/render/tiles.h"
 
 namespace {
 
@@ -93,6 +106,13 @@ const char kHelp[] =
     "  --spp S              camera samples per pixel (default 16)\n"
     "  --width W            image width, 1..16384 (default: height x camera aspect)\n"
     "  --height H           image height, 1..16384 (default 256)\n"
+    "  --passes N           render N passes of --spp x M each (pass 0 = the plain render,\n"
+    "                       later ones from further seeds; pixels are the passes' means); the\n"
+    "                       cap under --time or --noise (default 1; 16 with --noise)\n"
+    "  --time SECONDS       passes while another as long as the last fits in SECONDS since\n"
+    "                       mg-render started (at least one); --stats records the count\n"
+    "  --noise T            adaptive sampling: a pixel stops once its relative standard error\n"
+    "                       (pass-to-pass, from 4 passes on) is under T, e.g. 0.02\n"
     "  --footprint F        paper|solid-angle initial differentials (default solid-angle)\n"
     "  --footprint-rays R   pixel|hit: footprints sized by the pixel's spp x M gather rays\n"
     "                       (default) or by the hit's M (the paper's, for 1 spp)\n"
@@ -171,6 +191,24 @@ bool FrameFromInsideWhenEnclosed(mg::Scene *scene, const mg::RayTracer &tracer) 
     return true;
 }
 
+// The line after each finished pass of a progressive render.
+void PrintPassLine(const mg::PassReport &r, const mg::PassPlan &plan) {
+    std::string of = plan.maxPasses < mg::kMaxPasses ? " of " + std::to_string(plan.maxPasses) : "";
+    char text[256];
+    int n = std::snprintf(text, sizeof text, "mg-render: pass %d%s done, %.2f s", r.passes,
+                          of.c_str(), r.seconds);
+    if (plan.timeBudget > 0)
+        n += std::snprintf(text + n, sizeof text - n, " (%.1f of %.1f s used)", r.elapsed,
+                           plan.timeBudget);
+    if (r.meanRelativeError >= 0)
+        n += std::snprintf(text + n, sizeof text - n, ": noise %.2f %% (mean relative std. error)",
+                           100 * r.meanRelativeError);
+    if (plan.noiseTarget > 0)
+        n += std::snprintf(text + n, sizeof text - n, ", %llu of %llu pixels stopped",
+                           (unsigned long long)r.stoppedPixels, (unsigned long long)r.windowPixels);
+    std::fprintf(stderr, "%s\n", text);
+}
+
 // --assemble: the tiles joined, written as the untiled render would be.
 int Assemble(const mg::ArgParser &args, const std::vector<std::string> &positional,
              const std::vector<std::string> &tiles, const std::string &output,
@@ -185,7 +223,7 @@ int Assemble(const mg::ArgParser &args, const std::vector<std::string> &position
           "--guide-probe-share", "--light-samples", "--knn", "--knn-radius", "--max-depth",
           "--max-anisotropy", "--footprint-thinning", "--seed", "--camera-seed", "--threads",
           "--crop", "--tile", "--memory", "--no-verify-layers", "--allow-missing-textures",
-          "--no-scene-notes"})
+          "--no-scene-notes", "--passes", "--time", "--noise"})
         if (args.Given(option))
             throw mg::UsageError(std::string(option) + " does not apply to --assemble (the "
                                  "tiles carry their parameters)");
@@ -233,6 +271,8 @@ int main(int argc, char **argv) {
         double guideMix = 0.5;
         int guideLevel = -1;
         double guideShare = mg::GuideOptions().probeShare;
+        int passCount = 1;
+        double timeBudget = 0, noiseTarget = 0;
         mg::ArgParser args("mg-render", kHelp);
         args.AddFlag("--no-verify-layers", &noVerify);
         args.AddOption("--memory", &memoryText);
@@ -247,6 +287,9 @@ int main(int argc, char **argv) {
         args.AddOption("--light-units", &lightUnits);
         args.AddOption("--width", &width);
         args.AddOption("--height", &height);
+        args.AddOption("--passes", &passCount);
+        args.AddOption("--time", &timeBudget);
+        args.AddOption("--noise", &noiseTarget);
         args.AddOption("--footprint", &footprint);
         args.AddOption("--guided-footprint", &guidedFootprint);
         args.AddOption("--footprint-rays", &footprintRays);
@@ -312,6 +355,14 @@ int main(int argc, char **argv) {
         if (args.Given("--width")) mg::RequireInRange("--width", width, 1, 16384);
         if (args.Given("--height")) mg::RequireInRange("--height", height, 1, 16384);
         mg::RequireThreadCount(opt.threads);
+        mg::RequireInRange("--passes", passCount, 1, mg::kMaxPasses);
+        if (args.Given("--time") && !(timeBudget > 0 && timeBudget <= 1e9))
+            throw mg::UsageError("--time must be in (0, 1e9] seconds");
+        if (args.Given("--noise") && !(noiseTarget > 0 && noiseTarget <= 1e3))
+            throw mg::UsageError("--noise must be in (0, 1000] (a relative standard error)");
+        // Passes are recorded in the image only when asked for: the plain render's bytes stay.
+        const bool progressive =
+            args.Given("--passes") || args.Given("--time") || args.Given("--noise");
         if (!(knnRadius >= 0) || !(exposure >= 0))
             throw mg::UsageError("--knn-radius and --exposure must be >= 0");
         if (!(maxAnisotropy == 0 || (maxAnisotropy >= 1 && maxAnisotropy <= 1e4)))
@@ -360,7 +411,7 @@ int main(int argc, char **argv) {
         if (const std::string why = mg::SelectCamera(&scene, cameraName); !why.empty())
             throw mg::UsageError(scene.path + ": " + why);
         float aspect = scene.camera.aspect > 0 ? scene.camera.aspect : 1.0f;
-        if (height == 0 && width == 0) height = 256;
+        if (height == 0 && width == 0) height = mg::kDefaultImageHeight;
         if (height == 0) height = std::max(1, int(std::lround(width / aspect)));
         if (width == 0) width = std::max(1, int(std::lround(height * aspect)));
         opt.width = width;
@@ -498,11 +549,39 @@ int main(int argc, char **argv) {
                 ++pageReleases;
             };
         }
-        mg::Progress progress(
-            "render", uint64_t(opt.crop[3] > 0 ? opt.crop[3] - opt.crop[1] : height), quiet);
-        mg::RenderResult result = mg::Render(scene, tracer, lights, lookup.get(), opt,
-                                             [&](uint64_t rows) { progress.Add(rows); });
-        progress.Finish();
+        // Passes (passes.h). A signal from here on is deferred: the pass under way stops at
+        // its next row and the finished passes are written (a second signal ends at once).
+        mg::PassPlan plan;
+        plan.maxPasses = args.Given("--passes") ? passCount
+                         : noiseTarget > 0      ? mg::kDefaultNoisePassCap
+                         : timeBudget > 0       ? mg::kMaxPasses
+                                                : 1;
+        plan.timeBudget = timeBudget;
+        plan.clockStart = t0;
+        plan.noiseTarget = noiseTarget;
+        plan.interrupted = [] { return mg::DeferredSignal() != 0; };
+        const uint64_t windowRows = uint64_t(opt.crop[3] > 0 ? opt.crop[3] - opt.crop[1] : height);
+        std::unique_ptr<mg::Progress> progress;
+        mg::DeferInterrupts(true);
+        mg::PassesResult passes = mg::RenderPasses(
+            scene, tracer, lights, lookup.get(), opt, plan,
+            [&](int pass) {
+                progress = std::make_unique<mg::Progress>(
+                    progressive ? "pass " + std::to_string(pass + 1) : "render", windowRows, quiet);
+            },
+            [&](uint64_t rows) { progress->Add(rows); },
+            [&](const mg::PassReport &report) {
+                progress->Finish();
+                if (progressive && !quiet) PrintPassLine(report, plan);
+            });
+        if (progress) progress->Finish();
+        const int caughtSignal = mg::DeferredSignal();
+        const bool partial = passes.stop == mg::PassStop::kInterrupt;
+        if (partial && passes.passes == 0)
+            throw mg::Interrupted("interrupted by " + mg::SignalName(caughtSignal) +
+                                      " before the first pass finished: nothing written",
+                                  128 + caughtSignal);
+        const mg::RenderResult &result = passes.image;
         const double renderCpuSeconds = ProcessCpuSeconds() - cpuBeforeRender;
 
         // Output image: colour, the two halves, and the lookup diagnostics.
@@ -518,6 +597,8 @@ int main(int argc, char **argv) {
         image.AddChannel("layer") = result.layer;
         image.AddChannel("estimates") = result.estimates;
         image.AddChannel("fallbacks") = result.fallbacks;
+        // Adaptive sampling: which pixels stopped, and when.
+        if (noiseTarget > 0) image.AddChannel("passes") = passes.pixelPasses;
         auto attr = [&](const std::string &k, const std::string &v) {
             image.SetAttribute("mipgather." + k, v);
         };
@@ -537,6 +618,14 @@ int main(int argc, char **argv) {
         attr("max_anisotropy", std::to_string(maxAnisotropy));
         attr("footprint_thinning", std::to_string(thinning));
         attr("crop", crop.empty() ? "none" : crop);
+        // What the pixels are (not how long they took: --passes N gives a --time run's bytes).
+        if (progressive) attr("passes", std::to_string(passes.passes));
+        if (noiseTarget > 0) attr("noise_target", std::to_string(noiseTarget));
+        const std::string partialText =
+            partial ? "interrupted by " + mg::SignalName(caughtSignal) + " after " +
+                          std::to_string(passes.passes) + " passes"
+                    : "";
+        if (partial) attr("partial", partialText);
         if (!tileText.empty()) image.SetAttribute(mg::kTileAttribute, tileText);
         attr("scene", positional[0]);
         attr("scene_hash", mg::HashToHex(scene.contentHash));
@@ -586,7 +675,22 @@ int main(int argc, char **argv) {
                 .Set("tile", tileText.empty() ? std::string("none") : tileText)
                 .Set("camera", scene.camera.name)
                 .Set("camera_index", scene.cameraIndex)
-                .Set("light_units", mg::LightUnitsName(loadOptions.lightUnits));
+                .Set("light_units", mg::LightUnitsName(loadOptions.lightUnits))
+                .Set("max_passes", plan.maxPasses)
+                .Set("time_budget_s", timeBudget)
+                .Set("noise_target", noiseTarget);
+            mg::JsonObject passStats;
+            passStats.Set("done", passes.passes)
+                .Set("stopped_by", mg::PassStopName(passes.stop))
+                .Set("budget_stopped", passes.stop == mg::PassStop::kTime)
+                .Set("partial", partial)
+                .Set("signal", caughtSignal ? mg::SignalName(caughtSignal) : std::string("none"))
+                .Set("pass_seconds", passes.passSeconds)
+                .Set("mean_relative_error", passes.last.meanRelativeError)
+                .Set("window_pixels", passes.last.windowPixels)
+                .Set("stopped_pixels", passes.last.stoppedPixels)
+                .Set("mean_pixel_passes", passes.meanPixelPasses)
+                .Set("noise_min_passes", mg::kNoiseMinPasses);
             counts.Set("camera_rays", result.cameraRays)
                 .Set("gather_rays", result.gatherRays)
                 .Set("shadow_rays", result.shadowRays)
@@ -625,6 +729,7 @@ int main(int argc, char **argv) {
             mg::JsonObject root;
             root.Set("stage", "mg-render")
                 .Set("parameters", params)
+                .Set("passes", passStats)
                 .Set("counts", counts)
                 .Set("times", times)
                 .Set("peak_rss_bytes", mg::PeakRssBytes())
@@ -634,12 +739,25 @@ int main(int argc, char **argv) {
         }
         if (!quiet)
             std::fprintf(stderr,
-                         "mg-render: %s, camera %s, %dx%d, M=%d: %.2fs render, %llu gather "
+                         "mg-render: %s, camera %s, %dx%d, M=%d%s: %.2fs render, %llu gather "
                          "rays, %llu fallbacks -> %s\n",
                          gather.c_str(), scene.camera.name.c_str(), width, height,
-                         opt.gatherSamples, result.seconds,
+                         opt.gatherSamples,
+                         progressive ? (", " + std::to_string(passes.passes) + " passes (" +
+                                        mg::PassStopName(passes.stop) + ")")
+                                           .c_str()
+                                     : "",
+                         result.seconds,
                          (unsigned long long)result.gatherRays, (unsigned long long)c.fallbacks,
                          output.c_str());
+        // A signal while the outputs were written (or after the last pass) still ends with
+        // its status; the image is then complete.
+        if (const int sig = mg::DeferredSignal())
+            throw mg::Interrupted("interrupted by " + mg::SignalName(sig) + ": " + output +
+                                      (partial ? " holds the " + std::to_string(passes.passes) +
+                                                     " passes finished, marked partial"
+                                               : " is complete"),
+                                  128 + sig);
         return 0;
     });
 }

@@ -28,7 +28,8 @@
 //   --camera N|NAME    the glTF camera (mg-render's; default the first)
 //   --light-units U    W/sr (default) | candela | watts, passed to mg-emit and mg-render
 //   --gather MODE      the render mode (default footprint)
-//   --fg-samples M, --spp S, --width W, --height H (default 320), --footprint F,
+//   --fg-samples M, --spp S, --width W, --height H (default 256, mg-render's: defaults.h),
+//   --passes N, --time SECONDS, --noise T (mg-render's progressive passes), --footprint F,
 //   --gather-sampling S (cosine | guided: passed to mg-render, with the layers for photons mode),
 //   --light-samples N (mg-render), --memory SIZE (every stage), --estimate E and
 //   --edge-correction (mg-layer level 0; the coarser layers follow it),
@@ -47,6 +48,7 @@
 #include "formats/layer/layer_file.h"
 #include "formats/photons/photon_file.h"
 #include "stages/core/cli.h"
+#include "stages/core/defaults.h"
 #include "stages/core/json_reader.h"
 #include "stages/core/stats.h"
 #include "stages/core/stdio_args.h"
@@ -76,7 +78,10 @@ const char kHelp[] =
     "  --spp S            camera samples per pixel (default 16; 16 x 16 measured best,\n"
     "                     README \"Defaults\")\n"
     "  --width W          image width (default: height x camera aspect)\n"
-    "  --height H         image height (default 320)\n"
+    "  --height H         image height (default 256, as mg-render's)\n"
+    "  --passes N         mg-render's progressive passes of --spp x M each (default 1)\n"
+    "  --time SECONDS     mg-render: passes while they fit in SECONDS of its own run\n"
+    "  --noise T          mg-render: adaptive passes, a pixel stops under relative error T\n"
     "  --footprint F      paper|solid-angle (default: mg-render's)\n"
     "  --guided-footprint G pdf|cosine (default: mg-render's)\n"
     "  --footprint-rays R pixel|hit (default: mg-render's)\n"
@@ -109,10 +114,10 @@ int main(int argc, char **argv) {
     return mg::RunMain("mg-run", [&] {
         std::vector<std::string> positional;
         std::string outDir, gather = "footprint", footprint, radius, width, spp = "16",
-                            fgSamples = "16", height = "320", photons = "1000000", seed = "1",
+                            fgSamples = "16", height = std::to_string(mg::kDefaultImageHeight), photons = "1000000", seed = "1",
                             threads = "0", lightSamples, memory, gatherSampling, estimate,
                             layersFrom, camera, lightUnits, guidedFootprint,
-                            footprintRays, footprintThinning;
+                            footprintRays, footprintThinning, passes, timeBudget, noiseTarget;
         uint64_t photonCount = 1000000;
         int maxLevels = 16;
         bool keepPhotons = false, quiet = false, edgeCorrection = false, force = false,
@@ -131,6 +136,9 @@ int main(int argc, char **argv) {
         args.AddOption("--spp", &spp);
         args.AddOption("--width", &width);
         args.AddOption("--height", &height);
+        args.AddOption("--passes", &passes);
+        args.AddOption("--time", &timeBudget);
+        args.AddOption("--noise", &noiseTarget);
         args.AddOption("--footprint", &footprint);
         args.AddOption("--gather-sampling", &gatherSampling);
         args.AddOption("--guided-footprint", &guidedFootprint);
@@ -165,6 +173,7 @@ int main(int argc, char **argv) {
         count("--fg-samples", fgSamples, 1, 1e6);
         count("--height", height, 1, 16384);
         if (!width.empty()) count("--width", width, 1, 16384);
+        if (!passes.empty()) count("--passes", passes, 1, 1e6);
         if (!lightSamples.empty()) count("--light-samples", lightSamples, 0, 1e6);
         count("--threads", threads, 0, 4096);
         mg::LoadOptions sceneOptions;
@@ -389,6 +398,10 @@ int main(int argc, char **argv) {
         if (!lightUnits.empty()) render.insert(render.end(), {"--light-units", lightUnits});
         if (!width.empty()) render.insert(render.end(), {"--width", width});
         if (!footprint.empty()) render.insert(render.end(), {"--footprint", footprint});
+        // Render options like the others: steps.json records them, so a change redoes the render.
+        if (!passes.empty()) render.insert(render.end(), {"--passes", passes});
+        if (!timeBudget.empty()) render.insert(render.end(), {"--time", timeBudget});
+        if (!noiseTarget.empty()) render.insert(render.end(), {"--noise", noiseTarget});
         if (!lightSamples.empty()) render.insert(render.end(), {"--light-samples", lightSamples});
         if (!gatherSampling.empty())
             render.insert(render.end(), {"--gather-sampling", gatherSampling});

@@ -111,6 +111,14 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
   mg_stages_test(readme_pipes readme_pipes.sh ${MG_STAGES_BIN} ${PROJECT_SOURCE_DIR}
                  ${MG_STAGES_WORK}/readme_pipes)
 
+  # Issue 12: mg-render's progressive passes: --time reproduced by --passes, --noise within
+  # its bound of the full render, an interrupt keeping the finished passes.
+  foreach(case time noise INT TERM)
+    mg_stages_test(passes.${case} passes.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
+                   ${MG_STAGES_INPUTS} ${MG_STAGES_WORK}/passes.${case} ${case}
+                   ${MG_STAGES_COMPARE})
+  endforeach()
+
   # mg-info on glTF scenes and mg-render's EXRs.
   foreach(kind gltf exr)
     mg_stages_test(info.${kind} info_files.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}

@@ -7,7 +7,8 @@
 #   STAGE layer: mg-layer - reading photons from a pipe that stays open: its scratch copy of
 #                stdin (in --temp-dir) exists until the build starts;
 #   STAGE render: mg-render 64 px at M = 512, one thread (seconds), interrupted 0.5 s into the
-#                render (its outputs are written at the end: none may appear).
+#                render (its outputs are written at the end: none may appear; with no pass
+#                finished it writes nothing and says so).
 # Background jobs of a non-interactive shell ignore SIGINT; job control (set -m) keeps it.
 . "$(dirname "$0")/common.sh"
 bin=$1 scene=$2 inputs=$3 WORK=$4 stage=$5 sig=$6
@@ -54,8 +55,10 @@ exec 3>&- 2>/dev/null
 LAST_OUT=/dev/null LAST_ERR=$WORK/err LAST_CMD="mg-$stage, then kill -$sig"
 want=$((128 + $(kill -l "$sig")))
 [ "$rc" -eq "$want" ] || fail "exit status $rc after SIG$sig, expected $want"
-[ "$(cat "$WORK/err")" = "mg-$stage: interrupted by SIG$sig" ] ||
-    fail "stderr is not the one line 'mg-$stage: interrupted by SIG$sig'"
+line="mg-$stage: interrupted by SIG$sig"
+# mg-render ends the pass under way at its next row and says that no pass was kept.
+[ "$stage" = render ] && line="$line before the first pass finished: nothing written"
+[ "$(cat "$WORK/err")" = "$line" ] || fail "stderr is not the one line '$line'"
 expect_no_output "$out" "$WORK/image.png" "$WORK/render.json"
 expect_no_tmp "$WORK"
 [ -z "$(ls -A "$WORK/tmp")" ] || fail "scratch files left in --temp-dir: $(ls "$WORK/tmp")"
