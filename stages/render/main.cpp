@@ -45,7 +45,7 @@
 //   --time SECONDS       passes while another as long as the last fits in SECONDS since start
 //                        (at least one); --stats records how many ran: --passes N reproduces it
 //   --noise T            adaptive: a pixel whose relative standard error (from the pass-to-pass
-//                        variance, after 4 passes at the least) is under T gets no more passes
+//                        variance, after 8 passes at the least) is under T gets no more passes
 //   Passes and interrupts: SIGINT/SIGTERM/SIGHUP end the pass under way at its next row; the
 //   passes finished are written, marked partial (mipgather.partial, stats), exit 128 + signal;
 //   none finished: nothing written, the same status (stages/render/README.md "Passes")
@@ -112,7 +112,7 @@ const char kHelp[] =
     "  --time SECONDS       passes while another as long as the last fits in SECONDS since\n"
     "                       mg-render started (at least one); --stats records the count\n"
     "  --noise T            adaptive sampling: a pixel stops once its relative standard error\n"
-    "                       (pass-to-pass, from 4 passes on) is under T, e.g. 0.02\n"
+    "                       (pass-to-pass, from 8 passes on) is under T, e.g. 0.02\n"
     "  --footprint F        paper|solid-angle initial differentials (default solid-angle)\n"
     "  --footprint-rays R   pixel|hit: footprints sized by the pixel's spp x M gather rays\n"
     "                       (default) or by the hit's M (the paper's, for 1 spp)\n"

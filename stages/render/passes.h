@@ -20,9 +20,11 @@ namespace mg {
 // --passes accepts 1 .. kMaxPasses; --time without --passes stops at kMaxPasses at the latest.
 constexpr int kMaxPasses = 1000000;
 // --noise judges a pixel only after this many passes: the pass-to-pass variance of fewer is too
-// unsure (with 4 passes an estimate under half the true standard deviation has probability
-// 0.14, with 2 it has 0.38).
-constexpr int kNoiseMinPasses = 4;
+// unsure (for Gaussian passes an estimate under half the true standard deviation has
+// probability 0.03 from 8 passes, 0.14 from 4, 0.38 from 2; path noise is heavier-tailed:
+// passes_test measured up to 8.8 % of the pixels stopped from 4 passes more than 3 T off the
+// full render, at most 3.9 % from 8).
+constexpr int kNoiseMinPasses = 8;
 // --noise without --passes: at most this many passes (16 x --spp camera samples a pixel).
 constexpr int kDefaultNoisePassCap = 16;
 

@@ -4,6 +4,7 @@
 // target allows (the bound is derived beside the test).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <vector>
@@ -95,7 +96,7 @@ TEST(Passes, AdaptivePassesGiveTheSameBytesForOneAndTwoThreads) {
     Rig rig(LitRoom());
     RenderOptions o = PathOptions(16);
     PassPlan plan;
-    plan.maxPasses = 8;
+    plan.maxPasses = 12;
     plan.noiseTarget = 0.1;
     const PassesResult one = RunPasses(rig, o, plan);
     o.threads = 2;
@@ -109,12 +110,15 @@ TEST(Passes, AdaptivePassesGiveTheSameBytesForOneAndTwoThreads) {
 // Adaptive sampling against the full render (every pixel all C passes, the same seeds):
 //  - a pixel that never stopped received the full render's passes: the same value, bit for bit;
 //  - a pixel stopped after k passes is the mean of the first k of the full render's C, so
-//    a − f = (1 − k/C)(mean of the k − mean of the other C − k), of variance σ²(1/k − 1/C)
-//    < σ²/k: its expected squared relative deviation is below its true relative error at k,
-//    σ²/(k μ²). It stopped because the estimate s²/(k μ²) from k ≥ 4 passes was under T²;
-//    s² understates σ² by the factor ν/χ²_ν (ν = k − 1 ≥ 3), whose mean is ν/(ν − 2) ≤ 3.
-//    So the mean over the stopped pixels of ((a − f)/f)² stays under 3 T² (f ≈ μ: the full
-//    render's own relative error is below T/√(C/k)). Measured: 0.35 T² (T = 0.1, 24² px, C 16).
+//    d = a − f = (1 − k/C)(mean of the k − mean of the other C − k), of variance
+//    σ²(1/k − 1/C) < σ²/k, its true squared error at k. It stopped because its estimate of that
+//    error from k ≥ kNoiseMinPasses passes was under T. Were the estimate exact, |d| / μ would
+//    exceed 3T for at most 1/9 of the stopped pixels whatever the distribution (Chebyshev), and
+//    the median |d| / μ would be under 0.67 T (Gaussian passes). Estimates from 8 passes
+//    understate heavy-tailed path noise now and then, so the test asserts the median under T
+//    and at most 1/9 beyond 3T. Measured over six seeds at T = 0.1: median 0.37–0.46 T,
+//    1.1–2.0 % beyond 3T (T = 0.05: 0.40–0.52 T, 1.6–3.9 %; with 4 passes at the least it was
+//    up to 8.8 %, hence kNoiseMinPasses = 8). f ≈ μ: the full render's own error is smaller.
 TEST(Passes, NoiseStopsPixelsWithinTheTargetOfTheFullRender) {
     Rig rig(LitRoom());
     const RenderOptions o = PathOptions(24);
@@ -127,34 +131,37 @@ TEST(Passes, NoiseStopsPixelsWithinTheTargetOfTheFullRender) {
     const PassesResult f = RunPasses(rig, o, full);
     const PassesResult a = RunPasses(rig, o, adaptive);
     ASSERT_EQ(f.passes, C);
+    auto luminance = [](const std::vector<float> &rgb, size_t p) {
+        return 0.2126 * rgb[3 * p] + 0.7152 * rgb[3 * p + 1] + 0.0722 * rgb[3 * p + 2];
+    };
     const size_t pixels = size_t(o.width) * o.height;
-    size_t stopped = 0;
-    double sum2 = 0;
+    std::vector<double> deviations;  // |a − f| / f of the pixels stopped early
     for (size_t p = 0; p < pixels; ++p) {
         const float k = a.pixelPasses[p];
         ASSERT_GE(k, kNoiseMinPasses);
-        const double fy = 0.2126 * f.image.rgb[3 * p] + 0.7152 * f.image.rgb[3 * p + 1] +
-                          0.0722 * f.image.rgb[3 * p + 2];
-        const double ay = 0.2126 * a.image.rgb[3 * p] + 0.7152 * a.image.rgb[3 * p + 1] +
-                          0.0722 * a.image.rgb[3 * p + 2];
         if (k == float(a.passes)) {
             for (int c = 0; c < 3; ++c)
                 ASSERT_EQ(a.image.rgb[3 * p + c], f.image.rgb[3 * p + c]) << "pixel " << p;
             continue;
         }
-        ++stopped;
-        if (fy > 0) sum2 += (ay - fy) * (ay - fy) / (fy * fy);
+        const double fy = luminance(f.image.rgb, p), ay = luminance(a.image.rgb, p);
+        deviations.push_back(fy > 0 ? std::fabs(ay - fy) / fy : (ay == fy ? 0.0 : 1e30));
     }
+    const size_t stopped = deviations.size();
+    ASSERT_GT(stopped, pixels / 10) << "the test needs pixels stopped early";
+    EXPECT_LT(stopped, pixels) << "the test needs pixels that did not stop";
     // The stats' count also holds the pixels that reached T at the last pass (all passes).
     EXPECT_GE(a.last.stoppedPixels, stopped);
-    const double meanSq = stopped ? sum2 / double(stopped) : 0;
-    std::printf("noise %.2f: %zu of %zu pixels stopped early, %.2f passes a pixel; mean squared "
-                "relative deviation from the full render %.3g = %.2f T^2\n",
-                T, stopped, pixels, a.meanPixelPasses, meanSq, meanSq / (T * T));
-    EXPECT_GT(stopped, pixels / 10) << "the test needs stopped pixels";
-    EXPECT_LT(stopped, pixels) << "the test needs pixels that did not stop";
     EXPECT_LT(a.meanPixelPasses, C);
-    EXPECT_LT(meanSq, 3 * T * T);
+    std::sort(deviations.begin(), deviations.end());
+    const double median = deviations[stopped / 2];
+    const size_t beyond = size_t(
+        deviations.end() - std::upper_bound(deviations.begin(), deviations.end(), 3 * T));
+    std::printf("noise %.2f: %zu of %zu pixels stopped early, %.2f passes a pixel; deviation "
+                "from the full render: median %.2f T, %.1f %% beyond 3T\n",
+                T, stopped, pixels, a.meanPixelPasses, median / T, 100.0 * beyond / stopped);
+    EXPECT_LT(median, T);
+    EXPECT_LE(9 * beyond, stopped);
 }
 
 }  // namespace

@@ -3,13 +3,14 @@
 #   CASE time:  --time 1 runs passes until its budget (stats: passes.done N, budget_stopped);
 #               --passes N with the same options (and another --threads) gives the same EXR
 #               and PNG bytes (cmp); the EXR's mipgather.passes is N.
-#   CASE noise: --noise 0.05 --passes 12 against --passes 12: the stats count stopped pixels
-#               (some, not all), the EXR has a "passes" channel, and mg-compare's relMSE to the
-#               full render is under 3 T^2 = 0.0075. Why: a pixel stopped after k passes is the
-#               mean of the first k of the full render's, off it by a variance below its true
-#               relative error² at k, which its estimate (under T², from k >= 4 passes, nu =
-#               k - 1 >= 3) understates by nu / (nu - 2) <= 3 on average; pixels that did not
-#               stop are the full render's exactly. (passes_test.cpp checks it per pixel.)
+#   CASE noise: --noise 0.1 --passes 16 against the full render (--passes 16): the stats count
+#               stopped pixels (some, not all), the EXR has a "passes" channel, and mg-compare's
+#               relMSE to the full render is above 0 and below the uniform 8-pass render's. Why:
+#               every pixel gets at least 8 passes (kNoiseMinPasses), the first ones of the full
+#               render's; one stopped after k >= 8 is off it by a variance sigma^2 (1/k - 1/16)
+#               <= sigma^2 (1/8 - 1/16), the 8-pass render's, and one that did not stop is the
+#               full render's exactly (measured 4.7e-4 against 9.9e-4; passes_test.cpp checks
+#               the per-pixel bound against T).
 #   CASE INT, TERM: --passes 100000 in the background, the signal once "pass 1 ... done" is on
 #               stderr: exit status 128 + signal, the EXR opens (mg-info --verify) with
 #               mipgather.partial naming the signal, the stats say partial and the passes
@@ -22,7 +23,7 @@ json() { python3 -c 'import json,sys; v=json.load(open(sys.argv[1]))
 for k in sys.argv[2].split("."): v=v[k]
 print(str(v).lower() if isinstance(v, bool) else v)' "$1" "$2"; }
 exr_attr() {
-    "$bin/mg-info" --json "$1" | python3 -c 'import json,sys; print(json.load(sys.stdin)["parameters"].get(sys.argv[1], "absent"))' "$2"
+    "$bin/mg-info" --json "$1" | python3 -c 'import json,sys; print(json.load(sys.stdin)[0]["parameters"].get(sys.argv[1], "absent"))' "$2"
 }
 case $case in
 time)
@@ -48,23 +49,28 @@ time)
     ;;
 noise)
     [ -n "$compare" ] || exit 77
-    run "$bin/mg-render" "$scene" "${small[@]}" --passes 12 -o "$WORK/full.exr" --quiet
-    expect_rc 0
-    run "$bin/mg-render" "$scene" "${small[@]}" --passes 12 --noise 0.05 -o "$WORK/a.exr" \
+    for n in 16 8; do
+        run "$bin/mg-render" "$scene" "${small[@]}" --passes $n -o "$WORK/full$n.exr" --quiet
+        expect_rc 0
+    done
+    run "$bin/mg-render" "$scene" "${small[@]}" --passes 16 --noise 0.1 -o "$WORK/a.exr" \
         --stats "$WORK/a.json" --quiet
     expect_rc 0
     stopped=$(json "$WORK/a.json" passes.stopped_pixels)
     pixels=$(json "$WORK/a.json" passes.window_pixels)
-    echo "--noise 0.05: $stopped of $pixels pixels stopped, $(json "$WORK/a.json" passes.mean_pixel_passes) passes a pixel"
+    echo "--noise 0.1: $stopped of $pixels pixels stopped, $(json "$WORK/a.json" passes.mean_pixel_passes) passes a pixel"
     [ "$stopped" -gt 0 ] && [ "$stopped" -lt "$pixels" ] || fail "$stopped of $pixels pixels stopped"
     "$bin/mg-info" --json "$WORK/a.exr" | grep -q '"channels": "[^"]*\bpasses\b' ||
         fail "no passes channel in the adaptive EXR"
-    run "$compare" "$WORK/a.exr" "$WORK/full.exr" --json
-    expect_rc 0
-    rel=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["combined"]["relMSE"])' "$LAST_OUT")
-    echo "relMSE against the full render: $rel (bound 0.0075)"
-    python3 -c 'import sys; sys.exit(0 if 0 < float(sys.argv[1]) < 0.0075 else 1)' "$rel" ||
-        fail "relMSE $rel against the full render, outside (0, 3 T^2 = 0.0075)"
+    relmse() {
+        run "$compare" "$1" "$WORK/full16.exr" --json
+        expect_rc 0
+        python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["combined"]["relmse"])' "$LAST_OUT"
+    }
+    rel=$(relmse "$WORK/a.exr") rel8=$(relmse "$WORK/full8.exr")
+    echo "relMSE against the full render: adaptive $rel, 8 passes $rel8"
+    python3 -c 'import sys; sys.exit(0 if 0 < float(sys.argv[1]) < float(sys.argv[2]) else 1)' "$rel" "$rel8" ||
+        fail "relMSE $rel against the full render, outside (0, the 8-pass render's $rel8)"
     ;;
 INT | TERM)
     set -m

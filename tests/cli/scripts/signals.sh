@@ -56,9 +56,11 @@ LAST_OUT=/dev/null LAST_ERR=$WORK/err LAST_CMD="mg-$stage, then kill -$sig"
 want=$((128 + $(kill -l "$sig")))
 [ "$rc" -eq "$want" ] || fail "exit status $rc after SIG$sig, expected $want"
 line="mg-$stage: interrupted by SIG$sig"
-# mg-render ends the pass under way at its next row and says that no pass was kept.
-[ "$stage" = render ] && line="$line before the first pass finished: nothing written"
-[ "$(cat "$WORK/err")" = "$line" ] || fail "stderr is not the one line '$line'"
+# mg-render, once its passes have begun (after the guide's pre-pass), ends the pass under way at
+# its next row and says that no pass was kept; before that it ends at once, as the others.
+err=$(cat "$WORK/err")
+[ "$stage" = render ] && [ "$err" = "$line before the first pass finished: nothing written" ] ||
+    [ "$err" = "$line" ] || fail "stderr is not the one line '$line[ before the first pass...]'"
 expect_no_output "$out" "$WORK/image.png" "$WORK/render.json"
 expect_no_tmp "$WORK"
 [ -z "$(ls -A "$WORK/tmp")" ] || fail "scratch files left in --temp-dir: $(ls "$WORK/tmp")"
