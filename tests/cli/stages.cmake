@@ -113,7 +113,7 @@ if(TARGET mg-emit AND TARGET mg-layer AND TARGET mg-render AND TARGET mg-run AND
 
   # Issue 12: mg-render's progressive passes: --time reproduced by --passes, --noise within
   # its bound of the full render, an interrupt keeping the finished passes.
-  foreach(case time noise INT TERM)
+  foreach(case time noise run INT TERM)
     mg_stages_test(passes.${case} passes.sh ${MG_STAGES_BIN} ${MG_STAGES_SCENE}
                    ${MG_STAGES_INPUTS} ${MG_STAGES_WORK}/passes.${case} ${case}
                    ${MG_STAGES_COMPARE})

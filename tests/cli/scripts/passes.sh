@@ -11,6 +11,8 @@
 #               <= sigma^2 (1/8 - 1/16), the 8-pass render's, and one that did not stop is the
 #               full render's exactly (measured 4.7e-4 against 9.9e-4; passes_test.cpp checks
 #               the per-pixel bound against T).
+#   CASE run:   mg-run passes --passes, --noise and --time to mg-render (its stats show them);
+#               a changed --passes redoes the render alone (the layers are skipped).
 #   CASE INT, TERM: --passes 100000 in the background, the signal once "pass 1 ... done" is on
 #               stderr: exit status 128 + signal, the EXR opens (mg-info --verify) with
 #               mipgather.partial naming the signal, the stats say partial and the passes
@@ -101,6 +103,23 @@ INT | TERM)
         fail "the last line does not say what was kept: $(tail -n 1 "$WORK/err")"
     echo "SIG$case after $n passes: partial image kept"
     expect_no_tmp "$WORK"
+    ;;
+run)
+    # mg-run passes --passes/--time/--noise to mg-render; for resuming they are render options.
+    opts=(-o "$WORK/out" --photons 20000 --height 16 --spp 1 --fg-samples 4)
+    run "$bin/mg-run" "${opts[@]}" --passes 2 --noise 0.5
+    expect_rc 0
+    [ "$(json "$WORK/out/render.json" passes.done)" = 2 ] || fail "mg-render did not do --passes 2"
+    [ "$(json "$WORK/out/render.json" parameters.noise_target)" = 0.5 ] || fail "--noise not passed"
+    run "$bin/mg-run" "${opts[@]}" --passes 3 --noise 0.5
+    expect_rc 0
+    expect_in "$LAST_ERR" "redoing mg-render: options changed"
+    grep -Eq "redoing mg-(emit|layer)" "$LAST_ERR" && fail "a pass option redid more than the render"
+    expect_in "$LAST_ERR" "skipped mg-layer 0"
+    [ "$(json "$WORK/out/render.json" passes.done)" = 3 ] || fail "the rerun did not do 3 passes"
+    run "$bin/mg-run" "${opts[@]}" --time 30 --passes 1
+    expect_rc 0
+    [ "$(json "$WORK/out/render.json" parameters.time_budget_s)" = 30 ] || fail "--time not passed"
     ;;
 *) fail "unknown case $case" ;;
 esac
