@@ -186,7 +186,8 @@ PassesResult RenderPasses(const Scene &scene, const RayTracer &tracer,
             sums->ForWindow([&](size_t p) {
                 if (active[p] && sums->RelativeError(p) < plan.noiseTarget) active[p] = 0;
             });
-        if (adaptive && sums) sums->ForWindow([&](size_t p) { report.stoppedPixels += !active[p]; });
+        if (adaptive && sums)
+            sums->ForWindow([&](size_t p) { report.stoppedPixels += !active[p]; });
         result.last = report;
         if (passDone) passDone(report);
 

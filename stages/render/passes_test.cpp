@@ -111,10 +111,10 @@ TEST(Passes, AdaptivePassesGiveTheSameBytesForOneAndTwoThreads) {
 //  - a pixel that never stopped received the full render's passes: the same value, bit for bit;
 //  - a pixel stopped after k passes is the mean of the first k of the full render's C, so
 //    d = a − f = (1 − k/C)(mean of the k − mean of the other C − k), of variance
-//    σ²(1/k − 1/C) < σ²/k, its true squared error at k. It stopped because its estimate of that
-//    error from k ≥ kNoiseMinPasses passes was under T. Were the estimate exact, |d| / μ would
-//    exceed 3T for at most 1/9 of the stopped pixels whatever the distribution (Chebyshev), and
-//    the median |d| / μ would be under 0.67 T (Gaussian passes). Estimates from 8 passes
+//    σ²(1/k − 1/C) < σ²/k, its true squared error at k. It stopped because its estimate of
+//    that error from k ≥ kNoiseMinPasses passes was under T. Were the estimate exact, |d| / μ
+//    would exceed 3T for at most 1/9 of the stopped pixels whatever the distribution
+//    (Chebyshev), and the median |d| / μ would be under 0.67 T (Gaussian passes). Estimates from 8 passes
 //    understate heavy-tailed path noise now and then, so the test asserts the median under T
 //    and at most 1/9 beyond 3T. Measured over six seeds at T = 0.1: median 0.37–0.46 T,
 //    1.1–2.0 % beyond 3T (T = 0.05: 0.40–0.52 T, 1.6–3.9 %; with 4 passes at the least it was

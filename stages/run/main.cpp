@@ -114,7 +114,8 @@ int main(int argc, char **argv) {
     return mg::RunMain("mg-run", [&] {
         std::vector<std::string> positional;
         std::string outDir, gather = "footprint", footprint, radius, width, spp = "16",
-                            fgSamples = "16", height = std::to_string(mg::kDefaultImageHeight), photons = "1000000", seed = "1",
+                            fgSamples = "16", height = std::to_string(mg::kDefaultImageHeight),
+                            photons = "1000000", seed = "1",
                             threads = "0", lightSamples, memory, gatherSampling, estimate,
                             layersFrom, camera, lightUnits, guidedFootprint,
                             footprintRays, footprintThinning, passes, timeBudget, noiseTarget;

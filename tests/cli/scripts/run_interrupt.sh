@@ -46,7 +46,9 @@ if [ "$sig" = KILL ]; then
 fi
 want=$((128 + $(kill -l "$sig")))
 [ "$rc" -eq "$want" ] || fail "mg-run exit status $rc after SIG$sig, expected $want"
-grep -q "^mg-render: interrupted by SIG$sig$" "$WORK/run.err" || fail "mg-render was not interrupted"
+# (mg-render, once its passes have begun, adds that it kept no pass.)
+grep -Eq "^mg-render: interrupted by SIG$sig( before the first pass finished: nothing written)?$" "$WORK/run.err" ||
+    fail "mg-render was not interrupted"
 tail -n 1 "$WORK/run.err" | grep -Eq "^mg-run: interrupted by SIG$sig while mg-render ran" ||
     fail "mg-run did not say it was interrupted"
 [ "$sig" = TERM ] || exit 0
