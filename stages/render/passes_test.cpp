@@ -112,13 +112,14 @@ TEST(Passes, AdaptivePassesGiveTheSameBytesForOneAndTwoThreads) {
 //  - a pixel stopped after k passes is the mean of the first k of the full render's C, so
 //    d = a − f = (1 − k/C)(mean of the k − mean of the other C − k), of variance
 //    σ²(1/k − 1/C) < σ²/k, its true squared error at k. It stopped because its estimate of
-//    that error from k ≥ kNoiseMinPasses passes was under T. Were the estimate exact, |d| / μ
-//    would exceed 3T for at most 1/9 of the stopped pixels whatever the distribution
-//    (Chebyshev), and the median |d| / μ would be under 0.67 T (Gaussian passes). Estimates from 8 passes
-//    understate heavy-tailed path noise now and then, so the test asserts the median under T
-//    and at most 1/9 beyond 3T. Measured over six seeds at T = 0.1: median 0.37–0.46 T,
-//    1.1–2.0 % beyond 3T (T = 0.05: 0.40–0.52 T, 1.6–3.9 %; with 4 passes at the least it was
-//    up to 8.8 %, hence kNoiseMinPasses = 8). f ≈ μ: the full render's own error is smaller.
+//    that error from k ≥ kNoiseMinPasses passes was under T. So |d| / (μ sqrt(1 − k/C)) is
+//    a deviate of standard deviation ≤ T were the estimate exact: beyond 3T for at most 1/9 of
+//    the stopped pixels whatever the distribution (Chebyshev), and under 0.674 T at the median
+//    for Gaussian passes. The test asserts both (f ≈ μ: the full render's own error is
+//    smaller). Measured (deterministic, seed 7): median 0.59 T, 3.9 % beyond 3T; a stopping
+//    rule 3× too loose (3T) gives 0.74 T and fails. Raw |d| / f over six seeds at T = 0.1:
+//    median 0.37–0.46 T, 1.1–2.0 % beyond 3T; from 4 passes at the least up to 8.8 % at
+//    T = 0.05, hence kNoiseMinPasses = 8.
 TEST(Passes, NoiseStopsPixelsWithinTheTargetOfTheFullRender) {
     Rig rig(LitRoom());
     const RenderOptions o = PathOptions(24);
@@ -145,7 +146,10 @@ TEST(Passes, NoiseStopsPixelsWithinTheTargetOfTheFullRender) {
             continue;
         }
         const double fy = luminance(f.image.rgb, p), ay = luminance(a.image.rgb, p);
-        deviations.push_back(fy > 0 ? std::fabs(ay - fy) / fy : (ay == fy ? 0.0 : 1e30));
+        // Scaled to the error at k: d's deviation is sqrt(1 − k/C) of it.
+        const double scale = std::sqrt(1 - double(k) / C);
+        deviations.push_back(fy > 0 ? std::fabs(ay - fy) / (fy * scale)
+                                    : (ay == fy ? 0.0 : 1e30));
     }
     const size_t stopped = deviations.size();
     ASSERT_GT(stopped, pixels / 10) << "the test needs pixels stopped early";
@@ -160,7 +164,7 @@ TEST(Passes, NoiseStopsPixelsWithinTheTargetOfTheFullRender) {
     std::printf("noise %.2f: %zu of %zu pixels stopped early, %.2f passes a pixel; deviation "
                 "from the full render: median %.2f T, %.1f %% beyond 3T\n",
                 T, stopped, pixels, a.meanPixelPasses, median / T, 100.0 * beyond / stopped);
-    EXPECT_LT(median, T);
+    EXPECT_LT(median, 0.674 * T);
     EXPECT_LE(9 * beyond, stopped);
 }
 
