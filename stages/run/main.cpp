@@ -251,8 +251,18 @@ int main(int argc, char **argv) {
         auto note = [&](const std::string &text) {
             if (!quiet) std::fprintf(stderr, "mg-run: %s\n", text.c_str());
         };
+        // The stage's executable is an input too: an upgraded mg-layer (a changed estimate)
+        // must not reuse the layers its predecessor built. Hashed once per program.
+        std::vector<std::pair<std::string, uint64_t>> programHashes;
+        auto programHash = [&](const std::string &path) {
+            for (const auto &[p, h] : programHashes)
+                if (p == path) return h;
+            programHashes.emplace_back(path, mg::FileContentHash(path, false));
+            return programHashes.back().second;
+        };
         auto want = [&](const std::string &name, const std::vector<std::string> &cmd,
                         std::vector<std::pair<std::string, uint64_t>> inputs) {
+            inputs.emplace_back("program", programHash(cmd[0]));
             return mg::StepRecord{name, mg::RecordedOptions(cmd, outDir, scene), std::move(inputs),
                                   {}};
         };
@@ -303,7 +313,7 @@ int main(int argc, char **argv) {
             mg::PhotonHeader h;
             mg::PeekPhotonTrailer(photonFile, &h);
             sceneHash = h.sceneHash;  // what mg-emit found; equal to ours when we computed it
-            emitStep.inputs = {{"scene", sceneHash}};
+            emitStep.inputs[0] = {"scene", sceneHash};  // [1] is the program
             emitStep.outputs.clear();
             for (const std::string o : {"photons.mgph", "emit.json"})
                 emitStep.outputs.emplace_back(o, mg::FileContentHash(outDir + "/" + o, false));
@@ -362,7 +372,7 @@ int main(int argc, char **argv) {
                 if (emitPending) {
                     runEmit();  // the same options give the same bytes: the same hash
                     emitPending = false;
-                    step.inputs = {{parentName, hashOf(emitStep, parentName)}};
+                    step.inputs[0] = {parentName, hashOf(emitStep, parentName)};
                 }
                 layerSeconds += runStep(&step, cmd, {name + ".mglayer", name + ".json"});
             }

@@ -76,7 +76,9 @@ const StepRecord *StepLog::Match(const StepRecord &want, std::string *why) const
             *why = "its inputs changed";
             for (size_t i = 0; i < want.inputs.size() && i < r.inputs.size(); ++i)
                 if (want.inputs[i] != r.inputs[i]) {
-                    *why = want.inputs[i].first + " changed";
+                    *why = want.inputs[i].first == "program"
+                               ? "its executable changed (another build)"
+                               : want.inputs[i].first + " changed";
                     break;
                 }
             return nullptr;

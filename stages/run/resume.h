@@ -5,8 +5,9 @@
 // A step (mg-emit, mg-layer K, mg-render) is reused when steps.json holds it with
 //   - the same options: the stage's command line without what does not change its bytes
 //     (--threads, --memory, --quiet) and with the paths inside OUTDIR relative to it;
-//   - the same inputs: the scene's content hash, and the content hash of the parent file now
-//     there (the photon file or layer K-1; a layer's header carries it too);
+//   - the same inputs: the scene's content hash, the content hash of the parent file now
+//     there (the photon file or layer K-1; a layer's header carries it too) and the hash of
+//     the stage's executable (another build may write other bytes);
 //   - every output there and verified: photon and layer files through all their checksums and
 //     their content hash, images and --stats files by the hash of their bytes, all equal to
 //     what was recorded when the step finished.

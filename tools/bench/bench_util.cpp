@@ -46,7 +46,8 @@ StageRun EmitPhotonFile(const StageRunner &runner, const std::string &scene, uin
 }
 
 LayerChain BuildLayerChain(const StageRunner &runner, const std::string &photonFile,
-                           const std::string &dir, double radius0, int maxLevels) {
+                           const std::string &dir, double radius0, int maxLevels,
+                           const std::vector<std::string> &level0Args) {
     LayerChain chain;
     for (int level = 0; level < maxLevels; ++level) {
         std::string out = dir + "/layer" + std::to_string(level) + ".mglayer";
@@ -56,6 +57,7 @@ LayerChain BuildLayerChain(const StageRunner &runner, const std::string &photonF
             std::snprintf(buf, sizeof buf, "%.9g", radius0);
             args.insert(args.end(), {"--radius", buf});
         }
+        if (level == 0) args.insert(args.end(), level0Args.begin(), level0Args.end());
         chain.runs.push_back(runner.Run("mg-layer", args, out + ".json"));
         chain.wallSeconds += chain.runs.back().wallSeconds;
         chain.files.push_back(out);

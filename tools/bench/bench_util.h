@@ -51,8 +51,10 @@ struct LayerChain {
     double wallSeconds = 0;  // all mg-layer calls
     uint64_t totalBytes = 0;
 };
+// level0Args: more mg-layer options for layer 0 (e.g. {"--estimate", "paper"}).
 LayerChain BuildLayerChain(const StageRunner &runner, const std::string &photonFile,
-                           const std::string &dir, double radius0 = 0, int maxLevels = 16);
+                           const std::string &dir, double radius0 = 0, int maxLevels = 16,
+                           const std::vector<std::string> &level0Args = {});
 
 // Tables -------------------------------------------------------------------------------------
 

@@ -25,7 +25,7 @@ const PreparedMaps &MapCache::Get(uint64_t photons, double radius0) {
     m.emit = ph->second.second;
     std::string chainDir = dir_ + "/chain-" + CountLabel(photons) + "-" + Fmt(radius0, "%.6g");
     MakeDirs(chainDir);
-    m.chain = BuildLayerChain(runner_, m.photonFile, chainDir, radius0);
+    m.chain = BuildLayerChain(runner_, m.photonFile, chainDir, radius0, 16, level0Args_);
     return maps_.emplace(key, std::move(m)).first->second;
 }
 

@@ -17,8 +17,11 @@ struct PreparedMaps {
 
 class MapCache {
    public:
-    MapCache(const StageRunner &runner, std::string scene, std::string dir)
-        : runner_(runner), scene_(std::move(scene)), dir_(std::move(dir)) {}
+    // level0Args: more mg-layer options for every chain's layer 0 (e.g. --estimate paper).
+    MapCache(const StageRunner &runner, std::string scene, std::string dir,
+             std::vector<std::string> level0Args = {})
+        : runner_(runner), scene_(std::move(scene)), dir_(std::move(dir)),
+          level0Args_(std::move(level0Args)) {}
     // Emits `photons` and builds the chain from r0 = radius0 (0: mg-layer's default), once.
     const PreparedMaps &Get(uint64_t photons, double radius0 = 0);
     // Deletes the files of one entry (large photon files).
@@ -27,6 +30,7 @@ class MapCache {
    private:
     const StageRunner &runner_;
     std::string scene_, dir_;
+    std::vector<std::string> level0Args_;
     std::map<std::pair<uint64_t, double>, PreparedMaps> maps_;
     std::map<uint64_t, std::pair<std::string, StageRun>> photons_;
 };

@@ -35,6 +35,8 @@ const char kHelp[] =
     "  --ref-samples M    reference: --gather path with M gather samples (default 8192)\n"
     "  --ref-cache DIR    reference cache (default OUT/reference)\n"
     "  --seed S           render seed (default 1)\n"
+    "  --estimate E       mg-layer's estimate for layer 0: area or paper (default: mg-layer's,\n"
+    "                     area); the table is given for both in docs/RESULTS.md\n"
     "  --from-sweep CSV   take times and errors from a sweep.csv made with the same scene\n"
     "                     (mg-bench sweep --radii-scene ...) instead of rendering\n"
     "  --threads T        threads per stage (default: all cores)\n"
@@ -162,6 +164,8 @@ int PaperBench(int argc, char **argv) {
     args.AddOption("--ref-samples", &refSamples);
     args.AddOption("--ref-cache", &refCache);
     args.AddOption("--seed", &seed);
+    std::string estimate;
+    args.AddOption("--estimate", &estimate);
     args.AddOption("--from-sweep", &fromSweep);
     args.AddOption("--threads", &threads);
     args.AddOption("--out", &out);
@@ -170,6 +174,10 @@ int PaperBench(int argc, char **argv) {
     if (height < 1 || refSamples < 1 || threads < 0)
         throw UsageError("a count option is out of range (see --help)");
     const std::vector<Config> configs = ParseConfigs(configsText);
+    if (!estimate.empty() && estimate != "area" && estimate != "paper")
+        throw UsageError("--estimate must be area or paper");
+    if (!estimate.empty() && !fromSweep.empty())
+        throw UsageError("--estimate builds its own layers; --from-sweep reads the sweep's");
     const std::vector<uint64_t> ms = ParseCounts(samplesText, "--samples");
     StageRunner runner(ExecutableDir(), threads, verbose);
     if (scene.empty()) scene = runner.binDir() + "/../../scenes/room-area.gltf";
@@ -189,7 +197,9 @@ int PaperBench(int argc, char **argv) {
         reference =
             ReadExr(CachedReference(runner, scene, sceneHash, refSamples, height, seed, refCache));
         scratch = MakeScratchDir("mg-bench-paper");
-        mapsOwner = std::make_unique<MapCache>(runner, scene, scratch);
+        std::vector<std::string> level0;
+        if (!estimate.empty()) level0 = {"--estimate", estimate};
+        mapsOwner = std::make_unique<MapCache>(runner, scene, scratch, level0);
         maps = mapsOwner.get();
     }
     auto measure = [&](const std::string &mode, uint64_t n, double r0, int m) {
@@ -243,9 +253,9 @@ int PaperBench(int argc, char **argv) {
     if (!scratch.empty()) RemoveTree(scratch);
     t.WriteCsv(out + "/paper.csv");
     std::printf(
-        "\n== the paper's benchmark on %s (%s): time without photon emission; "
+        "\n== the paper's benchmark on %s (%s estimate, %s): time without photon emission; "
         "difference = (photons - footprint) / photons, the paper's 9-32%% ==\n%s",
-        scene.c_str(),
+        scene.c_str(), estimate.empty() ? "mg-layer's default" : estimate.c_str(),
         fromSweep.empty() ? ("rendered now, height " + std::to_string(height)).c_str()
                           : ("from " + fromSweep).c_str(),
         t.Format().c_str());

@@ -8,7 +8,10 @@
 #   - another --fg-samples: only mg-render redone;
 #   - image.png deleted: mg-render redone;
 #   - another --photons: everything redone (new photons, new layers, new image);
-#   - --force: nothing skipped.
+#   - --force: nothing skipped;
+#   - another build of a stage (a copy of the executables, one byte appended to mg-layer or
+#     mg-render): that stage redone ("its executable changed"); a layer that comes out with the
+#     same bytes leaves the render reused.
 . "$(dirname "$0")/common.sh"
 bin=$1 WORK=$2
 new_dir "$WORK"
@@ -62,5 +65,24 @@ run "$bin/mg-run" -o "$out" "${opts[@]/#20000/30000}" --force
 expect_rc 0
 [ "$(skipped mg-)" -eq 0 ] || fail "--force skipped steps"
 [ "$(ran mg-layer)" -eq "$(ls "$out"/layer*.json | wc -l)" ] || fail "--force did not redo every layer"
+
+progs=$WORK/progs
+mkdir -p "$progs"
+for p in mg-run mg-emit mg-layer mg-render; do cp "$bin/$p" "$progs/"; done
+out2=$WORK/out2
+run "$progs/mg-run" -o "$out2" "${opts[@]}"
+expect_rc 0
+printf '\0' >> "$progs/mg-layer"
+run "$progs/mg-run" -o "$out2" "${opts[@]}"
+expect_rc 0
+expect_in "$LAST_ERR" '^mg-run: redoing mg-layer 0: its executable changed'
+[ "$(ran mg-layer)" -ge 1 ] && [ "$(ran mg-render)" -eq 0 ] ||
+    fail "another mg-layer: expected its layers redone and the render reused"
+printf '\0' >> "$progs/mg-render"
+run "$progs/mg-run" -o "$out2" "${opts[@]}"
+expect_rc 0
+expect_in "$LAST_ERR" '^mg-run: redoing mg-render: its executable changed'
+[ "$(ran mg-render)" -eq 1 ] && [ "$(ran mg-layer)" -eq 0 ] ||
+    fail "another mg-render: expected only the render redone"
 expect_no_tmp "$WORK"
 exit 0
