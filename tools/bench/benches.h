@@ -12,5 +12,6 @@ int CornellBench(int argc, char **argv);  // against an external (Tungsten) refe
 int BiasBench(int argc, char **argv);     // every mode's bias per scene against path references
 int EqualTimeBench(int argc, char **argv);  // the pipeline against path tracing at equal CPU time
 int MapBench(int argc, char **argv);  // the map at the camera's hits against path-traced irradiance
+int CyclesBench(int argc, char **argv);  // mg-run's defaults against Blender's Cycles at equal time
 
 }  // namespace mg::bench

@@ -31,6 +31,9 @@
 //           30,120]: relMSE against CPU time, mg-run against path tracing
 //   map     [--scenes LIST] [--level 0] [--samples 1024] [--run-args "..."] [--tile 16]: the
 //           layer's nearest estimate at each camera hit against path-traced irradiance there
+//   cycles  [--scenes LIST] [--height H] [--cycles-spp 16,64,256,1024] [--reference auto|path]
+//           [--blender PATH] [--max-mean-diff P]: mg-run's defaults against Blender's Cycles
+//           (tools/bench/cycles/render_cycles.py) at equal CPU time; skipped without blender
 //   Regenerating docs/bench: tools/bench/regenerate.sh
 //   Every subcommand: --threads T (default all cores), --out DIR, --verbose, --help.
 #include <cstdio>
@@ -67,6 +70,9 @@ const char kHelp[] =
     "           one scene [--scene living-room] [--path-spp ...] [--configs P:S:M,...]\n"
     "  map      the irradiance map itself at the camera's hits against path-traced\n"
     "           irradiance there, per tile [--scenes ...] [--level K] [--samples 1024]\n"
+    "  cycles   mg-run's defaults against Blender's Cycles on the same glTF at equal CPU time\n"
+    "           (skipped when blender is missing) [--scenes ...] [--height H]\n"
+    "           [--cycles-spp 16,64,256,1024] [--reference auto|path]\n"
     "  every subcommand: --threads T (default all cores), --out DIR (default mg-bench-out),\n"
     "  --verbose (echo stage commands)\n"
     "Timings are from one run on whatever else the machine is doing: compare the ratios.\n";
@@ -93,6 +99,7 @@ int main(int argc, char **argv) {
         if (sub == "bias") return mg::bench::BiasBench(argc - 1, argv + 1);
         if (sub == "equal-time") return mg::bench::EqualTimeBench(argc - 1, argv + 1);
         if (sub == "map") return mg::bench::MapBench(argc - 1, argv + 1);
+        if (sub == "cycles") return mg::bench::CyclesBench(argc - 1, argv + 1);
         throw mg::UsageError("unknown subcommand '" + sub + "' (see --help)");
     });
 }
