@@ -35,7 +35,8 @@ const char kHelp[] =
     "  --scenes LIST      of cornell-box, cornell-box-spot, living-room, modern-hall (default:\n"
     "                     all four that are present; any mg-bench bias scene is accepted)\n"
     "  --height H         image height of both renderers; the width follows the scene's\n"
-    "                     aspect (default 0: 256 for the Cornell boxes, 90 for the others)\n"
+    "                     aspect (default 0: 256 for cornell-box, against Tungsten's reference;\n"
+    "                     mg-bench bias's size for the others, whose path references are cached)\n"
     "  --cycles-spp LIST  Cycles' samples per pixel (default 16,64,256,1024)\n"
     "  --run-args \"...\"   extra mg-run options (default none: mg-run's defaults)\n"
     "  --reference R      auto: Tungsten's reference-tungsten.exr beside the scene when present\n"
@@ -48,7 +49,7 @@ const char kHelp[] =
     "  --script PATH      the Blender script (default tools/bench/cycles/render_cycles.py)\n"
     "  --seed S           Cycles' seed (default 1)\n"
     "  --max-mean-diff P  exit 1 when Cycles' mean at its highest spp differs from the\n"
-    "                     reference's by more than P %% on any scene (default 0: never)\n"
+    "                     reference's by more than P % on any scene (default 0: never)\n"
     "  --threads T        threads of both renderers (default: all cores)\n"
     "  --out DIR          cycles.csv, cycles-<scene>.png (mg-run | Cycles at the nearest\n"
     "                     equal time | reference) (default mg-bench-out)\n"
@@ -89,6 +90,19 @@ std::string FindExecutable(const std::string &name) {
         s = c + 1;
     }
     return "";
+}
+
+// Runs argv with its output in `log` (printed when it fails); returns the wall seconds.
+double RunLogged(const std::vector<std::string> &argv, const std::string &log, bool verbose) {
+    std::vector<std::string> cmd = {"/bin/sh", "-c", "log=$1; shift; exec \"$@\" >\"$log\" 2>&1",
+                                    "sh", log};
+    cmd.insert(cmd.end(), argv.begin(), argv.end());
+    try {
+        return RunStage(cmd, verbose);
+    } catch (const std::exception &) {
+        std::fprintf(stderr, "%s", ReadTextFile(log).c_str());
+        throw;
+    }
 }
 
 // The three images side by side, 4 px apart, at one exposure (the reference's).
@@ -176,8 +190,7 @@ int CyclesBench(int argc, char **argv) {
     bool disagrees = false;
     try {
         for (BiasScene s : scenes) {
-            const bool cornell = s.name.rfind("cornell-box", 0) == 0;
-            const int h = height > 0 ? height : (cornell ? 256 : s.height);
+            const int h = height > 0 ? height : (s.name == "cornell-box" ? 256 : s.height);
             // mg-run with only --height: the width is what it makes of the camera's aspect.
             const std::string runDir = scratch + "/" + s.name + "-mg-run";
             std::vector<std::string> run = {runner.binDir() + "/mg-run", s.path, "-o", runDir,
@@ -186,10 +199,16 @@ int CyclesBench(int argc, char **argv) {
             if (threads > 0) run.insert(run.end(), {"--threads", std::to_string(threads)});
             std::vector<Row> rows;
             double cpu0 = ChildrenCpuSeconds();
-            Row mg{"mg-run", "defaults" + (runArgs.empty() ? std::string() : " " + runArgs)};
-            mg.wall = RunStage(run, verbose);
+            Row mg;
+            mg.renderer = "mg-run";
+            mg.settings = "defaults" + (runArgs.empty() ? std::string() : " " + runArgs);
+            mg.wall = RunLogged(run, runDir + ".log", verbose);
             mg.cpu = ChildrenCpuSeconds() - cpu0;
             mg.image = ReadExr(runDir + "/image.exr");
+            const JsonValue summary = ReadJsonFile(runDir + "/summary.json");
+            mg.settings += " (emit " + Fmt(summary.Number("times.emit_s"), "%.1f") + " + layers " +
+                           Fmt(summary.Number("times.layers_s"), "%.1f") + " + render " +
+                           Fmt(summary.Number("times.render_s"), "%.1f") + " s wall)";
             RemoveTree(runDir);
             s.width = mg.image.width;
             s.height = mg.image.height;
@@ -200,9 +219,7 @@ int CyclesBench(int argc, char **argv) {
             // Cycles: one Blender process, every spp timed on its own.
             const std::string prefix = scratch + "/" + s.name + "-cycles",
                               log = prefix + ".log";
-            std::vector<std::string> cmd = {"/bin/sh", "-c",
-                                            "log=$1; shift; exec \"$@\" >\"$log\" 2>&1", "sh",
-                                            log, blenderPath, "-b", "--factory-startup",
+            std::vector<std::string> cmd = {blenderPath, "-b", "--factory-startup",
                                             "--python-exit-code", "1", "--python", script, "--",
                                             "--scene", s.path, "--width",
                                             std::to_string(s.width), "--height",
@@ -211,13 +228,7 @@ int CyclesBench(int argc, char **argv) {
                                             std::to_string(threads), "--seed",
                                             std::to_string(seed)};
             cpu0 = ChildrenCpuSeconds();
-            double blenderWall = 0;
-            try {
-                blenderWall = RunStage(cmd, verbose);
-            } catch (const std::exception &) {
-                std::fprintf(stderr, "%s", ReadTextFile(log).c_str());
-                throw;
-            }
+            const double blenderWall = RunLogged(cmd, log, verbose);
             const double blenderCpu = ChildrenCpuSeconds() - cpu0;
             const JsonValue info = ReadJsonFile(prefix + ".json");
             const JsonValue *found = info.Find("renders");
@@ -231,7 +242,9 @@ int CyclesBench(int argc, char **argv) {
             }
             for (size_t i = 0; i < renders.size(); ++i) {
                 const JsonValue &r = renders[i];
-                Row c{"cycles", Fmt(r.Number("spp"), "%.0f") + " spp"};
+                Row c;
+                c.renderer = "cycles";
+                c.settings = Fmt(r.Number("spp"), "%.0f") + " spp";
                 c.cpu = r.Number("render_cpu_s");
                 c.wall = r.Number("render_s");
                 // Start-up, import and writing: once per process, shared out per render.
