@@ -2,9 +2,9 @@
 // scene, in one run on one machine: mg-run with its defaults (only --height set; timed whole:
 // emit + layers + render), then Cycles (Blender on the CPU, tools/bench/cycles/render_cycles.py,
 // the glTF imported with matching light units, Lambertian materials, one-sided emission and a
-// box filter) at several samples per pixel, both against one reference: Tungsten's render of
-// the Cornell box when present (--reference auto), otherwise the cached two-half path
-// reference of mg-bench bias. Cycles' time is its render alone (bpy.ops.render.render; CPU
+// box filter) at several samples per pixel, both against one reference: the cached two-half
+// path reference of mg-bench bias (or, --reference tungsten, Tungsten's render of the Cornell
+// box, whose mean is printed either way). Cycles' time is its render alone (bpy.ops.render.render; CPU
 // from the Blender process's rusage over that call), Blender's start-up and import reported
 // apart. mg-run's CPU time is the rusage of its processes. The ratio is Cycles' error x time
 // at mg-run's CPU time (log-log interpolation between Cycles' rows, 1/time beyond them) over
@@ -39,9 +39,10 @@ const char kHelp[] =
     "                     mg-bench bias's size for the others, whose path references are cached)\n"
     "  --cycles-spp LIST  Cycles' samples per pixel (default 16,64,256,1024)\n"
     "  --run-args \"...\"   extra mg-run options (default none: mg-run's defaults)\n"
-    "  --reference R      auto: Tungsten's reference-tungsten.exr beside the scene when present\n"
-    "                     and the height divides it, else path; path: the cached two-half path\n"
-    "                     reference (default auto)\n"
+    "  --reference R      path: the cached two-half path reference of mg-bench bias (default);\n"
+    "                     tungsten: reference-tungsten.exr beside the scene where present and\n"
+    "                     the height divides it (its emitter's edge pixels differ from the glTF's:\n"
+    "                     a relMSE floor near 1e-3). Tungsten's mean is printed either way.\n"
     "  --ref-spp S, --ref-samples M  each path reference half: S x M paths a pixel (64 x 128)\n"
     "  --ref-cache DIR    cached path references (default docs/bench/reference)\n"
     "  --shared DIR       where the living room and modern hall are (default ../shared/scenes)\n"
@@ -127,7 +128,7 @@ void WriteSideBySide(const std::string &path, const std::vector<const Image *> &
 }  // namespace
 
 int CyclesBench(int argc, char **argv) {
-    std::string scenesText, sppText = "16,64,256,1024", runArgs, referenceMode = "auto",
+    std::string scenesText, sppText = "16,64,256,1024", runArgs, referenceMode = "path",
                 refCache = std::string(MG_BENCH_SOURCE_DIR) + "/docs/bench/reference",
                 shared = std::string(MG_BENCH_SOURCE_DIR) + "/../shared/scenes",
                 blender = "blender",
@@ -160,8 +161,8 @@ int CyclesBench(int argc, char **argv) {
     RequireInRange("--ref-samples", refSamples, 1, 1 << 20);
     RequireInRange("--threads", threads, 0, 4096);
     RequireInRange("--max-mean-diff", maxMeanDiff, 0, 1e9);
-    if (referenceMode != "auto" && referenceMode != "path")
-        throw UsageError("--reference takes auto or path, not '" + referenceMode + "'");
+    if (referenceMode != "tungsten" && referenceMode != "path")
+        throw UsageError("--reference takes path or tungsten, not '" + referenceMode + "'");
     const std::vector<double> spps = ParseNumbers(sppText, "--cycles-spp");
     for (double s : spps)
         if (s < 1 || s != std::floor(s) || s > 1 << 24)
@@ -264,14 +265,19 @@ int CyclesBench(int argc, char **argv) {
             const size_t slash = s.path.rfind('/');
             const std::string tungsten = s.path.substr(0, slash + 1) + "reference-tungsten.exr";
             bool useTungsten = false;
-            if (referenceMode == "auto" && s.name == "cornell-box" && FileExists(tungsten)) {
+            Image tungstenImage;  // box-filtered to the test size, when it divides
+            if (FileExists(tungsten)) {
                 Image full = ReadExr(tungsten);
                 if (full.height % s.height == 0 && full.width % (full.height / s.height) == 0 &&
-                    full.width / (full.height / s.height) == s.width) {
-                    reference = full.height == s.height ? full : BoxDownsample(full, full.height / s.height);
-                    useTungsten = true;
-                    refName = "Tungsten";
-                }
+                    full.width / (full.height / s.height) == s.width)
+                    tungstenImage = full.height == s.height
+                                        ? std::move(full)
+                                        : BoxDownsample(full, full.height / s.height);
+            }
+            if (referenceMode == "tungsten" && tungstenImage.width > 0) {
+                reference = tungstenImage;
+                useTungsten = true;
+                refName = "Tungsten";
             }
             if (!useTungsten) {
                 halves = PathReference(runner, s, refSpp, refSamples, refCache);
@@ -303,6 +309,14 @@ int CyclesBench(int argc, char **argv) {
                            Fmt(atEqual, "%.3g"), Fmt(atEqual / m.relMse, "%.2f"), best->settings,
                            Fmt(best->relMse * best->cpu / (m.relMse * m.cpu), "%.2f"),
                            Fmt(top->bias, "%+.2f")});
+            if (tungstenImage.width > 0) {
+                // An independent renderer's mean: the units check of both.
+                const CompareResult cm = CompareImages(m.image, tungstenImage),
+                                    ct = CompareImages(top->image, tungstenImage);
+                std::printf("%s: mean against Tungsten's reference: mg-run %+.2f %%, Cycles %s "
+                            "%+.2f %%\n", s.name.c_str(), 100 * (cm.combined.biasRatio - 1),
+                            top->settings.c_str(), 100 * (ct.combined.biasRatio - 1));
+            }
             if (std::abs(top->bias) > 2)
                 std::printf("%s: Cycles at %s differs from the reference's mean by %+.2f %%: "
                             "check the conventions (tools/bench/cycles/README.md) before trusting "
