@@ -266,7 +266,9 @@ int CyclesBench(int argc, char **argv) {
             const std::string tungsten = s.path.substr(0, slash + 1) + "reference-tungsten.exr";
             bool useTungsten = false;
             Image tungstenImage;  // box-filtered to the test size, when it divides
-            if (FileExists(tungsten)) {
+            // Tungsten's references are of the Cornell box and the hall (the spot variant has
+            // none: the file beside it is the area light's).
+            if ((s.name == "cornell-box" || s.name == "modern-hall") && FileExists(tungsten)) {
                 Image full = ReadExr(tungsten);
                 if (full.height % s.height == 0 && full.width % (full.height / s.height) == 0 &&
                     full.width / (full.height / s.height) == s.width)

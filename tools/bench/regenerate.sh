@@ -13,13 +13,16 @@
 #            docs/bench/reference), the area estimate and the paper's (docs/bench/bias)
 #   defaults the spp x gathers allocation at equal time, living room and Cornell box
 #            (docs/bench/defaults; the living room's is also footprint against path mode)
-# MG_BENCH_PARTS="sweep paper cornell emit layers render bias defaults" picks parts (default
+#   cycles   mg-run's defaults against Blender's Cycles at equal time on both Cornell boxes,
+#            the living room and the modern hall (docs/bench/cycles; says it skips and goes
+#            on when blender is not installed)
+# MG_BENCH_PARTS="sweep paper cornell emit layers render bias defaults cycles" picks parts (default
 # all), in order.
 set -eu
 root=$(cd "$(dirname "$0")/../.." && pwd)
 build=${1:-$root/build}
 threads=${MG_BENCH_THREADS:-0}
-parts=${MG_BENCH_PARTS:-"sweep paper cornell emit layers render bias defaults"}
+parts=${MG_BENCH_PARTS:-"sweep paper cornell emit layers render bias defaults cycles"}
 out=$root/docs/bench
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build" --target mg-bench mg-emit mg-layer mg-render mg-run mg-compare -j2 >/dev/null
@@ -56,6 +59,8 @@ for part in $parts; do
             --threads "$threads" --out "$out/defaults"
         "$bench" equal-time --scene cornell-box --configs 1e6:1:200,1e6:4:64,1e6:16:16,1e6:32:8,3e5:16:16 \
             --path-spp 16,64 --ref-cache "$out/reference" --threads "$threads" --out "$out/defaults" ;;
+    cycles)
+        "$bench" cycles --ref-cache "$out/reference" --threads "$threads" --out "$out/cycles" ;;
     *) echo "regenerate.sh: unknown part '$part'" >&2; exit 2 ;;
     esac
 done
