@@ -194,8 +194,8 @@ int ChooseDisc(const Grid &g, const SiteSums &sums, uint32_t acceptedSamples,
     if (!innerAccepted || !(g.innerRadius2[0] > 0)) return kInnerDiscs;
     // Where the irradiance is even across a disc of N photons, power P and M samples, an inner
     // disc of m samples holds n ~ Binomial(N, q) of the photons, q its true share of the area,
-    // which m / M measures with a relative variance of (1 - q) / m (the samples' own binomial
-    // count): n - N m / M has variance N q (1 - q) (1 + N q / m). The test weighs power, in
+    // which m / M measures with a relative variance of v (1 - q) / m (v: the samples' count
+    // variance against a binomial one's): n - N m / M has variance N q (1 - q) (1 + v N q / m). The test weighs power, in
     // units of the outer disc's mean photon (p = P / N: then a bright side of heavier photons
     // counts too), so n is the inner power / p. An inner disc further than `confidence`
     // standard deviations from its share sees a change of the irradiance inside the outer one
@@ -204,6 +204,12 @@ int ChooseDisc(const Grid &g, const SiteSums &sums, uint32_t acceptedSamples,
     // taken alike and an even field is not biased. A disc of fewer than kMinSamples samples is
     // too small to weigh.
     constexpr uint32_t kMinSamples = 16;
+    // mg-emit places samples as a low-discrepancy (R2) sequence per triangle, whose count in a
+    // disc varies far less than a binomial one: 0.045 (r_0 / 2) and 0.056 (r_0 / 4) of the
+    // binomial variance on a plane (3 000 random discs); 0.1 leaves room for triangle seams.
+    // With the full binomial variance the test saw only the dim side of an edge (the bright
+    // side's few-% change hid in the sample noise): the living room's map lost 0.6 %.
+    constexpr double kSampleCountVariance = 0.1;
     auto total = [](const int64_t *p) { return double(p[0]) + double(p[1]) + double(p[2]); };
     int chosen = kInnerDiscs;
     uint64_t outerCount = sums.count;
@@ -216,7 +222,7 @@ int ChooseDisc(const Grid &g, const SiteSums &sums, uint32_t acceptedSamples,
                      n = total(sums.innerPower[d]) / photon,
                      share = double(m) / double(outerSamples),
                      expected = double(outerCount) * share,
-                     sd = std::sqrt(expected * (1 - share) * (1 + expected / double(m)));
+                     sd = std::sqrt(expected * (1 - share) * (1 + kSampleCountVariance * expected / double(m)));
         if (!(std::fabs(n - expected) > double(g.confidence) * sd)) break;
         chosen = d;
         outerCount = sums.innerCount[d];
