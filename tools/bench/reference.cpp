@@ -56,9 +56,13 @@ std::string CachedRender(const StageRunner &runner, const std::string &scene,
 std::string CachedReference(const StageRunner &runner, const std::string &scene,
                             const std::string &sceneHash, int samples, int height, uint64_t seed,
                             const std::string &cacheDir) {
+    // One camera sample a pixel, as RenderWith renders what it is compared with: the same
+    // camera sample positions, so edges do not differ by where a pixel was sampled (at
+    // mg-render's 16 spp the reference averaged the pixel and every 1-spp image had a relMSE
+    // floor of 0.01 at 48²).
     return Cached(runner, scene,
-                  {"--gather", "path", "--fg-samples", std::to_string(samples), "--height",
-                   std::to_string(height), "--seed", std::to_string(seed)},
+                  {"--gather", "path", "--spp", "1", "--fg-samples", std::to_string(samples),
+                   "--height", std::to_string(height), "--seed", std::to_string(seed)},
                   sceneHash, cacheDir);
 }
 
