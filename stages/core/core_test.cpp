@@ -80,7 +80,9 @@ TEST(Oct16, UnnormalizedDecodeKeepsDirectionAndRelatedMatchesDot) {
         Vec3 exact = DecodeOct16(e), fast = Normalize(DecodeOct16Unnormalized(e));
         ASSERT_NEAR(Dot(exact, fast), 1.0f, 1e-6f);
         float d = Dot(exact, n);
-        if (std::fabs(d - 0.9f) > 1e-4f) ASSERT_EQ(RelatedOct16(e, n, 0.9f), d >= 0.9f) << d;
+        if (std::fabs(d - 0.9f) > 1e-4f) {
+            ASSERT_EQ(RelatedOct16(e, n, 0.9f), d >= 0.9f) << d;
+        }
     }
 }
 

@@ -118,7 +118,9 @@ TEST(Emit, EmissiveTriangleAndPointShareByPower) {
     for (const auto &p : photons) {
         total += Vec3d(p.power);
         // The quad emits upward only: no green photon reaches the floor under it.
-        if (p.power.y > 0) EXPECT_GT(p.position.y, -0.95f);
+        if (p.power.y > 0) {
+            EXPECT_GT(p.position.y, -0.95f);
+        }
     }
     const double pRed = phiPoint / (phiPoint + phiQuad);
     const double sigma = (phiPoint + phiQuad) * std::sqrt(pRed * (1 - pRed) / n);

@@ -343,59 +343,37 @@ void StreamPhotons(const std::vector<std::string> &paths, uint64_t expected, tbb
         throw FormatError(paths[0], FormatError::kNoOffset, "the photon file changed between two reads");
 }
 
-}  // namespace
-
-std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string> &photonPaths,
-                                                  float radius0,
-                                                  const LayerOptions &options,
-                                                  const PartitionOptions &partition,
-                                                  LayerBuildStats *stats,
-                                                  PartitionStats *partitionStats,
-                                                  PassProgress *progressOrNull) {
-    PassProgress quiet("", true);
-    PassProgress &progress = progressOrNull ? *progressOrNull : quiet;
-    PartitionStats ps;
-    double t0 = NowSeconds();
-    // Pass 1: the photons' extent fixes the grid and the units of the sums; the whole file
-    // (samples and trailer too) is checked once here.
-    layer0::PhotonExtent extent;
-    std::vector<Photon> chunk;
+// Pass 1: the photons' extent fixes the grid and the units of the sums; the whole file
+// (samples and trailer too) is checked once here.
+struct PhotonSetExtent {
+    layer0::PhotonExtent photons;
     double sampleArea = 0;
     uint64_t sampleCount = 0;
-    {
-        // The counts the trailer claims size the bars (the reads check them).
-        const PhotonTrailer claimed = PeekPhotonSet(photonPaths);
-        progress.Begin("extent", claimed.storedCount + claimed.sampleCount);
-        PhotonSetReader reader(photonPaths);
-        while (reader.NextChunk(&chunk)) {
-            for (const Photon &p : chunk) extent.Add(p);
-            progress.Add(chunk.size());
-        }
-        std::vector<SurfaceSample> samples;
-        while (reader.NextSampleChunk(&samples)) progress.Add(samples.size());
-        sampleArea = reader.header().sampleArea;
-        sampleCount = reader.trailer().sampleCount;
-        ps.photonContentHash = reader.trailer().contentHash;
+};
+PhotonSetExtent ReadExtent(const std::vector<std::string> &photonPaths, PassProgress &progress,
+                           PartitionStats *ps) {
+    PhotonSetExtent out;
+    std::vector<Photon> chunk;
+    // The counts the trailer claims size the bars (the reads check them).
+    const PhotonTrailer claimed = PeekPhotonSet(photonPaths);
+    progress.Begin("extent", claimed.storedCount + claimed.sampleCount);
+    PhotonSetReader reader(photonPaths);
+    while (reader.NextChunk(&chunk)) {
+        for (const Photon &p : chunk) out.photons.Add(p);
+        progress.Add(chunk.size());
     }
-    const bool area = options.estimate == LayerEstimateKind::kArea;
-    if (area && !(sampleArea > 0))
-        throw std::invalid_argument("the area estimate needs surface samples (mg-emit writes them; "
-                                    "--estimate paper does without)");
-    if (area && options.edgeCorrection)
-        throw std::invalid_argument("the edge correction applies to the paper estimate only");
-    const uint64_t total = extent.count;
-    if (total >= (uint64_t(1) << 32))
-        throw FormatError(photonPaths[0], FormatError::kNoOffset, "more than 2^32-1 photons");
-    const layer0::Grid grid = layer0::MakeGrid(extent, radius0, options, sampleArea);
-    // Halo of the pruning: a photon of the range needs every photon within s of it. In fine
-    // cells, computed coordinates carry at most 1/4 cell of float rounding each (they stay
-    // below 2^21), so such photons lie within floor(s / fine + 1/2) + 1 cells (Chebyshev) of
-    // it; one more for safety. The fine cell is at least s: at most 3 rings (7^3 neighbours).
-    const int rings = int(std::floor(double(grid.spacing) / double(grid.fine) + 0.5)) + 2;
-    double t1 = NowSeconds();
-    ps.boundsSeconds = t1 - t0;
+    std::vector<SurfaceSample> samples;
+    while (reader.NextSampleChunk(&samples)) progress.Add(samples.size());
+    out.sampleArea = reader.header().sampleArea;
+    out.sampleCount = reader.trailer().sampleCount;
+    ps->photonContentHash = reader.trailer().contentHash;
+    return out;
+}
 
-    // Pass 2: runs spilled in bucket order.
+// Pass 2: runs spilled in bucket order.
+Spill SpillRuns(const std::vector<std::string> &photonPaths, const layer0::Grid &grid,
+                const PartitionOptions &partition, uint64_t total, PassProgress &progress) {
+    std::vector<Photon> chunk;
     progress.Begin("runs", total);
     Spill spill;
     spill.records = std::make_unique<SpillFile>(partition.spillDirectory);
@@ -426,21 +404,23 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string>
             throw FormatError(photonPaths[0], FormatError::kNoOffset,
                               "the photon file changed between two reads");
     }
-    std::vector<Photon>().swap(chunk);
-    const BucketTable table(spill, rings);
-    ps.runs = spill.runs.size();
-    ps.buckets = table.size();
-    ps.spillBytes = spill.records->size() + spill.spans->size();
+    return spill;
+}
+
+// Pass 3: prune in ranges of buckets in Morton order. A range needs, besides its own
+// photons, only the earlier sites within reach (their marks); later photons do not matter
+// to it. Sites come out in bucket order, so bucket b's sites are [siteFirst[b],
+// siteFirst[b + 1]) of the sites found so far: the halo costs no I/O.
+struct PrunedSites {
+    std::vector<Vec3> positions, normals;  // in visiting order
+};
+PrunedSites PruneRanges(Spill &spill, const BucketTable &table, const layer0::Grid &grid,
+                        const PartitionOptions &partition, uint64_t total, PassProgress &progress,
+                        PartitionStats *ps) {
     std::vector<SpanCursor> cursors;
     for (const Run &run : spill.runs) cursors.emplace_back(spill.spans.get(), run);
-    double t2 = NowSeconds();
-    ps.partitionSeconds = t2 - t1;
-
-    // Pass 3: prune in ranges of buckets in Morton order. A range needs, besides its own
-    // photons, only the earlier sites within reach (their marks); later photons do not matter
-    // to it. Sites come out in bucket order, so bucket b's sites are [siteFirst[b],
-    // siteFirst[b + 1]) of the sites found so far: the halo costs no I/O.
-    std::vector<Vec3> sitePositions, siteNormals;  // in visiting order
+    PrunedSites out;
+    std::vector<Vec3> &sitePositions = out.positions, &siteNormals = out.normals;
     std::vector<uint64_t> siteFirst(table.size() + 1, 0);
     std::vector<size_t> nbrs, halo;
     // Progress: a unit per own photon once its range is loaded and sorted, one as it is visited.
@@ -463,7 +443,7 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string>
             ++k;
         }
         const size_t i1 = k;
-        if (own + haloSites > partition.rangePhotons) ++ps.oversizedRanges;
+        if (own + haloSites > partition.rangePhotons) ++ps->oversizedRanges;
         halo.assign(around.begin(), around.end());
         std::sort(halo.begin(), halo.end());
 
@@ -480,11 +460,11 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string>
         if (loaded.size() != ownBegin + own)
             throw FormatError(spill.records->name(), FormatError::kNoOffset,
                               "scratch files disagree with their index");
-        ps.loadedPhotons += own;
-        ps.haloSites += haloSites;
-        ps.maxRangePhotons = std::max<uint64_t>(ps.maxRangePhotons, loaded.size());
-        ++ps.ranges;
-        ps.loadSeconds += NowSeconds() - tl;
+        ps->loadedPhotons += own;
+        ps->haloSites += haloSites;
+        ps->maxRangePhotons = std::max<uint64_t>(ps->maxRangePhotons, loaded.size());
+        ++ps->ranges;
+        ps->loadSeconds += NowSeconds() - tl;
 
         layer0::SortedPhotons set;
         layer0::SortPrunePoints(loaded, grid, &set);
@@ -506,16 +486,23 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string>
         }
         while (b < i1) siteFirst[++b] = sitePositions.size();
     }
-    cursors.clear();
-    spill = Spill();  // closes (and so frees) the scratch files
-    double t3 = NowSeconds();
-    ps.pruneSeconds = t3 - t2;
+    return out;
+}
 
-    // Pass 4: scatter the photons into the sites' sums. Each thread adds into its own copy of
-    // the sums (integers: the combined sums do not depend on how photons were shared out); the
-    // copies that fit the budget decide how many threads run.
-    // The candidate lists and the sample index first (a pass of their own: the estimates'
-    // rate is the stream's).
+// Pass 4: scatter the photons into the sites' sums. Each thread adds into its own copy of
+// the sums (integers: the combined sums do not depend on how photons were shared out); the
+// copies that fit the budget decide how many threads run.
+// The candidate lists and the sample index first (a pass of their own: the estimates'
+// rate is the stream's).
+std::vector<LayerEstimate> ScatterEstimates(const std::vector<std::string> &photonPaths,
+                                            const layer0::Grid &grid, const BucketTable &table,
+                                            const PrunedSites &sites, const LayerOptions &options,
+                                            const PartitionOptions &partition, uint64_t total,
+                                            uint64_t sampleCount, PassProgress &progress,
+                                            LayerBuildStats *stats, PartitionStats *ps,
+                                            uint64_t *contributorsOut) {
+    const bool area = options.estimate == LayerEstimateKind::kArea;
+    const std::vector<Vec3> &sitePositions = sites.positions, &siteNormals = sites.normals;
     progress.Begin("site lists", 1);
     const size_t nSites = sitePositions.size();
     const bool adaptive = area && grid.innerRadius2[0] > 0;
@@ -533,13 +520,13 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string>
     std::unique_ptr<layer0::SiteIndex> sampleIndex;
     if (area) sampleIndex = std::make_unique<layer0::SiteIndex>(grid, sitePositions, siteNormals);
     const uint64_t held = siteHeld + scatter.listBytes();
-    ps.scatterListLevel = scatter.level();
-    ps.scatterListBytes = scatter.listBytes();
+    ps->scatterListLevel = scatter.level();
+    ps->scatterListBytes = scatter.listBytes();
     int threads = options.threads > 0 ? options.threads : tbb::this_task_arena::max_concurrency();
     threads = int(std::clamp<uint64_t>(
         partition.siteBytes > held ? (partition.siteBytes - held) / std::max<uint64_t>(perCopy, 1) : 1,
         1, uint64_t(threads)));
-    ps.scatterThreads = threads;
+    ps->scatterThreads = threads;
     progress.Add(1);
     progress.Begin("estimates", total + (area ? sampleCount : 0));
     tbb::task_arena arena(threads);
@@ -597,6 +584,62 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string>
     }
     std::vector<LayerEstimate> out = layer0::FinishSites(
         grid, sitePositions, siteNormals, visitSums, visitExtent, counts, sampleCount, stats);
+    *contributorsOut = contributors;
+    return out;
+}
+
+}  // namespace
+
+std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string> &photonPaths,
+                                                  float radius0,
+                                                  const LayerOptions &options,
+                                                  const PartitionOptions &partition,
+                                                  LayerBuildStats *stats,
+                                                  PartitionStats *partitionStats,
+                                                  PassProgress *progressOrNull) {
+    PassProgress quiet("", true);
+    PassProgress &progress = progressOrNull ? *progressOrNull : quiet;
+    PartitionStats ps;
+    double t0 = NowSeconds();
+    const PhotonSetExtent read = ReadExtent(photonPaths, progress, &ps);
+    const layer0::PhotonExtent &extent = read.photons;
+    const double sampleArea = read.sampleArea;
+    const uint64_t sampleCount = read.sampleCount;
+    const bool area = options.estimate == LayerEstimateKind::kArea;
+    if (area && !(sampleArea > 0))
+        throw std::invalid_argument("the area estimate needs surface samples (mg-emit writes them; "
+                                    "--estimate paper does without)");
+    if (area && options.edgeCorrection)
+        throw std::invalid_argument("the edge correction applies to the paper estimate only");
+    const uint64_t total = extent.count;
+    if (total >= (uint64_t(1) << 32))
+        throw FormatError(photonPaths[0], FormatError::kNoOffset, "more than 2^32-1 photons");
+    const layer0::Grid grid = layer0::MakeGrid(extent, radius0, options, sampleArea);
+    // Halo of the pruning: a photon of the range needs every photon within s of it. In fine
+    // cells, computed coordinates carry at most 1/4 cell of float rounding each (they stay
+    // below 2^21), so such photons lie within floor(s / fine + 1/2) + 1 cells (Chebyshev) of
+    // it; one more for safety. The fine cell is at least s: at most 3 rings (7^3 neighbours).
+    const int rings = int(std::floor(double(grid.spacing) / double(grid.fine) + 0.5)) + 2;
+    double t1 = NowSeconds();
+    ps.boundsSeconds = t1 - t0;
+
+    Spill spill = SpillRuns(photonPaths, grid, partition, total, progress);
+    const BucketTable table(spill, rings);
+    ps.runs = spill.runs.size();
+    ps.buckets = table.size();
+    ps.spillBytes = spill.records->size() + spill.spans->size();
+    double t2 = NowSeconds();
+    ps.partitionSeconds = t2 - t1;
+
+    const PrunedSites sites = PruneRanges(spill, table, grid, partition, total, progress, &ps);
+    spill = Spill();  // closes (and so frees) the scratch files
+    double t3 = NowSeconds();
+    ps.pruneSeconds = t3 - t2;
+
+    uint64_t contributors = 0;
+    std::vector<LayerEstimate> out = ScatterEstimates(photonPaths, grid, table, sites, options,
+                                                      partition, total, sampleCount, progress,
+                                                      stats, &ps, &contributors);
     ps.scatterSeconds = NowSeconds() - t3;
     if (stats) {
         stats->candidates = total;
