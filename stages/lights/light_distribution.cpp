@@ -113,4 +113,11 @@ bool LightDistribution::SampleEmitterArea(float u0, float u1, float u2, AreaSamp
     return true;
 }
 
+float LightDistribution::EmitterPdfArea(uint32_t tri) const {
+    if (!(triangleTotal_ > 0) || tri >= scene_.triangleMaterial.size()) return 0;
+    const Rgb p = TrianglePower(scene_, tri);
+    if (!(MaxComponent(p) > 0)) return 0;
+    return float((double(p.x) + p.y + p.z) / triangleTotal_ / double(scene_.TriangleArea(tri)));
+}
+
 }  // namespace mg

@@ -51,6 +51,10 @@ class LightDistribution {
         uint32_t triangle;
     };
     bool SampleEmitterArea(float u0, float u1, float u2, AreaSample *out) const;
+    // SampleEmitterArea's density per unit area at a point of emissive triangle tri (0 for a
+    // triangle it never picks): what multiple importance sampling needs for a direction that
+    // another technique found the emitter along.
+    float EmitterPdfArea(uint32_t tri) const;
     bool HasEmissiveTriangles() const { return !triangleCdf_.empty(); }
 
   private:

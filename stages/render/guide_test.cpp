@@ -355,6 +355,8 @@ TEST(UniformBox, GuidedAndCosineGiveTheSameMean) {
     for (GatherMode m : {GatherMode::kFootprint, GatherMode::kNearest, GatherMode::kPhotons}) {
         RenderOptions o = Options(24, 32);
         o.lightSamples = 16;
+        // Light samples alone: with MIS the direct part follows the gather directions too.
+        o.directMis = false;
         RenderResult cosine = rig.Run(m, o);
         o.guide = guide.get();
         RenderResult guided = rig.Run(m, o);

@@ -15,7 +15,7 @@ namespace mg {
 
 Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
                      const Vec3 &p, const Vec3 &ng, const Vec3 &ns, Rng &rng, int lightSamples,
-                     uint64_t *shadowRays) {
+                     uint64_t *shadowRays, const DirectMis *mis) {
     const float eps = scene.RayEpsilon();
     const Vec3 org = p + ng * eps;
     Rgb e(0, 0, 0);
@@ -50,7 +50,15 @@ Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDis
             ++*shadowRays;
             // Stop short of the emitter itself (its offset scales with the scene).
             if (tracer.Occluded(org, wi, 0.0f, d - 2 * eps)) continue;
-            sum += a.radiance * (cosS * cosL / (d2 * a.pdfArea));
+            if (mis) {
+                // f / p_light x n p_light / (n p_light + M p_gather), both per solid angle.
+                const float pLight = a.pdfArea * d2 / cosL,
+                            pGather = GatherPiPdf(mis->n, mis->guide, mis->mix, wi) / kPi;
+                sum += a.radiance * (cosS * float(lightSamples) /
+                                     (float(lightSamples) * pLight + float(mis->gatherRays) * pGather));
+            } else {
+                sum += a.radiance * (cosS * cosL / (d2 * a.pdfArea));
+            }
         }
         e += sum / float(lightSamples);
     }
@@ -213,7 +221,12 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                 acc.total += le;
                                 continue;
                             }
-                            Rgb eDirect = DirectIrradiance(scene, tracer, lights, sp.p, sp.ng,
+                            // With MIS the light samples are weighted against the gather
+                            // directions, so they are drawn after them (off: before, as always).
+                            const bool mis = o.directMis && lights.HasEmissiveTriangles();
+                            Rgb eDirect(0, 0, 0);
+                            if (!mis)
+                                eDirect = DirectIrradiance(scene, tracer, lights, sp.p, sp.ng,
                                                            sp.ns, rng, o.lightSamples, &shadowRays);
                             // Final gathering: E = 1/M * sum L_j cos_j / p_j = pi/M * sum L_j w_j
                             // with w_j = cos_j / (pi p_j), 1 for cosine-weighted rays.
@@ -234,6 +247,16 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                             MapGatherDirections(sp.ns, guided ? &local.dist : nullptr,
                                                 guided ? o.guide->mix() : 0.0f, square.data(), M,
                                                 &rays);
+                            DirectMis directMis;
+                            if (mis) {
+                                directMis.n = sp.ns;
+                                directMis.guide = guided ? &local.dist : nullptr;
+                                directMis.mix = guided ? o.guide->mix() : 0.0f;
+                                directMis.gatherRays = M;
+                                eDirect = DirectIrradiance(scene, tracer, lights, sp.p, sp.ng,
+                                                           sp.ns, rng, o.lightSamples, &shadowRays,
+                                                           &directMis);
+                            }
                             const std::vector<Vec3> &dirs = rays.dirs;
                             Vec3d sumL;
                             const Vec3 org = sp.p + sp.ng * eps;
@@ -246,6 +269,21 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                 Vec3 yp = org + dirs[j] * g.t;
                                 SurfacePoint ys =
                                     MakeSurfacePoint(scene, g.triangle, g.u, g.v, dirs[j], yp);
+                                if (mis && MaxComponent(ys.emission) > 0) {
+                                    // The emitter this ray found, weighted against the light
+                                    // samples: f / (n p_light + M p_gather) (DirectIrradiance).
+                                    const float cosL = std::fabs(Dot(ys.ng, dirs[j])),
+                                                pLight = lights.EmitterPdfArea(g.triangle) *
+                                                         g.t * g.t / std::max(cosL, 1e-8f),
+                                                pGather = GatherPiPdf(directMis.n, directMis.guide,
+                                                                      directMis.mix, dirs[j]) /
+                                                          kPi;
+                                    const float cosS = Dot(sp.ns, dirs[j]);
+                                    if (cosS > 0)
+                                        eDirect += ys.emission *
+                                                   (cosS / (float(o.lightSamples) * pLight +
+                                                            float(M) * pGather));
+                                }
                                 if (MaxComponent(ys.albedo) <= 0) continue;
                                 Rgb l;
                                 if (o.mode == GatherMode::kPath) {

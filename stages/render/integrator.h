@@ -31,6 +31,11 @@ struct RenderOptions {
     // (false: the paper's rule, one camera sample a pixel).
     bool footprintPerPixel = true;
     int lightSamples = 4;     // emissive-area shadow rays per shading point
+    // Direct light from emissive triangles by multiple importance sampling (balance heuristic)
+    // of the light samples with the M gather rays, which then count the emission they hit
+    // (mg-render's default; --no-direct-mis: light samples alone, the images of earlier
+    // versions). Points near a large emitter otherwise get its 1/d² speckle (docs/BIAS.md).
+    bool directMis = true;
     int maxDepth = 64;        // path mode: a safety cap; Russian roulette ends paths first
     uint64_t seed = 1;
     // The camera samples' positions in each pixel come from their own stream, seeded by this
@@ -83,9 +88,18 @@ struct RenderResult {
 
 // Irradiance at p from every light (point, spot, emissive triangles), by shadow rays.
 // ng is the geometric normal on the side being lit, ns the shading normal.
+// With mis set, each emissive-area sample is weighted against the gather rays of the shading
+// point (balance heuristic: n p_light / (n p_light + M p_gather)); the gather rays then add
+// the emission they hit with the complementary weight (Render).
+struct DirectMis {
+    Vec3 n;                                  // the gather directions' normal (shading normal)
+    const GuideDistribution *guide = nullptr;  // their guide (null: cosine)
+    float mix = 0;                           // its share
+    int gatherRays = 0;                      // M
+};
 Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
                      const Vec3 &p, const Vec3 &ng, const Vec3 &ns, Rng &rng, int lightSamples,
-                     uint64_t *shadowRays);
+                     uint64_t *shadowRays, const DirectMis *mis = nullptr);
 
 // Radiance leaving the surface point y toward the previous vertex by path tracing (next-event
 // estimation at every vertex, Russian roulette on the albedo, at most o.maxDepth vertices, with

@@ -24,6 +24,9 @@
 //   --gather-sampling S  cosine | guided gather directions (default guided when --layers are
 //                        given, else cosine); --guide-mix A, --guide-level K, --guide-probes N
 //   --light-samples N    emissive-area shadow rays per shading point (default 4)
+//   --no-direct-mis      emissive-area direct light by the light samples alone (default: MIS of
+//                        the light samples with the gather rays, balance heuristic; --direct-mis
+//                        says so explicitly)
 //   --knn K              photons mode: photons per estimate (default 50)
 //   --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)
 //   --max-depth D        path mode: path length cap (default 64)
@@ -126,6 +129,9 @@ const char kHelp[] =
     "  --guide-probe-share F  probe rays per guide anchor as a share of the gather rays\n"
     "                       its pixels send, within 256..4096 (default 0.25)\n"
     "  --light-samples N    emissive-area shadow rays per shading point (default 4)\n"
+    "  --no-direct-mis      emitters' direct light by the light samples alone (default:\n"
+    "                       MIS of the light samples with the gather rays, which then count\n"
+    "                       the emission they hit; --direct-mis: the default, explicitly)\n"
     "  --knn K              photons mode: photons per estimate (default 50)\n"
     "  --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)\n"
     "  --max-depth D        path mode: path length cap (default 64)\n"
@@ -219,7 +225,7 @@ int Assemble(const mg::ArgParser &args, const std::vector<std::string> &position
          {"--gather", "--layers", "--photons", "--fg-samples", "--spp", "--camera",
           "--light-units", "--width", "--height", "--footprint", "--guided-footprint",
           "--footprint-rays", "--gather-sampling", "--guide-mix", "--guide-level",
-          "--guide-probe-share", "--light-samples", "--knn", "--knn-radius", "--max-depth",
+          "--guide-probe-share", "--light-samples", "--direct-mis", "--no-direct-mis", "--knn", "--knn-radius", "--max-depth",
           "--max-anisotropy", "--footprint-thinning", "--seed", "--camera-seed", "--threads",
           "--crop", "--tile", "--memory", "--no-verify-layers", "--allow-missing-textures",
           "--no-scene-notes", "--passes", "--time", "--noise"})
@@ -297,6 +303,9 @@ int main(int argc, char **argv) {
         args.AddOption("--guide-level", &guideLevel);
         args.AddOption("--guide-probe-share", &guideShare);
         args.AddOption("--light-samples", &opt.lightSamples);
+        bool directMisFlag = false, noDirectMis = false;
+        args.AddFlag("--direct-mis", &directMisFlag);
+        args.AddFlag("--no-direct-mis", &noDirectMis);
         args.AddOption("--knn", &knn);
         args.AddOption("--knn-radius", &knnRadius);
         args.AddOption("--max-depth", &opt.maxDepth);
@@ -349,6 +358,9 @@ int main(int argc, char **argv) {
         mg::RequireInRange("--fg-samples", opt.gatherSamples, 1, 1e6);
         mg::RequireInRange("--spp", opt.spp, 1, 1e6);
         mg::RequireInRange("--light-samples", opt.lightSamples, 0, 1e6);
+        if (directMisFlag && noDirectMis)
+            throw mg::UsageError("--direct-mis and --no-direct-mis contradict each other");
+        opt.directMis = !noDirectMis;
         mg::RequireInRange("--knn", knn, 1, 256);
         mg::RequireInRange("--max-depth", opt.maxDepth, 1, 1e6);
         if (args.Given("--width")) mg::RequireInRange("--width", width, 1, 16384);
@@ -609,6 +621,7 @@ int main(int argc, char **argv) {
         attr("fg_samples", std::to_string(opt.gatherSamples));
         attr("spp", std::to_string(opt.spp));
         attr("light_samples", std::to_string(opt.lightSamples));
+        if (!opt.directMis) attr("direct_mis", "off");
         attr("seed", std::to_string(opt.seed));
         attr("camera_seed", std::to_string(opt.cameraSeed));
         attr("knn", std::to_string(knn));
@@ -658,6 +671,7 @@ int main(int argc, char **argv) {
                 .Set("width", width)
                 .Set("height", height)
                 .Set("light_samples", opt.lightSamples)
+                .Set("direct_mis", opt.directMis)
                 .Set("seed", opt.seed)
                 .Set("camera_seed", opt.cameraSeed)
                 .Set("threads", opt.threads)

@@ -44,6 +44,9 @@ RenderOptions PathOptions(int size) {
     o.spp = 1;
     o.gatherSamples = 4;
     o.lightSamples = 1;
+    // The stopping rule's thresholds below were measured with this noise (light samples alone;
+    // with MIS the median deviation of the noise test measured 0.69 T: issue 12's note).
+    o.directMis = false;
     o.maxDepth = 4;
     o.seed = 7;
     o.threads = 1;

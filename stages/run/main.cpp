@@ -89,6 +89,8 @@ const char kHelp[] =
     "  --gather-sampling S  cosine|guided (default: mg-render's: guided when it gets the\n"
     "                     layers, i.e. in the layer modes and photons mode)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
+    "  --no-direct-mis    mg-render's direct light by light samples alone (default: MIS\n"
+    "                     of the light samples with the gather rays)\n"
     "  --memory SIZE      memory budget of each stage (default: each stage's)\n"
     "  --estimate E       mg-layer's estimate: area (default) or paper\n"
     "  --edge-correction  mg-layer's layer-0 edge correction of the paper estimate\n"
@@ -149,6 +151,8 @@ int main(int argc, char **argv) {
         args.AddOption("--footprint-rays", &footprintRays);
         args.AddOption("--footprint-thinning", &footprintThinning);
         args.AddOption("--light-samples", &lightSamples);
+        bool noDirectMis = false;
+        args.AddFlag("--no-direct-mis", &noDirectMis);
         args.AddOption("--memory", &memory);
         args.AddOption("--seed", &seed);
         args.AddOption("--threads", &threads);
@@ -420,6 +424,7 @@ int main(int argc, char **argv) {
         if (!timeBudget.empty()) render.insert(render.end(), {"--time", timeBudget});
         if (!noiseTarget.empty()) render.insert(render.end(), {"--noise", noiseTarget});
         if (!lightSamples.empty()) render.insert(render.end(), {"--light-samples", lightSamples});
+        if (noDirectMis) render.push_back("--no-direct-mis");
         if (!gatherSampling.empty())
             render.insert(render.end(), {"--gather-sampling", gatherSampling});
         if (!guidedFootprint.empty())
