@@ -56,13 +56,16 @@ std::string CachedRender(const StageRunner &runner, const std::string &scene,
 std::string CachedReference(const StageRunner &runner, const std::string &scene,
                             const std::string &sceneHash, int samples, int height, uint64_t seed,
                             const std::string &cacheDir) {
-    // One camera sample a pixel, as RenderWith renders what it is compared with: the same
-    // camera sample positions, so edges do not differ by where a pixel was sampled (at
-    // mg-render's 16 spp the reference averaged the pixel and every 1-spp image had a relMSE
-    // floor of 0.01 at 48²).
+    // One camera sample a pixel at the renders' camera seed, as RenderWith renders what it is
+    // compared with: the same camera sample positions, so edges do not differ by where a pixel
+    // was sampled (at mg-render's 16 spp the reference averaged the pixel and every 1-spp
+    // image had a relMSE floor of 0.01 at 48²). Its own seed differs, so that its light
+    // samples and paths are not the renders' (with the same seed they shared the direct light's
+    // noise, which then cancelled out of the relMSE).
     return Cached(runner, scene,
                   {"--gather", "path", "--spp", "1", "--fg-samples", std::to_string(samples),
-                   "--height", std::to_string(height), "--seed", std::to_string(seed)},
+                   "--height", std::to_string(height), "--seed", std::to_string(seed + 1000003),
+                   "--camera-seed", std::to_string(seed)},
                   sceneHash, cacheDir);
 }
 
