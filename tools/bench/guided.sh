@@ -62,7 +62,7 @@ while IFS='|' read -r name scene w h; do
     dir="$OUT/$name"
     mkdir -p "$dir"
     common=(--width "$w" --height "$h" --spp "$SPP" --camera-seed 1 --threads "$THREADS" --quiet)
-    if [ ! -f "$dir/chain/layer0.mglayer" ]; then
+    if [ ! -f "$dir/chain/layer00.mglayer" ]; then
         "$B/mg-run" "$scene" -o "$dir/chain" --photons "$PHOTONS" --height 8 --fg-samples 1 \
             --threads "$THREADS" --quiet >/dev/null
     fi
