@@ -48,6 +48,7 @@ struct Grid {
     // (their radii², 0 when off) whose sums are kept beside the r_0 disc's.
     float innerRadius2[kInnerDiscs] = {0, 0};
     float confidence = 0;  // LayerOptions::adaptiveConfidence
+    bool Adaptive() const { return innerRadius2[0] > 0; }
     // Fixed-point units (powers of two) of the sums: power and in-plane offsets are rounded to
     // integers once per photon, so a sum of any number of them (up to the photon count) is exact
     // in int64 and does not depend on the order of its terms.

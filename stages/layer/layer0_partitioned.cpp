@@ -414,7 +414,7 @@ Spill SpillRuns(const std::vector<std::string> &photonPaths, const layer0::Grid 
 struct PrunedSites {
     std::vector<Vec3> positions, normals;  // in visiting order
 };
-PrunedSites PruneRanges(Spill &spill, const BucketTable &table, const layer0::Grid &grid,
+PrunedSites PruneRanges(const Spill &spill, const BucketTable &table, const layer0::Grid &grid,
                         const PartitionOptions &partition, uint64_t total, PassProgress &progress,
                         PartitionStats *ps) {
     std::vector<SpanCursor> cursors;
@@ -505,7 +505,7 @@ std::vector<LayerEstimate> ScatterEstimates(const std::vector<std::string> &phot
     const std::vector<Vec3> &sitePositions = sites.positions, &siteNormals = sites.normals;
     progress.Begin("site lists", 1);
     const size_t nSites = sitePositions.size();
-    const bool adaptive = area && grid.innerRadius2[0] > 0;
+    const bool adaptive = area && grid.Adaptive();
     const uint64_t perCopy =
         nSites * (sizeof(layer0::SiteSums) + sizeof(double) +
                   (area ? (2 + (adaptive ? kInnerDiscs : 0)) * sizeof(uint32_t) : 0));

@@ -155,7 +155,7 @@ void AddPhoton(const Grid &g, const Vec3 &photon, const FixedPower &power, const
                const Vec3 &n, SiteSums *sums) {
     for (int a = 0; a < 3; ++a) sums->power[a] += power.c[a];
     ++sums->count;
-    if (g.innerRadius2[0] > 0) {
+    if (g.Adaptive()) {
         const float d2 = LengthSquared(photon - x);
         for (int i = 0; i < kInnerDiscs && d2 <= g.innerRadius2[i]; ++i) {
             for (int a = 0; a < 3; ++a) sums->innerPower[i][a] += power.c[a];
@@ -191,18 +191,18 @@ double CoveredFraction(const Vec3d &u, double maxExtent, float radius0) {
 
 int ChooseDisc(const Grid &g, const SiteSums &sums, uint32_t acceptedSamples,
                const uint32_t *innerAccepted) {
-    if (!innerAccepted || !(g.innerRadius2[0] > 0)) return kInnerDiscs;
+    if (!innerAccepted || !g.Adaptive()) return kInnerDiscs;
     // Where the irradiance is even across a disc of N photons, power P and M samples, an inner
     // disc of m samples holds n ~ Binomial(N, q) of the photons, q its true share of the area,
     // which m / M measures with a relative variance of v (1 - q) / m (v: the samples' count
-    // variance against a binomial one's): n - N m / M has variance N q (1 - q) (1 + v N q / m). The test weighs power, in
-    // units of the outer disc's mean photon (p = P / N: then a bright side of heavier photons
-    // counts too), so n is the inner power / p. An inner disc further than `confidence`
-    // standard deviations from its share sees a change of the irradiance inside the outer one
-    // (the edge of a spot or of a shadow): the radius halves and the test repeats inside. The
-    // spread comes from the outer disc's share, not from n, so a low and a high inner disc are
-    // taken alike and an even field is not biased. A disc of fewer than kMinSamples samples is
-    // too small to weigh.
+    // variance against a binomial one's): n - N m / M has variance N q (1 - q) (1 + v N q / m).
+    // The test weighs power, in units of the outer disc's mean photon (p = P / N: then a
+    // bright side of heavier photons counts too), so n is the inner power / p. An inner disc
+    // further than `confidence` standard deviations from its share sees a change of the
+    // irradiance inside the outer one (the edge of a spot or of a shadow): the radius halves
+    // and the test repeats inside. The spread comes from the outer disc's share, not from n,
+    // so a low and a high inner disc are taken alike and an even field is not biased. A disc
+    // of fewer than kMinSamples samples is too small to weigh.
     constexpr uint32_t kMinSamples = 16;
     // mg-emit places samples as a low-discrepancy (R2) sequence per triangle, whose count in a
     // disc varies far less than a binomial one: 0.045 (r_0 / 2) and 0.056 (r_0 / 4) of the
@@ -354,7 +354,7 @@ void SiteIndex::AddSample(const SurfaceSample &s, SampleCounts *counts) const {
 
 SampleCounts CountSamples(const SiteIndex &index, const std::vector<SurfaceSample> &samples,
                           tbb::task_arena &arena, PassProgress &progress) {
-    const bool inner = index.grid().innerRadius2[0] > 0;
+    const bool inner = index.grid().Adaptive();
     tbb::enumerable_thread_specific<SampleCounts> partial(
         [&] { return SampleCounts(index.size(), inner); });
     arena.execute([&] {

@@ -51,11 +51,10 @@ Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDis
             // Stop short of the emitter itself (its offset scales with the scene).
             if (tracer.Occluded(org, wi, 0.0f, d - 2 * eps)) continue;
             if (mis) {
-                // f / p_light x n p_light / (n p_light + M p_gather), both per solid angle.
-                const float pLight = a.pdfArea * d2 / cosL,
-                            pGather = GatherPiPdf(mis->n, mis->guide, mis->mix, wi) / kPi;
+                // f / p_light x n p_light / (n p_light + M p_gather).
+                const float pLight = a.pdfArea * d2 / cosL;
                 sum += a.radiance * (cosS * float(lightSamples) /
-                                     (float(lightSamples) * pLight + float(mis->gatherRays) * pGather));
+                                     mis->BalanceDenominator(lightSamples, pLight, wi));
             } else {
                 sum += a.radiance * (cosS * cosL / (d2 * a.pdfArea));
             }
@@ -244,15 +243,15 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                 guided = localValid;
                             }
                             if (o.guide) ++(guided ? guidedPoints : unguidedPoints);
-                            MapGatherDirections(sp.ns, guided ? &local.dist : nullptr,
-                                                guided ? o.guide->mix() : 0.0f, square.data(), M,
-                                                &rays);
+                            // The gather directions' distribution (and MIS's view of it).
                             DirectMis directMis;
+                            directMis.n = sp.ns;
+                            directMis.guide = guided ? &local.dist : nullptr;
+                            directMis.mix = guided ? o.guide->mix() : 0.0f;
+                            directMis.gatherRays = M;
+                            MapGatherDirections(sp.ns, directMis.guide, directMis.mix,
+                                                square.data(), M, &rays);
                             if (mis) {
-                                directMis.n = sp.ns;
-                                directMis.guide = guided ? &local.dist : nullptr;
-                                directMis.mix = guided ? o.guide->mix() : 0.0f;
-                                directMis.gatherRays = M;
                                 eDirect = DirectIrradiance(scene, tracer, lights, sp.p, sp.ng,
                                                            sp.ns, rng, o.lightSamples, &shadowRays,
                                                            &directMis);
@@ -274,15 +273,12 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                     // samples: f / (n p_light + M p_gather) (DirectIrradiance).
                                     const float cosL = std::fabs(Dot(ys.ng, dirs[j])),
                                                 pLight = lights.EmitterPdfArea(g.triangle) *
-                                                         g.t * g.t / std::max(cosL, 1e-8f),
-                                                pGather = GatherPiPdf(directMis.n, directMis.guide,
-                                                                      directMis.mix, dirs[j]) /
-                                                          kPi;
+                                                         g.t * g.t / std::max(cosL, 1e-8f);
                                     const float cosS = Dot(sp.ns, dirs[j]);
                                     if (cosS > 0)
                                         eDirect += ys.emission *
-                                                   (cosS / (float(o.lightSamples) * pLight +
-                                                            float(M) * pGather));
+                                                   (cosS / directMis.BalanceDenominator(
+                                                               o.lightSamples, pLight, dirs[j]));
                                 }
                                 if (MaxComponent(ys.albedo) <= 0) continue;
                                 Rgb l;

@@ -7,6 +7,7 @@
 
 #include "stages/core/rng.h"
 #include "stages/lights/light_distribution.h"
+#include "stages/render/gather_directions.h"
 #include "stages/render/gather_guide.h"
 #include "stages/render/irradiance_lookup.h"
 #include "stages/scene/ray_tracer.h"
@@ -96,6 +97,12 @@ struct DirectMis {
     const GuideDistribution *guide = nullptr;  // their guide (null: cosine)
     float mix = 0;                           // its share
     int gatherRays = 0;                      // M
+    // n p_light + M p_gather for direction w (densities per solid angle): both techniques
+    // divide their finds by it, so their weights add up to one.
+    float BalanceDenominator(int lightSamples, float pLight, const Vec3 &w) const {
+        const float pGather = GatherPiPdf(n, guide, mix, w) / kPi;
+        return float(lightSamples) * pLight + float(gatherRays) * pGather;
+    }
 };
 Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
                      const Vec3 &p, const Vec3 &ng, const Vec3 &ns, Rng &rng, int lightSamples,
