@@ -4,12 +4,18 @@
 // Estimates are sorted by the Morton code of their grid cell (cell size: kLayerCellSizeFactor
 // times the layer radius, measured in README.md); a hashed table of occupied cells gives
 // fixed-radius and nearest-neighbour queries with no parse step.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
 #include <string>
 #include <vector>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#include <xmmintrin.h>
+#endif
 
 #include "formats/common/mapped_file.h"
 #include "formats/common/math.h"
@@ -192,6 +198,36 @@ inline int64_t CellCoord(float v, double origin, double invCellSize, int64_t dim
 
 
 // ---- implementation of the template queries ----
+namespace layer_detail {
+// d2[j] = |e[j].position - p|^2 for j < n (n <= 4), computed as dx*dx + dy*dy + dz*dz in float
+// in that order, the queries' one distance; returns the mask of the lanes j < n with
+// d2[j] <= bound (bit j).
+inline unsigned Distance2x4(const LayerEstimate *e, uint32_t n, const Vec3 &p, float bound,
+                            float d2[4]) {
+#if defined(__SSE2__)
+    if (n == 4) {
+        __m128 x = _mm_loadu_ps(e[0].position), y = _mm_loadu_ps(e[1].position),
+               z = _mm_loadu_ps(e[2].position), w = _mm_loadu_ps(e[3].position);
+        _MM_TRANSPOSE4_PS(x, y, z, w);
+        const __m128 dx = _mm_sub_ps(x, _mm_set1_ps(p.x)), dy = _mm_sub_ps(y, _mm_set1_ps(p.y)),
+                     dz = _mm_sub_ps(z, _mm_set1_ps(p.z));
+        const __m128 v = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)),
+                                    _mm_mul_ps(dz, dz));
+        _mm_storeu_ps(d2, v);
+        return unsigned(_mm_movemask_ps(_mm_cmple_ps(v, _mm_set1_ps(bound))));
+    }
+#endif
+    unsigned mask = 0;
+    for (uint32_t j = 0; j < n; ++j) {
+        const float dx = e[j].position[0] - p.x, dy = e[j].position[1] - p.y,
+                    dz = e[j].position[2] - p.z;
+        d2[j] = dx * dx + dy * dy + dz * dz;
+        if (d2[j] <= bound) mask |= 1u << j;
+    }
+    return mask;
+}
+}  // namespace layer_detail
+
 inline const IrradianceLayer::Cell *IrradianceLayer::FindCell(uint64_t morton) const {
     // Open() checked that at least half the slots are empty, so this loop ends.
     const uint64_t key = morton + 1;
@@ -325,16 +361,22 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
     if (header_.count == 0 || !(maxRadius >= 0) || !MakeBox(p, maxRadius, &box)) return -1;
     int64_t best = -1;
     float bestD2 = maxRadius * maxRadius;
+    // Squared distances four at a time (layer_detail::Distance2x4), then the rare candidates
+    // no farther than the best so far in index order: the same answer as one at a time.
     auto scan = [&](const Cell &cell) {
         const LayerEstimate *e = estimates_ + cell.begin;
-        for (uint32_t i = 0; i < cell.count; ++i) {
-            float dx = e[i].position[0] - p.x, dy = e[i].position[1] - p.y,
-                  dz = e[i].position[2] - p.z;
-            float d2 = dx * dx + dy * dy + dz * dz;
-            int64_t idx = int64_t(cell.begin) + i;
-            if ((d2 < bestD2 || (d2 == bestD2 && (best < 0 || idx < best))) && pred(e[i])) {
-                best = idx;
-                bestD2 = d2;
+        for (uint32_t i = 0; i < cell.count; i += 4) {
+            const uint32_t n = std::min<uint32_t>(4, cell.count - i);
+            float d2[4];
+            // bestD2 only shrinks, so a lane past the group's mask cannot win later in it.
+            for (unsigned m = layer_detail::Distance2x4(e + i, n, p, bestD2, d2); m; m &= m - 1) {
+                const uint32_t j = uint32_t(__builtin_ctz(m));
+                if (!(d2[j] <= bestD2)) continue;
+                const int64_t idx = int64_t(cell.begin) + i + j;
+                if ((d2[j] < bestD2 || best < 0 || idx < best) && pred(e[i + j])) {
+                    best = idx;
+                    bestD2 = d2[j];
+                }
             }
         }
     };
