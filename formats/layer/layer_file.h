@@ -132,6 +132,12 @@ class IrradianceLayer {
     // estimate the caller accepts; the visiting order of the cells kept is unchanged.
     template <typename F, typename RowRange>
     void ForEachCellWithin(const Vec3 &p, float radius, F &&f, RowRange &&rowRange) const;
+    // The occupied cells of the inclusive box of cell coordinates lo..hi (clamped to the grid),
+    // z, then y, then x ascending (a table scan, in slot order, when the box holds more cells
+    // than the table has slots): for callers that bound their own region (the renderer's
+    // footprint) and test every estimate themselves.
+    template <typename F>
+    void ForEachCellInBox(const int64_t lo[3], const int64_t hi[3], F &&f) const;
     // The box of cell (x, y, z) is gridOrigin + [x, x + 1] * cellSize (internal frame).
     const double *gridOrigin() const { return gridOrigin_; }
 
@@ -338,6 +344,45 @@ void IrradianceLayer::ForEachCellWithin(const Vec3 &p, float radius, F &&f,
                     f(CellRange{estimates_ + cell->begin, cell->begin, cell->count, uint32_t(x),
                                 uint32_t(y), uint32_t(z)});
             }
+        }
+    }
+}
+
+template <typename F>
+void IrradianceLayer::ForEachCellInBox(const int64_t lo[3], const int64_t hi[3], F &&f) const {
+    if (header_.count == 0) return;
+    int64_t l[3], h[3];
+    for (int a = 0; a < 3; ++a) {
+        l[a] = std::max<int64_t>(lo[a], 0);
+        h[a] = std::min<int64_t>(hi[a], gridDims_[a] - 1);
+        if (l[a] > h[a]) return;
+    }
+    const uint64_t n = uint64_t(h[0] - l[0] + 1) * uint64_t(h[1] - l[1] + 1) *
+                       uint64_t(h[2] - l[2] + 1);
+    if (n > slotMask_ + 1) {
+        for (uint64_t s = 0; s <= slotMask_; ++s) {
+            const Cell &c = cells_[s];
+            if (c.key == 0) continue;
+            const uint64_t m = c.key - 1;
+            const uint32_t x = layer_detail::CompactBits3(m), y = layer_detail::CompactBits3(m >> 1),
+                           z = layer_detail::CompactBits3(m >> 2);
+            if (x < l[0] || x > h[0] || y < l[1] || y > h[1] || z < l[2] || z > h[2]) continue;
+            f(CellRange{estimates_ + c.begin, c.begin, c.count, x, y, z});
+        }
+        return;
+    }
+    constexpr uint64_t kXBits = 0x1249249249249249ull;
+    const uint64_t mx0 = layer_detail::SpreadBits3(uint32_t(l[0]));
+    for (int64_t z = l[2]; z <= h[2]; ++z) {
+        const uint64_t mz = layer_detail::SpreadBits3(uint32_t(z)) << 2;
+        for (int64_t y = l[1]; y <= h[1]; ++y) {
+            const uint64_t myz = mz | layer_detail::SpreadBits3(uint32_t(y)) << 1;
+            // x's spread bits, stepped: filling the gaps with ones carries the +1 across them.
+            uint64_t mx = mx0;
+            for (int64_t x = l[0]; x <= h[0]; ++x, mx = ((mx | ~kXBits) + 1) & kXBits)
+                if (const Cell *cell = FindCell(myz | mx))
+                    f(CellRange{estimates_ + cell->begin, cell->begin, cell->count, uint32_t(x),
+                                uint32_t(y), uint32_t(z)});
         }
     }
 }

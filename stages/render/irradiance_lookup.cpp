@@ -1,8 +1,8 @@
 #include "stages/render/irradiance_lookup.h"
 
 #include <algorithm>
-
 #include <atomic>
+#include <cstring>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -10,6 +10,8 @@
 #if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__) && !defined(__clang__)
 #include <immintrin.h>
 #endif
+
+#include "formats/common/rng.h"
 
 namespace mg {
 
@@ -56,38 +58,27 @@ const LayerEstimate *NearestFacing(const LayerStack &layers, int first, const Ga
 
 namespace {
 
-// Where the estimates EllipseSum accepts can lie, as bounds on cells of a layer's grid: every
-// accepted offset d has |alpha|, |beta| <= 1 (the ellipse, whose least-squares coordinates are
-// linear in d) and |h| = |n.d| <= sqrt(cone) R (the tangent-plane cone inside the sphere), so a
-// cell whose box gives an interval of alpha, beta or h beyond those bounds, or whose nearest
-// (alpha, beta) lies outside the unit disc, holds none: skipping it leaves the sum unchanged.
-// The sphere alone visits cells across a thin footprint's whole radius, and above and below
-// the surface. Bounds in double, widened past the float tests' rounding (a few ulp of
-// |v| R for each linear form v).
-class FootprintRegion {
-   public:
-    FootprintRegion(const IrradianceLayer &layer, const Vec3 &p, float radius,
-                    const FootprintEllipse &ellipse, const Vec3 &n, float cone) {
+// The cells where the estimates EllipseTest accepts can lie: every accepted offset d has
+// |alpha|, |beta| <= 1 (the ellipse, whose least-squares coordinates are linear in d) and
+// |h| = |n.d| <= sqrt(cone) R (the tangent-plane cone inside the sphere), a parallelepiped
+// whose bounding box, capped by the sphere's, bounds the cells to visit. The sphere alone
+// visits cells across a thin footprint's whole radius, and above and below the surface; finer
+// culling (per row, per cell) cost as much as the estimates it skipped (measured: the same
+// render time). Bounds in double, widened past the float tests' rounding (a few ulp of |v| R
+// for each linear form v).
+struct FootprintCells {
+    FootprintCells(const IrradianceLayer &layer, const Vec3 &p, float radius,
+                   const FootprintEllipse &ellipse, const Vec3 &n, float cone) {
         const double cs = layer.cellSize(), *origin = layer.gridOrigin();
         const double R = radius;
-        const Vec3 forms[3] = {ellipse.IsDisc() ? Vec3() : ellipse.DualA(),
-                               ellipse.IsDisc() ? Vec3() : ellipse.DualB(), n};
-        const double limits[3] = {1, 1, std::sqrt(double(cone)) * (1 + 1e-4) * R};
-        for (int f = 0; f < 3; ++f) {
-            const Vec3d v(forms[f]);
-            // v . (cell centre - p) = base + step . (x, y, z)
-            base_[f] = v.x * (origin[0] + 0.5 * cs - p.x) + v.y * (origin[1] + 0.5 * cs - p.y) +
-                       v.z * (origin[2] + 0.5 * cs - p.z);
-            step_[f] = v * cs;
-            const double norm = Length(v);
-            halfWidth_[f] = 0.5 * cs * (std::fabs(v.x) + std::fabs(v.y) + std::fabs(v.z));
-            bound_[f] = limits[f] + 1e-4 * (f < 2 ? 1.0 : 0.0) + 64e-7 * norm * R + 1e-30;
-        }
-        // The bounding box of the parallelepiped |alpha|, |beta|, |h| <= bound (rows of M:
-        // the three forms; d = M^-1 w): half-extent_i = sum_j |M^-1_ij| bound_j, capped by
-        // the sphere, as inclusive cell ranges (padded as MakeBox pads). A disc's forms are
-        // zero: then the box is the sphere's, and only the slab narrows the rows.
-        const Vec3d m0(forms[0]), m1(forms[1]), m2(forms[2]);
+        // Rows of M: the three forms (a disc's are zero: then the box is the sphere's).
+        const Vec3d m0(ellipse.IsDisc() ? Vec3() : ellipse.DualA()),
+            m1(ellipse.IsDisc() ? Vec3() : ellipse.DualB()), m2(n);
+        const double bound[3] = {1 + 1e-4 + 64e-7 * Length(m0) * R + 1e-30,
+                                 1 + 1e-4 + 64e-7 * Length(m1) * R + 1e-30,
+                                 std::sqrt(double(cone)) * (1 + 1e-4) * R + 64e-7 * Length(m2) * R +
+                                     1e-30};
+        // The parallelepiped |M d|_j <= bound_j: d = M^-1 w, half-extent_i = sum_j |M^-1_ij| b_j.
         const Vec3d c0 = Cross(m1, m2), c1 = Cross(m2, m0), c2 = Cross(m0, m1);
         const double det = Dot(m0, c0);
         const double inv[3][3] = {{c0.x, c1.x, c2.x}, {c0.y, c1.y, c2.y}, {c0.z, c1.z, c2.z}};
@@ -96,59 +87,19 @@ class FootprintRegion {
             double half = reach;
             if (std::isfinite(det) && std::fabs(det) > 0) {
                 double e = 0;
-                for (int j = 0; j < 3; ++j) e += std::fabs(inv[a][j]) * bound_[j];
+                for (int j = 0; j < 3; ++j) e += std::fabs(inv[a][j]) * bound[j];
                 e = e / std::fabs(det) * (1 + 1e-9);
                 if (e < half) half = e;
             }
             const double g = (double(p[a]) - origin[a]) / cs, hg = half / cs,
                          pad = 1e-9 * (std::fabs(g) + hg + 1);
-            // Clamped before the conversion; -2 and +1 cover the truncation toward zero.
-            lo_[a] = int64_t(std::clamp(g - hg - pad, -4.0, 4e18)) - 2;
-            hi_[a] = int64_t(std::clamp(g + hg + pad, -4.0, 4e18)) + 1;
+            // The cells floor(g') of every g' within hg of g (the pad covers the rounding of
+            // the writer's cell formula); clamped before the conversion.
+            lo[a] = int64_t(std::floor(std::clamp(g - hg - pad, -4.0, 4e18)));
+            hi[a] = int64_t(std::floor(std::clamp(g + hg + pad, -4.0, 4e18)));
         }
     }
-
-    // Narrows row (y, z) to the cells whose intervals of alpha, beta and h can meet their
-    // bounds (one cell of slack on each side for the rounding of the division).
-    bool Row(int64_t y, int64_t z, int64_t *xlo, int64_t *xhi) {
-        if (y < lo_[1] || y > hi_[1] || z < lo_[2] || z > hi_[2]) return false;
-        double lo = double(std::max(*xlo, lo_[0])), hi = double(std::min(*xhi, hi_[0]));
-        if (lo > hi) return false;
-        for (int f = 0; f < 3; ++f) {
-            row_[f] = base_[f] + step_[f].y * double(y) + step_[f].z * double(z);
-            const double b = bound_[f] + halfWidth_[f], s = step_[f].x;
-            if (s == 0) {
-                if (std::fabs(row_[f]) > b) return false;
-                continue;
-            }
-            double a0 = (-b - row_[f]) / s, a1 = (b - row_[f]) / s;
-            if (a0 > a1) std::swap(a0, a1);
-            if (std::isnan(a0) || std::isnan(a1)) continue;  // no narrowing by this form
-            // Conservative integer bounds without floor/ceil: truncation is within 1 of both.
-            lo = std::max(lo, double(int64_t(std::clamp(a0, lo - 1, hi + 1))) - 2);
-            hi = std::min(hi, double(int64_t(std::clamp(a1, lo - 1, hi + 1))) + 2);
-            if (lo > hi) return false;
-        }
-        *xlo = int64_t(lo);
-        *xhi = int64_t(hi);
-        return true;
-    }
-
-    // Whether cell x of the last row given to Row can hold an accepted estimate.
-    bool Cell(int64_t x) const {
-        double gap[3];
-        for (int f = 0; f < 3; ++f) {
-            const double centre = row_[f] + step_[f].x * double(x);
-            gap[f] = std::max(0.0, std::fabs(centre) - halfWidth_[f]);
-            if (gap[f] > bound_[f]) return false;
-        }
-        return !(gap[0] * gap[0] + gap[1] * gap[1] > bound_[0] * bound_[0]);
-    }
-
-   private:
-    double base_[3], halfWidth_[3], bound_[3], row_[3] = {0, 0, 0};
-    int64_t lo_[3], hi_[3];  // cell ranges of the region's bounding box
-    Vec3d step_[3];
+    int64_t lo[3], hi[3];  // inclusive cell ranges (ForEachCellInBox clamps them to the grid)
 };
 
 // FootprintLookup's per-estimate test: within R of y (|d|² ≤ R² in float, as ForEachWithin),
@@ -457,6 +408,20 @@ FootprintKernel BestKernel() {
 
 std::atomic<FootprintKernel> gKernel{BestKernel()};
 
+// Which estimates a thinned footprint average reads: those whose index in the layer file is
+// this mod the stride. A property of the estimate and the hit, not of the cells visited, so
+// the cell culling can change without changing an image; hashed from the hit's position so
+// that neighbouring lookups read different subsets (one fixed subset would be a sparser
+// layer, its noise the same in every lookup).
+uint32_t ThinningPhase(const Vec3 &p, uint32_t stride) {
+    uint32_t bits[3];
+    std::memcpy(&bits[0], &p.x, 4);
+    std::memcpy(&bits[1], &p.y, 4);
+    std::memcpy(&bits[2], &p.z, 4);
+    const uint64_t h = MixBits((uint64_t(bits[0]) << 32 | bits[1]) ^ MixBits(bits[2]));
+    return uint32_t(h % stride);
+}
+
 // A single estimate's answer (nearest lookups, fallbacks), tallied: one estimate used, or
 // none at all (empty, zero contribution).
 Rgb Counted(const LayerEstimate *e, LookupCounters *c) {
@@ -558,51 +523,29 @@ class FootprintLookup : public IrradianceLookup {
         EllipseSums acc;
         EstimateList list;
 
-        FootprintRegion region(layer, hit.p, fp.radius, ellipse, hit.n, surface.cone);
-        int64_t rowY = -1, rowZ = -1;
-        bool rowKept = false;
+        const FootprintCells box(layer, hit.p, fp.radius, ellipse, hit.n, surface.cone);
         const uint32_t stride = strides_[size_t(choice.layer)];
-        uint32_t skip = 0;
+        const uint32_t phase = stride > 1 ? ThinningPhase(hit.p, stride) : 0;
         uint64_t scanned = 0, cells = 0;
-        layer.ForEachCellWithin(
-            hit.p, fp.radius,
-            [&](const IrradianceLayer::CellRange &cell) {
-                // The full-table scan (a radius far above the cell size) skips Row: set it here.
-                if (int64_t(cell.y) != rowY || int64_t(cell.z) != rowZ) {
-                    int64_t lo = -(int64_t(1) << 40), hi = int64_t(1) << 40;
-                    rowY = cell.y;
-                    rowZ = cell.z;
-                    rowKept = region.Row(rowY, rowZ, &lo, &hi);
+        layer.ForEachCellInBox(box.lo, box.hi, [&](const IrradianceLayer::CellRange &cell) {
+            // Thinning: the estimates whose file index is the lookup's phase mod stride.
+            uint32_t i = stride == 1 ? 0 : (phase + stride - cell.begin % stride) % stride;
+            while (i < cell.count) {
+                if (list.size == EstimateList::kCapacity) {
+                    sum(test, list, &acc);
+                    list.size = 0;
                 }
-                if (!rowKept || !region.Cell(cell.x)) return;
-                // Thinning: every stride-th estimate of the cells taken in visiting order.
-                uint32_t i = skip;
-                while (i < cell.count) {
-                    if (list.size == EstimateList::kCapacity) {
-                        sum(test, list, &acc);
-                        list.size = 0;
-                    }
-                    const uint32_t n = std::min(EstimateList::kCapacity - list.size,
-                                                (cell.count - i + stride - 1) / stride);
-                    const LayerEstimate **out = list.e + list.size;
-                    const LayerEstimate *first = cell.estimates + i;
-                    if (stride == 1)
-                        for (uint32_t j = 0; j < n; ++j) out[j] = first + j;
-                    else
-                        for (uint32_t j = 0; j < n; ++j) out[j] = first + j * stride;
-                    list.size += n;
-                    i += n * stride;
-                    scanned += n;
-                }
-                skip = i - cell.count;
-                ++cells;
-            },
-            [&](int64_t y, int64_t z, int64_t *xlo, int64_t *xhi) {
-                rowY = y;
-                rowZ = z;
-                rowKept = region.Row(y, z, xlo, xhi);
-                return rowKept;
-            });
+                const uint32_t n = std::min(EstimateList::kCapacity - list.size,
+                                            (cell.count - i + stride - 1) / stride);
+                const LayerEstimate **out = list.e + list.size;
+                const LayerEstimate *first = cell.estimates + i;
+                for (uint32_t j = 0; j < n; ++j) out[j] = first + j * stride;
+                list.size += n;
+                i += n * stride;
+                scanned += n;
+            }
+            ++cells;
+        });
         sum(test, list, &acc);
         c->estimatesScanned += scanned;
         c->cellsVisited += cells;
