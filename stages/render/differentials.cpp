@@ -126,18 +126,19 @@ int ClosestLayer(float R, const std::vector<float> &radii) {
 
 EllipseAxes FootprintAxes(const Footprint &fp, const Vec3 &n) {
     EllipseAxes axes;
-    Vec3 t1, t2;
-    OrthonormalBasis(n, &t1, &t2);
     const Vec3d a(fp.a), b(fp.b);
     const double aa = Dot(a, a), bb = Dot(b, b), ab = Dot(a, b);
+    Vec3 t1, t2;
     if (!(aa > 0 || bb > 0)) {  // a disc of the search radius
+        OrthonormalBasis(n, &t1, &t2);
         axes.major = t1;
         axes.minor = t2;
         axes.majorLength = axes.minorLength = fp.radius;
         return axes;
     }
     // Eigenvalues of the Gram matrix [[aa, ab], [ab, bb]]: the squared semi-axes.
-    const double half = 0.5 * (aa + bb), d = std::hypot(0.5 * (aa - bb), ab);
+    // (No hypot: squares of floats squared again stay far inside double's range.)
+    const double e = 0.5 * (aa - bb), half = 0.5 * (aa + bb), d = std::sqrt(e * e + ab * ab);
     const double l1 = half + d, l2 = std::max(half - d, 0.0);
     // Eigenvector of l1 in (alpha, beta), from the better conditioned of the two forms.
     double va = ab, vb = l1 - aa;
@@ -146,7 +147,12 @@ EllipseAxes FootprintAxes(const Footprint &fp, const Vec3 &n) {
     if (!(LengthSquared(major) > 0)) major = aa >= bb ? a : b;
     axes.major = Vec3(Normalize(major));
     Vec3 minor = Cross(n, axes.major);
-    axes.minor = LengthSquared(minor) > 0 ? Normalize(minor) : t2;
+    if (LengthSquared(minor) > 0) {
+        axes.minor = Normalize(minor);
+    } else {
+        OrthonormalBasis(n, &t1, &t2);
+        axes.minor = t2;
+    }
     axes.majorLength = float(std::sqrt(l1));
     axes.minorLength = float(std::sqrt(l2));
     return axes;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstddef>
 #include <cstring>
 
 #if defined(__SSE2__)
@@ -364,14 +365,39 @@ void SumAvx2(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
                                              _CMP_GE_OQ));
         return unsigned(_mm256_movemask_ps(in));
     };
+    static_assert(offsetof(LayerEstimate, area) == offsetof(LayerEstimate, irradiance) + 12,
+                  "one 16-byte load takes the irradiance and the area");
+    // EllipseSums::Add's double sums, four lanes at once: (E_r, E_g, E_b, area) summed gives
+    // sum and weight, times area weightedSum (its fourth lane unused); the same double
+    // operations in the same order as Add, so the same bits.
+    __m256d sum4 = _mm256_setr_pd(s->sum.x, s->sum.y, s->sum.z, s->weight),
+            weighted4 = _mm256_setr_pd(s->weightedSum.x, s->weightedSum.y, s->weightedSum.z, 0);
+    uint64_t count = s->count;
+    auto add = [&](const LayerEstimate *const *q, unsigned mask) {
+        for (; mask; mask &= mask - 1) {
+            const __m256d v = _mm256_cvtps_pd(_mm_loadu_ps(q[__builtin_ctz(mask)]->irradiance));
+            sum4 = _mm256_add_pd(sum4, v);
+            weighted4 = _mm256_add_pd(weighted4, _mm256_mul_pd(v, _mm256_permute4x64_pd(v, 0xFF)));
+            ++count;
+        }
+    };
     const uint32_t n = list.size;
     uint32_t k = 0;
     for (; k + 8 <= n; k += 8)
-        if (unsigned m = group(list.e + k)) s->AddMasked(list.e + k, m, t.weighted);
+        if (unsigned m = group(list.e + k)) add(list.e + k, m);
     if (k < n) {  // the tail repeats the last estimate; its extra lanes are dropped
         const LayerEstimate *q[8];
         for (uint32_t j = 0; j < 8; ++j) q[j] = list.e[std::min(k + j, n - 1)];
-        if (unsigned m = group(q) & ((1u << (n - k)) - 1)) s->AddMasked(q, m, t.weighted);
+        if (unsigned m = group(q) & ((1u << (n - k)) - 1)) add(q, m);
+    }
+    alignas(32) double out[4], outWeighted[4];
+    _mm256_store_pd(out, sum4);
+    _mm256_store_pd(outWeighted, weighted4);
+    s->sum = Vec3d(out[0], out[1], out[2]);
+    s->count = count;
+    if (t.weighted) {
+        s->weight = out[3];
+        s->weightedSum = Vec3d(outWeighted[0], outWeighted[1], outWeighted[2]);
     }
 }
 #pragma GCC pop_options
@@ -408,8 +434,9 @@ FootprintKernel BestKernel() {
 
 std::atomic<FootprintKernel> gKernel{BestKernel()};
 
-// Which estimates a thinned footprint average reads: those whose index in the layer file is
-// this mod the stride. A property of the estimate and the hit, not of the cells visited, so
+// Which estimates a thinned footprint average reads: those whose index in their cell is this
+// mod the stride (the order within a cell is by the estimates' bytes, so that is a uniform
+// subsample). A property of the estimate and the hit, not of the cells visited, so
 // the cell culling can change without changing an image; hashed from the hit's position so
 // that neighbouring lookups read different subsets (one fixed subset would be a sparser
 // layer, its noise the same in every lookup).
@@ -528,21 +555,15 @@ class FootprintLookup : public IrradianceLookup {
         const uint32_t phase = stride > 1 ? ThinningPhase(hit.p, stride) : 0;
         uint64_t scanned = 0, cells = 0;
         layer.ForEachCellInBox(box.lo, box.hi, [&](const IrradianceLayer::CellRange &cell) {
-            // Thinning: the estimates whose file index is the lookup's phase mod stride.
-            uint32_t i = stride == 1 ? 0 : (phase + stride - cell.begin % stride) % stride;
-            while (i < cell.count) {
+            // Thinning: the estimates whose index in their cell is the lookup's phase mod
+            // stride (no division: strides are small).
+            for (uint32_t i = phase; i < cell.count; i += stride) {
                 if (list.size == EstimateList::kCapacity) {
                     sum(test, list, &acc);
                     list.size = 0;
                 }
-                const uint32_t n = std::min(EstimateList::kCapacity - list.size,
-                                            (cell.count - i + stride - 1) / stride);
-                const LayerEstimate **out = list.e + list.size;
-                const LayerEstimate *first = cell.estimates + i;
-                for (uint32_t j = 0; j < n; ++j) out[j] = first + j * stride;
-                list.size += n;
-                i += n * stride;
-                scanned += n;
+                list.e[list.size++] = cell.estimates + i;
+                ++scanned;
             }
             ++cells;
         });
