@@ -1,5 +1,5 @@
 include(${CMAKE_CURRENT_SOURCE_DIR}/differentials.cmake)
-mg_library(mg_render SOURCES integrator.cpp gather_guide.cpp irradiance_lookup.cpp layer_stack.cpp photon_knn.cpp passes.cpp
+mg_library(mg_render SOURCES integrator.cpp emission_samples.cpp gather_guide.cpp irradiance_lookup.cpp layer_stack.cpp photon_knn.cpp passes.cpp
            LINKS mg_differentials mg_lights mg_scene mg_format_layer mg_format_photons mg_core TBB::tbb)
 mg_library(mg_render_tiles SOURCES tiles.cpp LINKS mg_format_image mg_format_common)
 mg_executable(mg-render SOURCES main.cpp LINKS mg_render mg_render_tiles mg_format_image)
@@ -13,3 +13,4 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/guide_test.cpp)
   mg_gtest(guide_test SOURCES guide_test.cpp LINKS mg_render mg_layer mg_emit mg_test_support mg_test_chain)
 endif()
+mg_gtest(emission_samples_test SOURCES emission_samples_test.cpp LINKS mg_render mg_test_support)

@@ -9,6 +9,7 @@
 
 #include "stages/core/sampling.h"
 #include "stages/core/stats.h"
+#include "stages/render/emission_samples.h"
 #include "stages/render/gather_directions.h"
 
 namespace mg {
@@ -96,6 +97,7 @@ Rgb PathRadiance(const Scene &scene, const RayTracer &tracer, const LightDistrib
 namespace {
 
 constexpr uint64_t kCameraStream = 0x63616d6572617321ull;
+constexpr uint64_t kEmissionStream = 0x656d697373696f6eull;
 
 struct PixelSample {
     Rgb total, direct, indirect;
@@ -175,6 +177,11 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
     const int M = std::max(1, o.gatherSamples);
     const uint64_t seed = PassSeed(o.seed, o.pass),
                    cameraStream = MixBits(PassSeed(o.cameraSeed, o.pass) ^ kCameraStream);
+    const std::vector<uint8_t> emitterPixels =
+        o.emissionSamples > 0 ? EmitterPixels(scene, tracer, w, h, x0, y0, x1, y1, o.threads)
+                              : std::vector<uint8_t>();
+    const std::vector<int> emissionStrata = GatherStrataColumns(std::max(1, o.emissionSamples));
+    const uint64_t emissionStream = MixBits(PassSeed(o.cameraSeed, o.pass) ^ kEmissionStream);
     std::atomic<bool> stopped{false};
     std::mutex merge;
     tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
@@ -202,6 +209,14 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                         Rng rng(seed, pixel), cameraRng(cameraStream, pixel);
                         strata.Shuffle(rng);
                         PixelSample acc;
+                        // Emission apart: its own samples, and none from the shaded ones.
+                        const bool emissionApart = !emitterPixels.empty() && emitterPixels[pixel];
+                        if (emissionApart) {
+                            Rng emissionRng(emissionStream, pixel);
+                            acc.total += PixelEmission(scene, tracer, camera, emissionStrata,
+                                                       o.emissionSamples, x, y, emissionRng) *
+                                         float(o.spp);
+                        }
                         int64_t localAnchor = -2;
                         Vec3 localNormal;
                         bool localValid = false;
@@ -215,7 +230,7 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                                 continue;
                             SurfacePoint sp = MakeSurfacePoint(scene, hit.triangle, hit.u, hit.v,
                                                                dir, cam.position + dir * hit.t);
-                            Rgb le = sp.emission;
+                            Rgb le = emissionApart ? Rgb(0, 0, 0) : sp.emission;
                             if (MaxComponent(sp.albedo) <= 0) {
                                 acc.total += le;
                                 continue;

@@ -37,6 +37,10 @@ struct RenderOptions {
     // (mg-render's default; --no-direct-mis: light samples alone, the images of earlier
     // versions). Points near a large emitter otherwise get its 1/d² speckle (docs/BIAS.md).
     bool directMis = true;
+    // Camera samples of emission alone in the pixels near a visible emitter (EmitterPixels),
+    // whose spp shaded samples then add only reflected light (emission_samples.h); 0: the
+    // shaded samples' emission everywhere.
+    int emissionSamples = 0;
     int maxDepth = 64;        // path mode: a safety cap; Russian roulette ends paths first
     uint64_t seed = 1;
     // The camera samples' positions in each pixel come from their own stream, seeded by this

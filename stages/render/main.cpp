@@ -24,6 +24,8 @@
 //   --gather-sampling S  cosine | guided gather directions (default guided when --layers are
 //                        given, else cosine); --guide-mix A, --guide-level K, --guide-probes N
 //   --light-samples N    emissive-area shadow rays per shading point (default 4)
+//   --emission-samples K camera rays of emission alone in pixels at a visible emitter's edge,
+//                        whose shaded samples then add only reflected light (default 256; 0: off)
 //   --no-direct-mis      emissive-area direct light by the light samples alone (default: MIS of
 //                        the light samples with the gather rays, balance heuristic; --direct-mis
 //                        says so explicitly)
@@ -77,6 +79,7 @@
 #include "stages/core/signals.h"
 #include "stages/core/stats.h"
 #include "stages/core/stdio_args.h"
+#include "stages/render/emission_samples.h"
 #include "stages/render/integrator.h"
 #include "stages/render/passes.h"
 #include "stages/render/tiles.h"
@@ -129,6 +132,9 @@ const char kHelp[] =
     "  --guide-probe-share F  probe rays per guide anchor as a share of the gather rays\n"
     "                       its pixels send, within 256..4096 (default 0.25)\n"
     "  --light-samples N    emissive-area shadow rays per shading point (default 4)\n"
+    "  --emission-samples K camera rays of emission alone in each pixel at the edge of a\n"
+    "                       visible emitter; its shaded samples add only reflected light\n"
+    "                       (default 256; 0: emission from the shaded samples)\n"
     "  --no-direct-mis      emitters' direct light by the light samples alone (default:\n"
     "                       MIS of the light samples with the gather rays, which then count\n"
     "                       the emission they hit; --direct-mis: the default, explicitly)\n"
@@ -225,7 +231,7 @@ int Assemble(const mg::ArgParser &args, const std::vector<std::string> &position
          {"--gather", "--layers", "--photons", "--fg-samples", "--spp", "--camera",
           "--light-units", "--width", "--height", "--footprint", "--guided-footprint",
           "--footprint-rays", "--gather-sampling", "--guide-mix", "--guide-level",
-          "--guide-probe-share", "--light-samples", "--direct-mis", "--no-direct-mis", "--knn", "--knn-radius", "--max-depth",
+          "--guide-probe-share", "--light-samples", "--emission-samples", "--direct-mis", "--no-direct-mis", "--knn", "--knn-radius", "--max-depth",
           "--max-anisotropy", "--footprint-thinning", "--seed", "--camera-seed", "--threads",
           "--crop", "--tile", "--memory", "--no-verify-layers", "--allow-missing-textures",
           "--no-scene-notes", "--passes", "--time", "--noise"})
@@ -264,6 +270,7 @@ int main(int argc, char **argv) {
         std::string output, gather = "footprint", photonPath, footprint = "solid-angle", crop, png,
                             statsPath;
         mg::RenderOptions opt;
+        opt.emissionSamples = mg::kDefaultEmissionSamples;
         // The CLI's allocation, measured (README "Defaults"): 16 camera samples x 16 gathers.
         opt.spp = 16;
         opt.gatherSamples = 16;
@@ -303,6 +310,7 @@ int main(int argc, char **argv) {
         args.AddOption("--guide-level", &guideLevel);
         args.AddOption("--guide-probe-share", &guideShare);
         args.AddOption("--light-samples", &opt.lightSamples);
+        args.AddOption("--emission-samples", &opt.emissionSamples);
         bool directMisFlag = false, noDirectMis = false;
         args.AddFlag("--direct-mis", &directMisFlag);
         args.AddFlag("--no-direct-mis", &noDirectMis);
@@ -358,6 +366,7 @@ int main(int argc, char **argv) {
         mg::RequireInRange("--fg-samples", opt.gatherSamples, 1, 1e6);
         mg::RequireInRange("--spp", opt.spp, 1, 1e6);
         mg::RequireInRange("--light-samples", opt.lightSamples, 0, 1e6);
+        mg::RequireInRange("--emission-samples", opt.emissionSamples, 0, 1e6);
         if (directMisFlag && noDirectMis)
             throw mg::UsageError("--direct-mis and --no-direct-mis contradict each other");
         opt.directMis = !noDirectMis;
@@ -621,6 +630,7 @@ int main(int argc, char **argv) {
         attr("fg_samples", std::to_string(opt.gatherSamples));
         attr("spp", std::to_string(opt.spp));
         attr("light_samples", std::to_string(opt.lightSamples));
+        attr("emission_samples", std::to_string(opt.emissionSamples));
         if (!opt.directMis) attr("direct_mis", "off");
         attr("seed", std::to_string(opt.seed));
         attr("camera_seed", std::to_string(opt.cameraSeed));
@@ -671,6 +681,7 @@ int main(int argc, char **argv) {
                 .Set("width", width)
                 .Set("height", height)
                 .Set("light_samples", opt.lightSamples)
+                .Set("emission_samples", opt.emissionSamples)
                 .Set("direct_mis", opt.directMis)
                 .Set("seed", opt.seed)
                 .Set("camera_seed", opt.cameraSeed)
