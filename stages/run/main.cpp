@@ -89,6 +89,8 @@ const char kHelp[] =
     "  --gather-sampling S  cosine|guided (default: mg-render's: guided when it gets the\n"
     "                     layers, i.e. in the layer modes and photons mode)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
+    "  --emission-samples K  mg-render's camera rays of emission at a visible emitter's\n"
+    "                     edge (default: mg-render's, 256; 0 = off)\n"
     "  --no-direct-mis    mg-render's direct light by light samples alone (default: MIS\n"
     "                     of the light samples with the gather rays)\n"
     "  --memory SIZE      memory budget of each stage (default: each stage's)\n"
@@ -123,7 +125,7 @@ int main(int argc, char **argv) {
                             threads = "0", lightSamples, memory, gatherSampling, estimate,
                             layersFrom, camera, lightUnits, guidedFootprint,
                             footprintRays, footprintThinning, adaptiveRadius, passes, timeBudget,
-                            noiseTarget;
+                            noiseTarget, emissionSamples;
         uint64_t photonCount = 1000000;
         int maxLevels = 16;
         bool keepPhotons = false, quiet = false, edgeCorrection = false, force = false,
@@ -151,6 +153,7 @@ int main(int argc, char **argv) {
         args.AddOption("--footprint-rays", &footprintRays);
         args.AddOption("--footprint-thinning", &footprintThinning);
         args.AddOption("--light-samples", &lightSamples);
+        args.AddOption("--emission-samples", &emissionSamples);
         bool noDirectMis = false;
         args.AddFlag("--no-direct-mis", &noDirectMis);
         args.AddOption("--memory", &memory);
@@ -184,6 +187,7 @@ int main(int argc, char **argv) {
         if (!width.empty()) count("--width", width, 1, 16384);
         if (!passes.empty()) count("--passes", passes, 1, 1e6);
         if (!lightSamples.empty()) count("--light-samples", lightSamples, 0, 1e6);
+        if (!emissionSamples.empty()) count("--emission-samples", emissionSamples, 0, 1e6);
         count("--threads", threads, 0, 4096);
         mg::LoadOptions sceneOptions;
         sceneOptions.quiet = true;
@@ -424,6 +428,8 @@ int main(int argc, char **argv) {
         if (!timeBudget.empty()) render.insert(render.end(), {"--time", timeBudget});
         if (!noiseTarget.empty()) render.insert(render.end(), {"--noise", noiseTarget});
         if (!lightSamples.empty()) render.insert(render.end(), {"--light-samples", lightSamples});
+        if (!emissionSamples.empty())
+            render.insert(render.end(), {"--emission-samples", emissionSamples});
         if (noDirectMis) render.push_back("--no-direct-mis");
         if (!gatherSampling.empty())
             render.insert(render.end(), {"--gather-sampling", gatherSampling});
