@@ -641,13 +641,8 @@ std::vector<LayerEstimate> BuildLayer0Partitioned(const std::vector<std::string>
                                                       partition, total, sampleCount, progress,
                                                       stats, &ps, &contributors);
     ps.scatterSeconds = NowSeconds() - t3;
-    if (stats) {
-        stats->candidates = total;
-        stats->sites = out.size();
-        stats->pruneSeconds = ps.pruneSeconds;
-        stats->estimateSeconds = ps.scatterSeconds;
-        stats->meanContributors = out.empty() ? 0 : double(contributors) / out.size();
-    }
+    if (stats)
+        stats->SetTotals(total, out.size(), contributors, ps.pruneSeconds, ps.scatterSeconds);
     if (partitionStats) *partitionStats = ps;
     return out;
 }

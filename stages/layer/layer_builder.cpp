@@ -479,13 +479,8 @@ std::vector<LayerEstimate> BuildLayer0(const std::vector<Photon> &input, const S
     }
     std::vector<LayerEstimate> out = layer0::FinishSites(
         grid, positions, normals, sums, maxExtent, counts, samples.samples.size(), stats);
-    if (stats) {
-        stats->candidates = input.size();
-        stats->sites = sites.size();
-        stats->pruneSeconds = t1 - t0;
-        stats->estimateSeconds = NowSeconds() - t1;
-        stats->meanContributors = sites.empty() ? 0 : double(contributors) / sites.size();
-    }
+    if (stats)
+        stats->SetTotals(input.size(), sites.size(), contributors, t1 - t0, NowSeconds() - t1);
     return out;
 }
 
@@ -623,11 +618,7 @@ std::vector<LayerEstimate> BuildNextLayer(const IrradianceLayer &parent, float r
         for (size_t s = 0; s < sites.size(); ++s) out[s].area = float(area[s]);
     }
     if (stats) {
-        stats->candidates = n;
-        stats->sites = sites.size();
-        stats->pruneSeconds = t1 - t0;
-        stats->estimateSeconds = NowSeconds() - t1;
-        stats->meanContributors = sites.empty() ? 0 : double(contributors) / sites.size();
+        stats->SetTotals(n, sites.size(), contributors, t1 - t0, NowSeconds() - t1);
         stats->unassignedParents = unassigned;
         stats->zeroAreaSites = zeroArea;
     }

@@ -67,6 +67,16 @@ struct LayerBuildStats {
     uint64_t samples = 0, sitesWithoutArea = 0, unassignedSamples = 0;
     double meanAcceptedSamples = 0;
     uint64_t unassignedParents = 0, zeroAreaSites = 0;
+    // What every builder reports (BuildLayer0, BuildLayer0Partitioned, BuildNextLayer): the
+    // candidates read, the sites kept, the contributions summed over them, the two phases' times.
+    void SetTotals(uint64_t candidateCount, uint64_t siteCount, uint64_t contributions,
+                   double pruneS, double estimateS) {
+        candidates = candidateCount;
+        sites = siteCount;
+        pruneSeconds = pruneS;
+        estimateSeconds = estimateS;
+        meanContributors = siteCount ? double(contributions) / double(siteCount) : 0;
+    }
 };
 
 // The surface samples layer 0 divides by (from the photon file) and the area each stands for.

@@ -179,8 +179,7 @@ TEST_F(SphereTest, GuidedKeepsTheClosedFormFrontAndBack) {
 class RecordingLookup : public IrradianceLookup {
    public:
     explicit RecordingLookup(int M) : M_(M) {}
-    Rgb Irradiance(const GatherHit &hit, LookupCounters *c) const override {
-        ++c->lookups;
+    LookupResult Irradiance(const GatherHit &hit) const override {
         const RayDifferential rd = InitialGatherDifferential(FootprintFormula::kSolidAngle, M_,
                                                              hit.direction, hit.cosTheta);
         const Vec3 x = hit.p - hit.direction * hit.t;
@@ -189,7 +188,9 @@ class RecordingLookup : public IrradianceLookup {
         if (!(Length(x - last_) < 1e-6f)) Flush();  // a new shading point
         last_ = x;
         if (cosTheta >= 0.2f) current_ += kPiD * Length(Cross(Vec3d(rd.dDdu), Vec3d(rd.dDdv)));
-        return Rgb(1, 1, 1);
+        LookupResult result;
+        result.irradiance = Rgb(1, 1, 1);
+        return result;
     }
     // Mean and standard error over the shading points of their cap coverage.
     MeanSe Coverage() const {

@@ -457,15 +457,16 @@ FootprintKernel BestKernel() {
 
 std::atomic<FootprintKernel> gKernel{BestKernel()};
 
-// A single estimate's answer (nearest lookups, fallbacks), tallied: one estimate used, or
-// none at all (empty, zero contribution).
-Rgb Counted(const LayerEstimate *e, LookupCounters *c) {
+// A single estimate's answer (nearest lookups, fallbacks) added to what the lookup found so
+// far: one estimate used, or none at all (empty, zero contribution).
+LookupResult Counted(const LayerEstimate *e, LookupResult result) {
     if (!e) {
-        ++c->empty;
-        return Rgb(0, 0, 0);
+        result.empty = true;
+        return result;
     }
-    ++c->estimatesAveraged;
-    return e->Irradiance();
+    ++result.estimatesAveraged;
+    result.irradiance = e->Irradiance();
+    return result;
 }
 
 // Nearest related estimate of one layer (layer 0 for `nearest`, the closest layer for
@@ -475,11 +476,11 @@ class NearestLookup : public IrradianceLookup {
     NearestLookup(const LayerStack &layers, const LookupOptions &o, bool atlas)
         : layers_(layers), options_(o), atlas_(atlas) {}
 
-    Rgb Irradiance(const GatherHit &hit, LookupCounters *c) const override {
+    LookupResult Irradiance(const GatherHit &hit) const override {
+        LookupResult result;
         if (layers_.size() == 0) {
-            ++c->lookups;
-            ++c->empty;
-            return Rgb(0, 0, 0);
+            result.empty = true;
+            return result;
         }
         int layer = 0;
         if (atlas_) {
@@ -493,21 +494,21 @@ class NearestLookup : public IrradianceLookup {
                 R = Length(ClampAnisotropy(fp, hit.n, options_.maxAnisotropy).b);
             layer = ClosestLayer(R, layers_.radii());
         }
-        ++c->lookups;
         const IrradianceLayer &l = layers_[layer];
         const HitSurface surface(hit, layers_.normalThreshold(layer));
         auto related = [&](const LayerEstimate &e) { return surface.Accepts(e); };
         // An estimate stands for its own disc: search within the layer's radius.
         int64_t i = l.Nearest(hit.p, layers_.radii()[layer], related);
         if (i >= 0) {
-            ++c->estimatesAveraged;
-            c->layerSum += layer;
-            return l[uint64_t(i)].Irradiance();
+            result.estimatesAveraged = 1;
+            result.layer = layer;
+            result.irradiance = l[uint64_t(i)].Irradiance();
+            return result;
         }
-        ++c->fallbacks;
+        result.fallback = true;
         // The primary search was layer `layer` itself; look in the finer ones.
         const LayerEstimate *e = layer > 0 ? NearestFacing(layers_, layer - 1, hit) : nullptr;
-        return Counted(e, c);
+        return Counted(e, result);
     }
 
    private:
@@ -526,11 +527,11 @@ class FootprintLookup : public IrradianceLookup {
             strides_.push_back(ThinningStride(o.thinningSpacing, layers[k].header().spacingFraction));
     }
 
-    Rgb Irradiance(const GatherHit &hit, LookupCounters *c) const override {
-        ++c->lookups;
+    LookupResult Irradiance(const GatherHit &hit) const override {
+        LookupResult result;
         if (layers_.size() == 0) {
-            ++c->empty;
-            return Rgb(0, 0, 0);
+            result.empty = true;
+            return result;
         }
         Footprint fp = GatherRayFootprint(options_.formula, options_.gatherSamples, hit.direction,
                                           hit.cosTheta, hit.t, hit.n, options_.maxFootprint);
@@ -545,10 +546,10 @@ class FootprintLookup : public IrradianceLookup {
             choice = ChooseLayer(fp.radius, layers_.radii());
         }
         if (choice.nearestOnly) {
-            ++c->nearestOnly;
+            result.nearestOnly = true;
             const LayerEstimate *e = NearestFacing(layers_, 0, hit);
-            if (!e) ++c->fallbacks;
-            return Counted(e, c);
+            result.fallback = !e;
+            return Counted(e, result);
         }
         const IrradianceLayer &layer = layers_[choice.layer];
         const FootprintEllipse ellipse(fp);
@@ -604,19 +605,23 @@ class FootprintLookup : public IrradianceLookup {
                 return rowKept;
             });
         sum(test, list, &acc);
-        c->estimatesScanned += scanned;
-        c->cellsVisited += cells;
+        result.estimatesScanned = scanned;
+        result.cellsVisited = cells;
         const uint64_t count = acc.count;
-        c->layerSum += choice.layer;
+        result.layer = choice.layer;
         if (count > 0) {
-            c->estimatesAveraged += count;
-            if (byArea && acc.weight > 0) return Rgb(acc.weightedSum / acc.weight);
-            if (byArea) ++c->unweighted;
-            return Rgb(acc.sum / double(count));
+            result.estimatesAveraged = count;
+            if (byArea && acc.weight > 0) {
+                result.irradiance = Rgb(acc.weightedSum / acc.weight);
+                return result;
+            }
+            result.unweighted = byArea;
+            result.irradiance = Rgb(acc.sum / double(count));
+            return result;
         }
-        ++c->fallbacks;
+        result.fallback = true;
         const LayerEstimate *e = NearestFacing(layers_, choice.layer, hit);
-        return Counted(e, c);
+        return Counted(e, result);
     }
 
    private:
@@ -629,12 +634,13 @@ class PhotonLookup : public IrradianceLookup {
    public:
     PhotonLookup(const PhotonKnn &photons, const LookupOptions &o)
         : photons_(photons), options_(o) {}
-    Rgb Irradiance(const GatherHit &hit, LookupCounters *c) const override {
-        ++c->lookups;
+    LookupResult Irradiance(const GatherHit &hit) const override {
         PhotonKnn::Result r = photons_.Estimate(hit.p, hit.n, options_.knn, options_.knnRadius);
-        c->estimatesAveraged += uint64_t(r.found);
-        if (r.found == 0) ++c->empty;
-        return r.irradiance;
+        LookupResult result;
+        result.estimatesAveraged = uint64_t(r.found);
+        result.empty = r.found == 0;
+        result.irradiance = r.irradiance;
+        return result;
     }
 
    private:
@@ -645,10 +651,7 @@ class PhotonLookup : public IrradianceLookup {
 // Casts the same rays and does no lookup: the pure ray-casting cost, for benchmarks.
 class RaysOnlyLookup : public IrradianceLookup {
    public:
-    Rgb Irradiance(const GatherHit &, LookupCounters *c) const override {
-        ++c->lookups;
-        return Rgb(0, 0, 0);
-    }
+    LookupResult Irradiance(const GatherHit &) const override { return LookupResult(); }
 };
 
 }  // namespace

@@ -27,19 +27,47 @@ struct GatherHit {
     Vec3 originNormal = Vec3(0, 0, 0);
 };
 
-// Per-thread tallies, summed into the image's extra channels and the stats.
-struct LookupCounters {
-    uint64_t lookups = 0;
-    uint64_t estimatesAveraged = 0;  // summed over lookups
+// What one lookup found and what it used: Render's per-pixel channels (layer, estimates,
+// fallbacks) read it, and LookupCounters sums it for the stats.
+struct LookupResult {
+    Rgb irradiance;
+    // The layer the lookup is credited with (-1: none): the footprint mode's ellipse layer, also
+    // when it fell back; nearest's and atlas's layer when their own search found the estimate
+    // (not when a finer layer's was used); none for photons, rays-only and empty layers.
+    int layer = -1;
+    uint64_t estimatesAveraged = 0;
     // Footprint lookups: the estimates whose tests ran (those of the cells visited) and the
-    // cells visited, summed over lookups; what a lookup costs next to what it keeps.
+    // cells visited; what a lookup costs next to what it keeps.
     uint64_t estimatesScanned = 0;
     uint64_t cellsVisited = 0;
-    uint64_t fallbacks = 0;    // the primary rule found nothing; a nearer/other estimate was used
-    uint64_t empty = 0;        // nothing at all: contribution zero
-    uint64_t nearestOnly = 0;  // footprint smaller than r_0
-    uint64_t unweighted = 0;   // area layers: an ellipse whose estimates all had zero area
-    double layerSum = 0;       // sum of the layer index used
+    bool fallback = false;     // the primary rule found nothing; a nearer/other estimate was used
+    bool empty = false;        // nothing at all: contribution zero
+    bool nearestOnly = false;  // footprint smaller than r_0
+    bool unweighted = false;   // area layers: an ellipse whose estimates all had zero area
+};
+
+// Sums of lookups' results (LookupResult): a pixel's, a thread's, the image's.
+struct LookupCounters {
+    uint64_t lookups = 0;
+    uint64_t estimatesAveraged = 0;
+    uint64_t estimatesScanned = 0;
+    uint64_t cellsVisited = 0;
+    uint64_t fallbacks = 0;
+    uint64_t empty = 0;
+    uint64_t nearestOnly = 0;
+    uint64_t unweighted = 0;
+    double layerSum = 0;  // sum of the layers credited (LookupResult::layer; none adds nothing)
+    void Add(const LookupResult &r) {
+        ++lookups;
+        estimatesAveraged += r.estimatesAveraged;
+        estimatesScanned += r.estimatesScanned;
+        cellsVisited += r.cellsVisited;
+        fallbacks += r.fallback;
+        empty += r.empty;
+        nearestOnly += r.nearestOnly;
+        unweighted += r.unweighted;
+        if (r.layer >= 0) layerSum += r.layer;
+    }
     void Add(const LookupCounters &o) {
         lookups += o.lookups;
         estimatesAveraged += o.estimatesAveraged;
@@ -56,7 +84,7 @@ struct LookupCounters {
 class IrradianceLookup {
    public:
     virtual ~IrradianceLookup() = default;
-    virtual Rgb Irradiance(const GatherHit &hit, LookupCounters *counters) const = 0;
+    virtual LookupResult Irradiance(const GatherHit &hit) const = 0;
 };
 
 // Area layers: the largest major / minor ratio of a footprint ellipse; beyond it the minor axis

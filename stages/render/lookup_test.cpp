@@ -66,6 +66,12 @@ Scene HashedScene() {
     return s;
 }
 
+// A lookup's irradiance, its result added to *counters (the tallies the tests check).
+Rgb Tallied(const LookupResult &result, LookupCounters *counters) {
+    counters->Add(result);
+    return result.irradiance;
+}
+
 LookupOptions Options(int M) {
     LookupOptions o;
     o.gatherSamples = M;
@@ -115,7 +121,8 @@ TEST_F(LookupTest, FootprintSmallerThanR0TakesTheNearestEstimate) {
     GatherHit hit = DownHit({0.26f, 0.01f, 0}, 0.5f);  // R = 0.05 < r_0
     ASSERT_LT(Radius(o, hit), kRadii[0]);
     LookupCounters c;
-    Rgb e = MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit, &c);
+    Rgb e =
+        Tallied(MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit), &c);
     EXPECT_FLOAT_EQ(e.x, 0.25f);  // the layer-0 estimate at (0.25, 0)
     EXPECT_FLOAT_EQ(e.z, 0.75f);
     EXPECT_EQ(c.lookups, 1u);
@@ -146,7 +153,8 @@ TEST_F(LookupTest, FootprintAveragesTheEllipseInTheLayerOneFinerThanTheClosest) 
             }
         ASSERT_GT(n, 0u);
         LookupCounters c;
-        Rgb e = MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit, &c);
+        Rgb e = Tallied(
+            MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit), &c);
         EXPECT_NEAR(e.x, sum / n, 1e-5) << "t " << t;
         EXPECT_EQ(c.estimatesAveraged, n);
         EXPECT_EQ(c.layerSum, double(choice.layer));
@@ -178,7 +186,7 @@ TEST_F(LookupTest, EmptyEllipseFallsBackToTheNearestFacingEstimateAndIsCounted) 
     ASSERT_EQ(choice.layer, 0);
     ASSERT_FALSE(FootprintEllipse(fp).Contains(Vec3(0, 0.08f, 0)));
     LookupCounters c;
-    Rgb e = MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit, &c);
+    Rgb e = Tallied(MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit), &c);
     EXPECT_FLOAT_EQ(e.x, 7);
     EXPECT_EQ(c.fallbacks, 1u);
     EXPECT_EQ(c.empty, 0u);
@@ -192,13 +200,16 @@ TEST_F(LookupTest, EmptyEllipseFallsBackToTheNearestFacingEstimateAndIsCounted) 
                           kRadii);
     LayerStack farStack(far, scene_);
     LookupCounters c1;
-    EXPECT_EQ(MakeLookup(GatherMode::kFootprint, o, &farStack, nullptr)->Irradiance(hit, &c1).x, 0);
+    EXPECT_EQ(
+        Tallied(MakeLookup(GatherMode::kFootprint, o, &farStack, nullptr)->Irradiance(hit), &c1).x,
+        0);
     EXPECT_EQ(c1.fallbacks, 1u);
     EXPECT_EQ(c1.empty, 1u);
     // Beyond every fallback radius: nothing, zero, counted as empty.
     LookupCounters c2;
     for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest}) {
-        Rgb z = MakeLookup(m, o, &stack, nullptr)->Irradiance(DownHit({-3, 0, 0}, 1.5f), &c2);
+        Rgb z =
+            Tallied(MakeLookup(m, o, &stack, nullptr)->Irradiance(DownHit({-3, 0, 0}, 1.5f)), &c2);
         EXPECT_EQ(z.x, 0.0f) << GatherModeName(m);
         EXPECT_EQ(z.y, 0.0f);
         EXPECT_EQ(z.z, 0.0f);
@@ -218,12 +229,13 @@ TEST_F(LookupTest, EstimatesFacingAwayAreIgnored) {
     for (float t : {0.5f, 1.5f, 50.0f})  // nearest-only, ellipse in layer 0, capped
         for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest}) {
             LookupCounters c;
-            Rgb e = MakeLookup(m, Options(100), &stack, nullptr)
-                        ->Irradiance(DownHit({0.01f, 0, 0}, t), &c);
+            Rgb e = Tallied(
+                MakeLookup(m, Options(100), &stack, nullptr)->Irradiance(DownHit({0.01f, 0, 0}, t)),
+                &c);
             EXPECT_FLOAT_EQ(e.x, 5) << GatherModeName(m) << " t " << t;
             // From below, the other side: the estimate facing down.
             GatherHit below{{0.01f, 0, 0}, kDown, kUp, t, 1.0f};
-            e = MakeLookup(m, Options(100), &stack, nullptr)->Irradiance(below, &c);
+            e = Tallied(MakeLookup(m, Options(100), &stack, nullptr)->Irradiance(below), &c);
             EXPECT_FLOAT_EQ(e.x, 1000) << GatherModeName(m) << " t " << t;
         }
 }
@@ -235,8 +247,9 @@ TEST_F(LookupTest, SingleEstimateLayersAnswerEverywhereWithinReach) {
     for (float t : {0.5f, 1.5f, 1e3f})
         for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest}) {
             LookupCounters c;
-            Rgb e = MakeLookup(m, Options(100), &stack, nullptr)
-                        ->Irradiance(DownHit({0.05f, 0.05f, 0}, t), &c);
+            Rgb e = Tallied(MakeLookup(m, Options(100), &stack, nullptr)
+                                ->Irradiance(DownHit({0.05f, 0.05f, 0}, t)),
+                            &c);
             EXPECT_FLOAT_EQ(e.x, 3) << GatherModeName(m) << " t " << t;
             EXPECT_EQ(c.empty, 0u);
         }
@@ -247,14 +260,16 @@ TEST_F(LookupTest, ZeroEstimateLayerGivesZeroCountedAsEmpty) {
     LayerStack stack(paths, scene_);
     for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest}) {
         LookupCounters c;
-        Rgb e = MakeLookup(m, Options(100), &stack, nullptr)->Irradiance(DownHit({0, 0, 0}, 2), &c);
+        Rgb e = Tallied(
+            MakeLookup(m, Options(100), &stack, nullptr)->Irradiance(DownHit({0, 0, 0}, 2)), &c);
         EXPECT_EQ(e.x, 0.0f) << GatherModeName(m);
         EXPECT_EQ(c.empty, 1u) << GatherModeName(m);
     }
     PhotonKnn noPhotons({}, 0.9f);
     LookupCounters c;
-    Rgb e = MakeLookup(GatherMode::kPhotons, Options(100), nullptr, &noPhotons)
-                ->Irradiance(DownHit({0, 0, 0}, 2), &c);
+    Rgb e = Tallied(MakeLookup(GatherMode::kPhotons, Options(100), nullptr, &noPhotons)
+                        ->Irradiance(DownHit({0, 0, 0}, 2)),
+                    &c);
     EXPECT_EQ(e.x, 0.0f);
     EXPECT_EQ(c.empty, 1u);
 }
@@ -273,7 +288,8 @@ TEST_F(LookupTest, GrazingHitsStayFinite) {
                     Vec3 d = Normalize(Vec3(std::sqrt(1 - hc * hc), 0, -hc));
                     GatherHit hit{{0.1f, 0.2f, 0}, kUp, d, t, ct};
                     LookupCounters c;
-                    Rgb e = MakeLookup(m, Options(200), stack_.get(), nullptr)->Irradiance(hit, &c);
+                    Rgb e = Tallied(
+                        MakeLookup(m, Options(200), stack_.get(), nullptr)->Irradiance(hit), &c);
                     ASSERT_TRUE(IsFinite(e))
                         << GatherModeName(m) << " " << ct << " " << hc << " " << t;
                     EXPECT_GE(e.x, -1.0f - 1e-4f);  // values span -1 .. 20.9
@@ -288,16 +304,72 @@ TEST_F(LookupTest, NearestUsesLayer0AndAtlasTheClosestLayer) {
     for (float t : {0.5f, 1.6f, 3.0f, 100.0f}) {
         GatherHit hit = DownHit({0.01f, 0.02f, 0}, t);
         LookupCounters c;
-        Rgb e = MakeLookup(GatherMode::kNearest, o, stack_.get(), nullptr)->Irradiance(hit, &c);
+        Rgb e = Tallied(MakeLookup(GatherMode::kNearest, o, stack_.get(), nullptr)->Irradiance(hit),
+                        &c);
         EXPECT_FLOAT_EQ(e.x, 0.0f);  // layer 0's estimate at the origin
         const float R = Radius(o, hit);
         int closest = 0;
         for (int k = 1; k < 3; ++k)
             if (std::fabs(std::log(R / kRadii[k])) < std::fabs(std::log(R / kRadii[closest])))
                 closest = k;
-        e = MakeLookup(GatherMode::kAtlas, o, stack_.get(), nullptr)->Irradiance(hit, &c);
+        e = Tallied(MakeLookup(GatherMode::kAtlas, o, stack_.get(), nullptr)->Irradiance(hit), &c);
         EXPECT_FLOAT_EQ(e.x, 10.0f * closest) << "t " << t;  // the estimate at the origin
     }
+}
+
+// What a lookup reports it used (Render's layer, estimates and fallbacks channels), per rule.
+TEST_F(LookupTest, TheResultSaysWhichLayerHowManyEstimatesAndWhetherItFellBack) {
+    LookupOptions o = Options(100);
+    // The footprint's ellipse: the layer one finer than the closest, every estimate inside.
+    GatherHit hit = DownHit({0.01f, -0.02f, 0}, 3.0f);  // R = 0.3: closest 2, layer 1
+    LookupResult r = MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit);
+    EXPECT_EQ(r.layer, 1);
+    EXPECT_GT(r.estimatesAveraged, 1u);
+    EXPECT_GE(r.estimatesScanned, r.estimatesAveraged);
+    EXPECT_GT(r.cellsVisited, 0u);
+    EXPECT_FALSE(r.fallback || r.empty || r.nearestOnly);
+    EXPECT_EQ(int(std::floor(r.irradiance.x / 10 + 0.5)), r.layer);  // the tens digit
+    // Smaller than r_0: the nearest estimate, credited to no layer.
+    r = MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)
+            ->Irradiance(DownHit({0.26f, 0.01f, 0}, 0.5f));
+    EXPECT_EQ(r.layer, -1);
+    EXPECT_TRUE(r.nearestOnly);
+    EXPECT_FALSE(r.fallback);
+    EXPECT_EQ(r.estimatesAveraged, 1u);
+    // Nearest: layer 0; atlas: the closest layer, one estimate each.
+    r = MakeLookup(GatherMode::kNearest, o, stack_.get(), nullptr)->Irradiance(hit);
+    EXPECT_EQ(r.layer, 0);
+    EXPECT_EQ(r.estimatesAveraged, 1u);
+    r = MakeLookup(GatherMode::kAtlas, o, stack_.get(), nullptr)->Irradiance(hit);
+    EXPECT_EQ(r.layer, 2);
+    EXPECT_EQ(r.estimatesAveraged, 1u);
+    EXPECT_FALSE(r.fallback);
+    // Atlas with nothing in its layer: the finer layer's estimate, a fallback credited to none.
+    auto paths = WriteChain("result_fallback",
+                            {{Estimate({0, 0, 0}, kUp, 7, 0.1f)},
+                             {Estimate({5, 5, 0}, kUp, 8, 0.2f)},
+                             {Estimate({5, 5, 0}, kUp, 9, 0.4f)}},
+                            kRadii);
+    LayerStack sparse(paths, scene_);
+    r = MakeLookup(GatherMode::kAtlas, o, &sparse, nullptr)->Irradiance(DownHit({0, 0, 0}, 1.6f));
+    EXPECT_FLOAT_EQ(r.irradiance.x, 7);
+    EXPECT_EQ(r.layer, -1);
+    EXPECT_TRUE(r.fallback);
+    EXPECT_FALSE(r.empty);
+    EXPECT_EQ(r.estimatesAveraged, 1u);
+    // The sums: one lookup each, layers credited only when set.
+    LookupCounters c;
+    LookupResult a, b;
+    a.layer = 2;
+    a.estimatesAveraged = 5;
+    b.fallback = b.empty = true;
+    c.Add(a);
+    c.Add(b);
+    EXPECT_EQ(c.lookups, 2u);
+    EXPECT_EQ(c.layerSum, 2.0);
+    EXPECT_EQ(c.estimatesAveraged, 5u);
+    EXPECT_EQ(c.fallbacks, 1u);
+    EXPECT_EQ(c.empty, 1u);
 }
 
 // LayerStack Chain Checks
@@ -378,7 +450,8 @@ TEST_F(LookupTest, AreaFootprintWeightsEachEstimateByItsArea) {
             }
         ASSERT_GT(n, 100u);
         LookupCounters c;
-        Rgb e = MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit, &c);
+        Rgb e =
+            Tallied(MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit), &c);
         const double want = kind == LayerEstimateKind::kArea ? weighted / weight : sum / n;
         EXPECT_NEAR(e.x, want, 1e-5) << LayerEstimateKindName(kind);
         EXPECT_NEAR(e.z, 3 * want, 3e-5);
@@ -390,8 +463,9 @@ TEST_F(LookupTest, AreaFootprintWeightsEachEstimateByItsArea) {
     auto paths = WriteChain("weights_zero", {grid}, {0.1f}, LayerEstimateKind::kArea);
     LayerStack stack(paths, scene_);
     LookupCounters c;
-    Rgb e = MakeLookup(GatherMode::kFootprint, Options(100), &stack, nullptr)
-                ->Irradiance(DownHit({0.003f, 0.001f, 0}, 2.0f), &c);
+    Rgb e = Tallied(MakeLookup(GatherMode::kFootprint, Options(100), &stack, nullptr)
+                        ->Irradiance(DownHit({0.003f, 0.001f, 0}, 2.0f)),
+                    &c);
     EXPECT_NEAR(e.x, 3, 0.1);
     EXPECT_EQ(c.unweighted, 1u);
 }
@@ -423,7 +497,7 @@ TEST_F(LookupTest, AreaFootprintChoosesTheLevelFromTheClampedMinorAxis) {
                 want = ChooseLayer(fp.radius, radii).layer;
             }
             LookupCounters c;
-            MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit, &c);
+            Tallied(MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit), &c);
             EXPECT_EQ(c.layerSum, double(want))
                 << LayerEstimateKindName(kind) << " max anisotropy " << aniso;
             EXPECT_EQ(c.fallbacks, 0u);
@@ -553,7 +627,8 @@ TEST_F(LookupTest, FootprintKernelsAndCellBoundsKeepExactlyTheBruteForceSet) {
         for (size_t k = 0; k < kernels.size(); ++k) {
             ASSERT_TRUE(SetFootprintKernel(kernels[k]));
             LookupCounters c;
-            const Rgb e = MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit, &c);
+            const Rgb e = Tallied(
+                MakeLookup(GatherMode::kFootprint, o, &stack, nullptr)->Irradiance(hit), &c);
             if (want.n == 0) {
                 EXPECT_EQ(c.fallbacks, 1u) << "query " << q;
                 continue;
@@ -593,9 +668,11 @@ TEST_F(LookupTest, ThinningReadsEveryNinthEstimateOfADenseLayer) {
     GatherHit hit = DownHit({0.003f, 0.001f, 0}, 2.0f);  // R = 0.2: layer 0, ~200 estimates
     ASSERT_EQ(ChooseLayer(Radius(o, hit), kRadii).layer, 0);
     LookupCounters full, thin;
-    const Rgb a = MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit, &full);
+    const Rgb a = Tallied(
+        MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit), &full);
     o.thinningSpacing = 0.75f;  // the header's spacing is 0.25: stride 9
-    const Rgb b = MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit, &thin);
+    const Rgb b = Tallied(
+        MakeLookup(GatherMode::kFootprint, o, stack_.get(), nullptr)->Irradiance(hit), &thin);
     ASSERT_GE(full.estimatesAveraged, 150u);
     EXPECT_LE(thin.estimatesScanned, full.estimatesScanned / 9 + full.cellsVisited);
     EXPECT_GE(thin.estimatesScanned, full.estimatesScanned / 9 - full.cellsVisited);
@@ -615,8 +692,9 @@ TEST_F(LookupTest, LookupsUseTheLayersNormalThreshold) {
         for (GatherMode m : {GatherMode::kFootprint, GatherMode::kAtlas, GatherMode::kNearest})
             for (float t : {0.5f, 1.5f}) {
                 LookupCounters c;
-                Rgb e = MakeLookup(m, Options(100), &stack, nullptr)
-                            ->Irradiance(DownHit({0, 0, 0}, t), &c);
+                Rgb e = Tallied(
+                    MakeLookup(m, Options(100), &stack, nullptr)->Irradiance(DownHit({0, 0, 0}, t)),
+                    &c);
                 EXPECT_FLOAT_EQ(e.x, threshold < 0.75f ? 4.0f : 0.0f)
                     << GatherModeName(m) << " threshold " << threshold << " t " << t;
             }
