@@ -8,10 +8,12 @@
 
 #include "formats/common/atomic_file.h"
 #include "stages/core/cli.h"
+#include "stages/core/json_reader.h"
 #include "stages/core/math.h"
 #include "stages/core/rng.h"
 #include "stages/core/sampling.h"
 #include "stages/core/signals.h"
+#include "stages/core/stats.h"
 #include "tests/support/scratch_dir.h"
 
 namespace mg {
@@ -100,6 +102,44 @@ TEST(Sampling, CosineHemisphereMeanCosine) {
     const int n = 200000;
     for (int i = 0; i < n; ++i) sum += CosineHemisphere(rng.Uniform(), rng.Uniform()).z;
     EXPECT_NEAR(sum / n, 2.0 / 3.0, 4 * std::sqrt(1.0 / 18 / n));
+}
+
+// Every stage's --stats: the same frame, in the same order, whatever the stage adds.
+TEST(StageStats, WritesTheCommonFrameInOrder) {
+    StageStats s("mg-test");
+    s.parameters.Set("seed", 7);
+    s.counts.Set("rays", uint64_t(3));
+    s.times.Set("total_s", 0.5);
+    s.sections.Set("passes", JsonObject().Set("done", 2));
+    s.memoryBudget = 1024;
+    s.identity.Set("scene_hash", "ab").Set("content_hash", "cd");
+    const std::string path = test::ScratchDir() + "/stats.json";
+    s.Write(path);
+    const JsonValue v = ReadJsonFile(path);
+    std::vector<std::string> keys;
+    for (const auto &field : v.object) keys.push_back(field.first);
+    EXPECT_EQ(keys, (std::vector<std::string>{"stage", "parameters", "counts", "times", "passes",
+                                              "memory_budget_bytes", "peak_rss_bytes", "scene_hash",
+                                              "content_hash"}));
+    EXPECT_EQ(v.String("stage"), "mg-test");
+    EXPECT_EQ(v.Number("parameters.seed"), 7);
+    EXPECT_EQ(v.Number("counts.rays"), 3);
+    EXPECT_EQ(v.Number("passes.done"), 2);
+    EXPECT_EQ(v.Number("memory_budget_bytes"), 1024);
+    EXPECT_GT(v.Number("peak_rss_bytes"), 0);
+    EXPECT_EQ(v.String("content_hash"), "cd");
+    // No budget: no field.
+    StageStats plain("mg-plain");
+    plain.Write(path);
+    EXPECT_EQ(ReadJsonFile(path).Find("memory_budget_bytes"), nullptr);
+}
+
+TEST(JsonObject, AppendAddsFieldsAndReplacesThoseWithTheSameKey) {
+    JsonObject a, b;
+    a.Set("x", 1).Set("y", 2);
+    b.Set("y", 3).Set("z", 4);
+    a.Append(b);
+    EXPECT_EQ(a.ToString(), "{\n  \"x\": 1,\n  \"y\": 3,\n  \"z\": 4\n}");
 }
 
 TEST(ArgParser, UnknownOptionIsAnError) {

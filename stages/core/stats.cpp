@@ -74,6 +74,11 @@ JsonObject &JsonObject::Set(const std::string &k, const std::vector<JsonObject> 
     return *this;
 }
 
+JsonObject &JsonObject::Append(const JsonObject &other) {
+    for (const auto &f : other.fields_) SetRaw(f.first, f.second);
+    return *this;
+}
+
 std::string JsonObject::ToString(int indent) const {
     std::string pad(2 * (indent + 1), ' '), end(2 * indent, ' ');
     std::string s = "{\n";
@@ -91,6 +96,19 @@ void JsonObject::WriteFile(const std::string &path) const {
     AtomicOutputFile out(path);
     out.Write(text.data(), text.size());
     out.Commit();
+}
+
+void StageStats::Write(const std::string &path) const {
+    JsonObject root;
+    root.Set("stage", stage)
+        .Set("parameters", parameters)
+        .Set("counts", counts)
+        .Set("times", times);
+    root.Append(sections);
+    if (memoryBudget) root.Set("memory_budget_bytes", memoryBudget);
+    root.Set("peak_rss_bytes", PeakRssBytes());
+    root.Append(identity);
+    root.WriteFile(path);
 }
 
 namespace {

@@ -21,6 +21,8 @@ class JsonObject {
     JsonObject &Set(const std::string &key, const std::vector<std::string> &v);
     JsonObject &Set(const std::string &key, const std::vector<double> &v);
     JsonObject &Set(const std::string &key, const std::vector<JsonObject> &v);
+    // Appends other's fields (replacing those with the same key, in place).
+    JsonObject &Append(const JsonObject &other);
     std::string ToString(int indent = 0) const;
     // Writes atomically (temporary + rename); "-" is stdout.
     void WriteFile(const std::string &path) const;
@@ -28,6 +30,21 @@ class JsonObject {
   private:
     void SetRaw(const std::string &key, std::string raw);
     std::vector<std::pair<std::string, std::string>> fields_;
+};
+
+// A stage's --stats summary, written in the same frame by every stage: "stage", "parameters"
+// (every one used), "counts", "times", the stage's own sections, "memory_budget_bytes" (when
+// it has a budget), "peak_rss_bytes" (read when written), then what identifies its inputs and
+// outputs (hashes).
+struct StageStats {
+    explicit StageStats(std::string stageName) : stage(std::move(stageName)) {}
+    std::string stage;
+    JsonObject parameters, counts, times;
+    JsonObject sections;        // e.g. mg-render's "passes", mg-layer's "partition"
+    uint64_t memoryBudget = 0;  // 0: none recorded
+    JsonObject identity;        // e.g. "scene_hash", "content_hash"
+    // Atomically, as JsonObject::WriteFile; "-" is stdout.
+    void Write(const std::string &path) const;
 };
 
 std::string JsonQuote(const std::string &s);

@@ -202,7 +202,9 @@ int main(int argc, char **argv) {
         progress.Finish();
 
         if (!statsPath.empty()) {
-            mg::JsonObject params, counts, times;
+            mg::StageStats summary("mg-emit");
+            mg::JsonObject &params = summary.parameters, &counts = summary.counts,
+                           &times = summary.times;
             params.Set("scene", positional[0]).Set("output", output).Set("photons", opt.photons)
                 .Set("seed", opt.seed).Set("max_bounces", uint64_t(opt.maxBounces))
                 .Set("chunk", uint64_t(opt.chunkPaths)).Set("threads", opt.threads)
@@ -225,14 +227,11 @@ int main(int argc, char **argv) {
                 .Set("surface_samples_s", ss.seconds)
                 .Set("photons_per_s", stats.emitted / std::max(stats.seconds, 1e-9))
                 .Set("rays_per_s", stats.raysCast / std::max(stats.seconds, 1e-9));
-            mg::JsonObject root;
-            root.Set("stage", "mg-emit").Set("parameters", params).Set("counts", counts)
-                .Set("times", times).Set("memory_budget_bytes", budget)
-                .Set("peak_rss_bytes", mg::PeakRssBytes())
-                .Set("scene_hash", mg::HashToHex(scene.contentHash))
+            summary.memoryBudget = budget;
+            summary.identity.Set("scene_hash", mg::HashToHex(scene.contentHash))
                 .Set("content_hash", mg::HashToHex(trailer.contentHash))
                 .Set("ignored", scene.ignored);
-            root.WriteFile(statsPath);
+            summary.Write(statsPath);
         }
         if (!quiet && output != "-")
             std::fprintf(stderr,

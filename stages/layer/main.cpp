@@ -366,7 +366,9 @@ int main(int argc, char **argv) {
         progress->Finish();
         double total = mg::NowSeconds() - t0;
         if (!statsPath.empty()) {
-            mg::JsonObject params, counts, times;
+            mg::StageStats summary("mg-layer");
+            mg::JsonObject &params = summary.parameters, &counts = summary.counts,
+                           &times = summary.times;
             params.Set("input", input)
                 .Set("output", output)
                 .Set("level", uint64_t(h.level))
@@ -414,17 +416,11 @@ int main(int argc, char **argv) {
                     .Set("load_s", ps.loadSeconds)
                     .Set("scatter_s", ps.scatterSeconds);
             }
-            mg::JsonObject root;
-            root.Set("stage", "mg-layer")
-                .Set("parameters", params)
-                .Set("counts", counts)
-                .Set("times", times)
-                .Set("partition", partition)
-                .Set("memory_budget_bytes", budget)
-                .Set("peak_rss_bytes", mg::PeakRssBytes())
-                .Set("content_hash", mg::HashToHex(hash))
+            summary.sections.Set("partition", partition);
+            summary.memoryBudget = budget;
+            summary.identity.Set("content_hash", mg::HashToHex(hash))
                 .Set("parent_hash", mg::HashToHex(h.parentHash));
-            root.WriteFile(statsPath);
+            summary.Write(statsPath);
         }
         if (!quiet && output != "-")
             std::fprintf(stderr,

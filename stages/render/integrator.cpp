@@ -264,7 +264,7 @@ void PixelRenderer::CameraSample(int x, int y, int s, Rng &rng, Rng &cameraRng, 
         eDirect = DirectIrradiance(in_.scene, in_.tracer, in_.lights, p.p, p.ng, p.ns, rng,
                                    o_.lightSamples, &tally_.shadowRays, &sp.gather);
     const Rgb eIndirect = GatherIrradiance(sp, rng, &eDirect, &acc->lookups);
-    Rgb direct = p.albedo * eDirect / kPi, indirect = p.albedo * eIndirect / kPi;
+    const Rgb direct = p.albedo * eDirect / kPi, indirect = p.albedo * eIndirect / kPi;
     if (!IsFinite(direct) || !IsFinite(indirect) || !IsFinite(le)) {
         ++tally_.nonFinite;
         return;

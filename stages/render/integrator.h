@@ -74,9 +74,9 @@ inline int FootprintRayCount(const RenderOptions &o) {
 struct RenderResult {
     int width = 0, height = 0;
     std::vector<float> rgb, direct, indirect;  // radiance; rgb = emitted + direct + indirect
-    std::vector<float> layer;                  // mean layer index used per gather hit
-    std::vector<float> estimates;              // mean estimates averaged per gather hit
-    std::vector<float> fallbacks;              // fallback lookups in the pixel
+    // The pixel's lookups (LookupResult): the mean layer credited per gather hit (none counts
+    // as 0), the mean estimates averaged per gather hit, the fallbacks.
+    std::vector<float> layer, estimates, fallbacks;
     LookupCounters counters;
     uint64_t cameraRays = 0, gatherRays = 0, shadowRays = 0, pathRays = 0;
     uint64_t nonFinite = 0;  // samples that were not finite (replaced by zero)
@@ -122,6 +122,8 @@ Rgb PathRadiance(const Scene &scene, const RayTracer &tracer, const LightDistrib
 uint64_t PlanGuide(const Scene &scene, const RayTracer &tracer, GatherGuide *guide,
                    const RenderOptions &options);
 
+// The image (or its crop window, or its active pixels) of pass options.pass; progressRows is
+// called after each row. Same inputs and seeds give the same bytes at any thread count.
 RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
                     const IrradianceLookup *lookup, const RenderOptions &options,
                     const std::function<void(uint64_t)> &progressRows = {});

@@ -242,12 +242,11 @@ int Assemble(const mg::ArgParser &args, const std::vector<std::string> &position
         mg::WritePng(png, image.width, image.height, mg::ToneMapSrgb(image, e));
     }
     if (!statsPath.empty()) {
-        mg::JsonObject params, times, root;
-        params.Set("tiles", tiles).Set("output", output);
-        times.Set("total_s", mg::NowSeconds() - t0);
-        root.Set("stage", "mg-render --assemble").Set("parameters", params).Set("times", times)
-            .Set("peak_rss_bytes", mg::PeakRssBytes());
-        root.WriteFile(statsPath);
+        mg::StageStats summary("mg-render --assemble");
+        summary.parameters.Set("tiles", tiles).Set("output", output);
+        summary.counts.Set("tiles", uint64_t(tiles.size()));
+        summary.times.Set("total_s", mg::NowSeconds() - t0);
+        summary.Write(statsPath);
     }
     if (!quiet)
         std::fprintf(stderr, "mg-render: %zu tiles joined -> %s\n", tiles.size(), output.c_str());
@@ -657,7 +656,9 @@ int main(int argc, char **argv) {
         double total = mg::NowSeconds() - t0;
         const auto &c = result.counters;
         if (!statsPath.empty()) {
-            mg::JsonObject params, counts, times;
+            mg::StageStats summary("mg-render");
+            mg::JsonObject &params = summary.parameters, &counts = summary.counts,
+                           &times = summary.times;
             params.Set("scene", positional[0])
                 .Set("gather", gather)
                 .Set("footprint", footprint)
@@ -739,16 +740,10 @@ int main(int argc, char **argv) {
                 .Set("guide_build_thread_s", guided ? guide->buildSeconds() : 0.0)
                 .Set("total_s", total)
                 .Set("gather_rays_per_s", result.gatherRays / std::max(result.seconds, 1e-9));
-            mg::JsonObject root;
-            root.Set("stage", "mg-render")
-                .Set("parameters", params)
-                .Set("passes", passStats)
-                .Set("counts", counts)
-                .Set("times", times)
-                .Set("peak_rss_bytes", mg::PeakRssBytes())
-                .Set("memory_budget_bytes", budget)
-                .Set("scene_hash", mg::HashToHex(scene.contentHash));
-            root.WriteFile(statsPath);
+            summary.sections.Set("passes", passStats);
+            summary.memoryBudget = budget;
+            summary.identity.Set("scene_hash", mg::HashToHex(scene.contentHash));
+            summary.Write(statsPath);
         }
         if (!quiet)
             std::fprintf(stderr,

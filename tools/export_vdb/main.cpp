@@ -74,7 +74,9 @@ int main(int argc, char **argv) {
         const double total = mg::NowSeconds() - t0;
 
         if (!statsPath.empty()) {
-            mg::JsonObject params, counts, times;
+            mg::StageStats summary("mg-export-vdb");
+            mg::JsonObject &params = summary.parameters, &counts = summary.counts,
+                           &times = summary.times;
             params.Set("input", opt.input)
                 .Set("output", opt.output)
                 .Set("volume", opt.volume)
@@ -87,16 +89,10 @@ int main(int argc, char **argv) {
                 .Set("volume_s", r.volumeSeconds)
                 .Set("write_s", r.writeSeconds)
                 .Set("total_s", total);
-            mg::JsonObject root;
-            root.Set("stage", "mg-export-vdb")
-                .Set("format", r.format)
-                .Set("parameters", params)
-                .Set("counts", counts)
-                .Set("times", times)
-                .Set("peak_rss_bytes", mg::PeakRssBytes())
+            summary.identity.Set("format", r.format)
                 .Set("scene_hash", mg::HashToHex(r.sceneHash))
                 .Set("content_hash", mg::HashToHex(r.contentHash));
-            root.WriteFile(statsPath);
+            summary.Write(statsPath);
         }
         if (!quiet) {
             std::fprintf(stderr, "mg-export-vdb: %llu %s -> %s (point voxel %.6g",
