@@ -61,5 +61,7 @@ void ReturnFreedMemoryPromptly();
 
 // Seconds since an arbitrary start, monotonic.
 double NowSeconds();
+// User plus system CPU time of the whole process (every thread) so far, in seconds.
+double ProcessCpuSeconds();
 
 }  // namespace mg

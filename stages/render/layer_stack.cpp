@@ -6,6 +6,7 @@
 
 #include "formats/common/content_hash.h"
 #include "formats/common/format_error.h"
+#include "stages/core/stats.h"
 
 namespace mg {
 
@@ -62,6 +63,20 @@ uint64_t LayerStack::TotalEstimates() const {
     uint64_t n = 0;
     for (const auto &l : layers_) n += l->size();
     return n;
+}
+
+LayerPageGuard::LayerPageGuard(const LayerStack &layers, uint64_t rssNow, uint64_t rssLimit)
+    : layers_(layers), limit_(rssLimit), active_(rssNow + layers.TotalBytes() > rssLimit) {
+    if (active_) layers_.DropCachedPages();
+}
+
+void LayerPageGuard::AfterLookup() {
+    thread_local unsigned lookups = 0;
+    if (++lookups % 16 != 0 || CurrentRssBytes() <= limit_) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (CurrentRssBytes() <= limit_) return;  // another thread just did
+    layers_.ReleasePages();
+    ++releases_;
 }
 
 }  // namespace mg

@@ -2,7 +2,9 @@
 // The mipmap as the renderer sees it: layer files mapped in place, checked to form one
 // chain built for this scene (levels 0..L-1, each layer's parent hash = the previous
 // layer's content hash, the scene hash = the scene's, one estimate kind throughout).
+#include <atomic>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -46,6 +48,31 @@ class LayerStack {
     std::vector<std::unique_ptr<IrradianceLayer>> layers_;
     std::vector<float> radii_;
     uint64_t totalBytes_ = 0;
+};
+
+// Keeps the mapped layers from pushing the RSS over a limit while rendering (mg-render's
+// --memory). Their pages count in the RSS while touched (each fault maps up to 64 KiB around
+// the page it needs: the kernel's fault-around). When all of them could pass the limit, the
+// layer files are first dropped from the page cache (LayerStack::DropCachedPages: a fault maps
+// a whole page-cache folio, and the checksum pass left large ones); then every 16th lookup of a
+// thread reads the RSS (a few microseconds: /proc/self/statm) and, past the limit, drops the
+// layers' pages (clean: the next touch maps them again from the page cache).
+class LayerPageGuard {
+   public:
+    // Active when rssNow plus every layer's bytes is over the limit (then the files are dropped
+    // from the page cache here).
+    LayerPageGuard(const LayerStack &layers, uint64_t rssNow, uint64_t rssLimit);
+    bool active() const { return active_; }
+    // After each lookup (RenderOptions::afterLookup), from any thread, when active.
+    void AfterLookup();
+    uint64_t releases() const { return releases_.load(); }  // times the pages were dropped
+
+   private:
+    const LayerStack &layers_;
+    uint64_t limit_;
+    bool active_;
+    std::atomic<uint64_t> releases_{0};
+    std::mutex mutex_;
 };
 
 }  // namespace mg

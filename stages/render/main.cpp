@@ -59,13 +59,9 @@
 //   --stats FILE.json, --quiet, --allow-missing-textures (a texture file that cannot be read
 //   renders as its factor alone, with a note; default: an error), --no-scene-notes (skip the
 //   list of unmodelled features on stderr; mg-run passes it, mg-emit printed them)
-#include <sys/resource.h>
-
 #include <algorithm>
-#include <atomic>
 #include <cctype>
 #include <cstdio>
-#include <mutex>
 
 #include "formats/common/content_hash.h"
 #include "formats/image/image.h"
@@ -79,17 +75,10 @@
 #include "stages/core/stdio_args.h"
 #include "stages/render/integrator.h"
 #include "stages/render/passes.h"
+#include "stages/render/render_image.h"
 #include "stages/render/tiles.h"
 
 namespace {
-
-// User plus system CPU time of the whole process (every thread) so far.
-double ProcessCpuSeconds() {
-    rusage u {};
-    getrusage(RUSAGE_SELF, &u);
-    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-           1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
 
 const char kHelp[] =
     "usage: mg-render SCENE -o OUT.exr --gather MODE [options]\n"
@@ -167,33 +156,6 @@ std::string ExtensionOf(const std::string &path) {
     std::string ext = path.substr(dot + 1);
     for (char &c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
     return ext;
-}
-
-// The default camera of a scene without one (scene_loader.cpp) stands outside the bounding
-// sphere. When rays from the bounds' centre along the six axes all hit geometry (a closed
-// room), it moves inside: toward the default view's side, 80 % of the way to the first wall,
-// looking back at the centre with a wider field (60 deg). Returns whether it moved.
-bool FrameFromInsideWhenEnclosed(mg::Scene *scene, const mg::RayTracer &tracer) {
-    if (scene->bounds.Empty()) return false;
-    const mg::Vec3 centre = scene->bounds.Center();
-    const float eps = scene->RayEpsilon();
-    mg::RayHit hit;
-    for (int axis = 0; axis < 3; ++axis)
-        for (float sign : {-1.0f, 1.0f}) {
-            mg::Vec3 d(0, 0, 0);
-            d[axis] = sign;
-            if (!tracer.Intersect(centre, d, eps, 1e30f, &hit)) return false;
-        }
-    const mg::Vec3 away = mg::Normalize(mg::Vec3(0, 0.3f, 1));
-    if (!tracer.Intersect(centre, away, eps, 1e30f, &hit)) return false;
-    mg::Camera &c = scene->camera;
-    c.position = centre + away * (0.8f * hit.t);
-    c.forward = -away;
-    c.right = mg::Normalize(mg::Cross(c.forward, mg::Vec3(0, 1, 0)));
-    c.up = mg::Cross(c.right, c.forward);
-    c.yfov = 60 * mg::kPi / 180;
-    c.name = "the default framing, from inside";
-    return true;
 }
 
 // The line after each finished pass of a progressive render.
@@ -450,7 +412,7 @@ int main(int argc, char **argv) {
         // room is black. When the bounds' centre is enclosed, frame from inside instead; say
         // which every time (not a scene note: mg-run passes --no-scene-notes).
         if (!scene.camera.fromFile) {
-            const bool inside = FrameFromInsideWhenEnclosed(&scene, tracer);
+            const bool inside = mg::FrameFromInsideWhenEnclosed(&scene, tracer);
             if (!quiet)
                 std::fprintf(stderr, "mg-render: note: %s: no perspective camera: %s\n",
                              scene.path.c_str(),
@@ -475,26 +437,9 @@ int main(int argc, char **argv) {
             layerPaths = mg::LayerChainFiles(layerPaths[0]);
         if (!layerPaths.empty())
             layers = std::make_unique<mg::LayerStack>(layerPaths, scene, !noVerify);
-        if (opt.mode == mg::GatherMode::kPhotons) {
-            mg::PhotonHeader ph;
-            mg::PhotonTrailer pt = mg::PeekPhotonTrailer(photonPath, &ph);
-            // The classic photon map lives in memory: refuse one that cannot fit the budget.
-            const uint64_t need = mg::CurrentRssBytes() + pt.storedCount * sizeof(mg::Photon) * 2;
-            if (need > budget)
-                throw mg::FormatError(photonPath, mg::FormatError::kNoOffset,
-                                      "photons mode needs about " + mg::SizeText(need) +
-                                          " for the photon map, over --memory " +
-                                          mg::SizeText(budget));
-            std::vector<mg::Photon> all = mg::ReadAllPhotons(photonPath, &ph, &pt);
-            if (ph.sceneHash != scene.contentHash)
-                throw mg::FormatError(photonPath, mg::FormatError::kNoOffset,
-                                      "photon file was emitted for another scene (scene hash " +
-                                          mg::HashToHex(ph.sceneHash) + ", " + scene.path +
-                                          " has " + mg::HashToHex(scene.contentHash) + ")");
-            photonHash = pt.contentHash;
-            photons =
-                std::make_unique<mg::PhotonKnn>(std::move(all), lookupOptions.normalThreshold);
-        }
+        if (opt.mode == mg::GatherMode::kPhotons)
+            photons = mg::LoadPhotonKnn(photonPath, scene, budget, lookupOptions.normalThreshold,
+                                        &photonHash);
         // The guide's records (built on first use during the render) get a quarter of the
         // budget at most; the anchor layer is chosen to fit it.
         std::unique_ptr<mg::GatherGuide> guide;
@@ -513,15 +458,7 @@ int main(int argc, char **argv) {
         double setupSeconds = mg::NowSeconds() - t0;
         auto lookup = mg::MakeLookup(opt.mode, lookupOptions, layers.get(), photons.get());
 
-        // Layer pages: the layers stay mapped, and their pages count in the RSS while touched
-        // (each fault maps up to 64 KiB around the page it needs: the kernel's fault-around).
-        // When all of them could push it over the budget, the layer files are first dropped
-        // from the page cache (LayerStack::DropCachedPages: a fault maps a whole page-cache
-        // folio, and the checksum pass left large ones), then a guard reads the RSS every 16
-        // lookups per thread (a few microseconds: /proc/self/statm) and, past the midpoint
-        // between the RSS now and the budget, drops the layers' pages (clean: the next touch
-        // maps them again from the page cache).
-        const double cpuBeforeRender = ProcessCpuSeconds();
+        const double cpuBeforeRender = mg::ProcessCpuSeconds();
         // The guide's camera pre-pass and the records of the anchors it found (the others are
         // built on first use): counted in render_cpu_s, timed alone in guide_plan_s. Planned
         // before the RSS is read, so that the page guard's headroom leaves their room.
@@ -544,21 +481,14 @@ int main(int argc, char **argv) {
                                  mg::SizeText(rssBeforeRender) +
                                  " before rendering, over the budget of " +
                                  mg::SizeText(budget));
+        // Layer pages (LayerPageGuard): kept under the midpoint between the RSS now and the
+        // budget.
         const uint64_t pageLimit = rssBeforeRender + (budget - rssBeforeRender) / 2;
-        std::atomic<uint64_t> pageReleases{0};
-        std::mutex releaseMutex;
-        const bool guardPages = layers && rssBeforeRender + layers->TotalBytes() > pageLimit;
-        if (guardPages) {
-            layers->DropCachedPages();
-            opt.afterLookup = [&] {
-                thread_local unsigned lookups = 0;
-                if (++lookups % 16 != 0 || mg::CurrentRssBytes() <= pageLimit) return;
-                std::lock_guard<std::mutex> lock(releaseMutex);
-                if (mg::CurrentRssBytes() <= pageLimit) return;  // another thread just did
-                layers->ReleasePages();
-                ++pageReleases;
-            };
-        }
+        std::unique_ptr<mg::LayerPageGuard> pageGuard;
+        if (layers)
+            pageGuard = std::make_unique<mg::LayerPageGuard>(*layers, rssBeforeRender, pageLimit);
+        const bool guardPages = pageGuard && pageGuard->active();
+        if (guardPages) opt.afterLookup = [&] { pageGuard->AfterLookup(); };
         // Passes (passes.h). A signal from here on is deferred: the pass under way stops at
         // its next row and the finished passes are written (a second signal ends at once).
         mg::PassPlan plan;
@@ -592,23 +522,11 @@ int main(int argc, char **argv) {
                                       " before the first pass finished: nothing written",
                                   128 + caughtSignal);
         const mg::RenderResult &result = passes.image;
-        const double renderCpuSeconds = ProcessCpuSeconds() - cpuBeforeRender;
+        const double renderCpuSeconds = mg::ProcessCpuSeconds() - cpuBeforeRender;
 
-        // Output image: colour, the two halves, and the lookup diagnostics.
-        mg::Image image(width, height);
-        const char *rgbNames[3] = {"R", "G", "B"};
-        const std::pair<const char *, const std::vector<float> *> groups[3] = {
-            {"", &result.rgb}, {"direct.", &result.direct}, {"indirect.", &result.indirect}};
-        for (const auto &g : groups)
-            for (int c = 0; c < 3; ++c) {
-                auto &ch = image.AddChannel(std::string(g.first) + rgbNames[c]);
-                for (size_t i = 0; i < image.PixelCount(); ++i) ch[i] = (*g.second)[3 * i + c];
-            }
-        image.AddChannel("layer") = result.layer;
-        image.AddChannel("estimates") = result.estimates;
-        image.AddChannel("fallbacks") = result.fallbacks;
-        // Adaptive sampling: which pixels stopped, and when.
-        if (noiseTarget > 0) image.AddChannel("passes") = passes.pixelPasses;
+        // Output image: its channels (adaptive sampling: which pixels stopped, and when), then
+        // what the pixels are.
+        mg::Image image = mg::RenderImage(result, noiseTarget > 0 ? &passes.pixelPasses : nullptr);
         auto attr = [&](const std::string &k, const std::string &v) {
             image.SetAttribute("mipgather." + k, v);
         };
@@ -723,7 +641,7 @@ int main(int argc, char **argv) {
                 .Set("layer_bytes", layers ? layers->TotalBytes() : uint64_t(0))
                 .Set("rss_before_render_bytes", rssBeforeRender)
                 .Set("layer_page_guard", guardPages)
-                .Set("layer_page_releases", pageReleases.load())
+                .Set("layer_page_releases", pageGuard ? pageGuard->releases() : uint64_t(0))
                 .Set("guide_anchors", guided ? guide->anchors() : uint64_t(0))
                 .Set("guide_anchors_planned", guidePlanned)
                 .Set("guide_anchors_built", guided ? guide->built() : uint64_t(0))

@@ -3,6 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "formats/common/content_hash.h"
+#include "formats/common/format_error.h"
+#include "stages/core/cli.h"
+#include "stages/core/stats.h"
+
 namespace mg {
 
 // Layout: the photons of [begin, end) are arranged so that the median is at the middle
@@ -93,6 +98,26 @@ PhotonKnn::Result PhotonKnn::Estimate(const Vec3 &p, const Vec3 &n, int k, float
     result.radius = std::sqrt(r2);
     if (r2 > 0) result.irradiance = Rgb(sum / (kPiD * double(r2)));
     return result;
+}
+
+std::unique_ptr<PhotonKnn> LoadPhotonKnn(const std::string &path, const Scene &scene,
+                                         uint64_t memoryBudget, float normalThreshold,
+                                         uint64_t *contentHash) {
+    PhotonHeader ph;
+    PhotonTrailer pt = PeekPhotonTrailer(path, &ph);
+    const uint64_t need = CurrentRssBytes() + pt.storedCount * sizeof(Photon) * 2;
+    if (need > memoryBudget)
+        throw FormatError(path, FormatError::kNoOffset,
+                          "photons mode needs about " + SizeText(need) +
+                              " for the photon map, over --memory " + SizeText(memoryBudget));
+    std::vector<Photon> all = ReadAllPhotons(path, &ph, &pt);
+    if (ph.sceneHash != scene.contentHash)
+        throw FormatError(path, FormatError::kNoOffset,
+                          "photon file was emitted for another scene (scene hash " +
+                              HashToHex(ph.sceneHash) + ", " + scene.path + " has " +
+                              HashToHex(scene.contentHash) + ")");
+    *contentHash = pt.contentHash;
+    return std::make_unique<PhotonKnn>(std::move(all), normalThreshold);
 }
 
 }  // namespace mg

@@ -5,9 +5,12 @@
 // permuted array): this is the baseline the paper compares against, and the only mode that
 // reads the photon file.
 #include <cstdint>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "formats/photons/photon_file.h"
+#include "stages/scene/scene.h"
 
 namespace mg {
 
@@ -30,5 +33,12 @@ class PhotonKnn {
     std::vector<uint8_t> axis_;
     float normalThreshold_;
 };
+
+// The photon file at `path` as a PhotonKnn, and its content hash. The map lives in memory:
+// throws FormatError when the process would need more than `memoryBudget` bytes for it (its
+// RSS now plus twice the photons), or when the file was emitted for another scene.
+std::unique_ptr<PhotonKnn> LoadPhotonKnn(const std::string &path, const Scene &scene,
+                                         uint64_t memoryBudget, float normalThreshold,
+                                         uint64_t *contentHash);
 
 }  // namespace mg

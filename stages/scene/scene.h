@@ -149,6 +149,13 @@ uint64_t SceneContentHash(const Scene &scene);
 // node or camera name. Returns "" or why it cannot (unknown, orthographic), listing cameras.
 std::string SelectCamera(Scene *scene, const std::string &which);
 
+// The default framing of a scene without a camera looks from outside its bounds, from where an
+// enclosed room is black. When rays from the bounds' centre along the six axes all hit geometry,
+// this moves the camera inside: toward the default view's side, 80 % of the way to the first
+// wall, looking back at the centre with a 60 deg field. Returns whether it moved. (mg-render)
+class RayTracer;
+bool FrameFromInsideWhenEnclosed(Scene *scene, const RayTracer &tracer);
+
 // Loads a .gltf or .glb. Throws FormatError(path, offset or none, "<json path>: <what>") on
 // malformed input: missing file, bad JSON, buffers/accessors/indices out of range,
 // NaN/Inf positions, unsupported light types, an extensionsRequired entry not implemented, a

@@ -13,6 +13,7 @@
 #include "formats/common/content_hash.h"
 #include "formats/common/format_error.h"
 #include "stages/scene/gltf_convert.h"
+#include "stages/scene/ray_tracer.h"
 
 namespace mg {
 
@@ -652,6 +653,30 @@ Scene LoadScene(const std::string &path, const LoadOptions &options) {
             std::fprintf(stderr, "%s: note: %s: %s\n", options.program.c_str(), path.c_str(),
                          line.c_str());
     return scene;
+}
+
+// From inside when enclosed (scene.h); DefaultCamera made the framing it replaces.
+bool FrameFromInsideWhenEnclosed(Scene *scene, const RayTracer &tracer) {
+    if (scene->bounds.Empty()) return false;
+    const Vec3 centre = scene->bounds.Center();
+    const float eps = scene->RayEpsilon();
+    RayHit hit;
+    for (int axis = 0; axis < 3; ++axis)
+        for (float sign : {-1.0f, 1.0f}) {
+            Vec3 d(0, 0, 0);
+            d[axis] = sign;
+            if (!tracer.Intersect(centre, d, eps, 1e30f, &hit)) return false;
+        }
+    const Vec3 away = Normalize(Vec3(0, 0.3f, 1));
+    if (!tracer.Intersect(centre, away, eps, 1e30f, &hit)) return false;
+    Camera &c = scene->camera;
+    c.position = centre + away * (0.8f * hit.t);
+    c.forward = -away;
+    c.right = Normalize(Cross(c.forward, Vec3(0, 1, 0)));
+    c.up = Cross(c.right, c.forward);
+    c.yfov = 60 * kPi / 180;
+    c.name = "the default framing, from inside";
+    return true;
 }
 
 }  // namespace mg
