@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <malloc.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -74,6 +75,11 @@ JsonObject &JsonObject::Set(const std::string &k, const std::vector<JsonObject> 
     return *this;
 }
 
+JsonObject &JsonObject::Append(const JsonObject &other) {
+    for (const auto &f : other.fields_) SetRaw(f.first, f.second);
+    return *this;
+}
+
 std::string JsonObject::ToString(int indent) const {
     std::string pad(2 * (indent + 1), ' '), end(2 * indent, ' ');
     std::string s = "{\n";
@@ -91,6 +97,19 @@ void JsonObject::WriteFile(const std::string &path) const {
     AtomicOutputFile out(path);
     out.Write(text.data(), text.size());
     out.Commit();
+}
+
+void StageStats::Write(const std::string &path) const {
+    JsonObject root;
+    root.Set("stage", stage)
+        .Set("parameters", parameters)
+        .Set("counts", counts)
+        .Set("times", times);
+    root.Append(sections);
+    if (memoryBudget) root.Set("memory_budget_bytes", memoryBudget);
+    root.Set("peak_rss_bytes", PeakRssBytes());
+    root.Append(identity);
+    root.WriteFile(path);
 }
 
 namespace {
@@ -132,6 +151,13 @@ void ReturnFreedMemoryPromptly() {
 
 double NowSeconds() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double ProcessCpuSeconds() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 }  // namespace mg
