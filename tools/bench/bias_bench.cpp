@@ -177,7 +177,8 @@ int BiasBench(int argc, char **argv) {
                                              out + "/biasmap-" + stem + ".png");
                 const double refShare = ReferenceRelMse(half[0], half[1], c.epsilon);
                 t.AddRow({s.name, tag, mode, Fmt(100 * (c.combined.biasRatio - 1), "%+.2f"),
-                          Fmt(c.combined.relMse, "%.3g"), Fmt(refShare, "%.2g"),
+                          Fmt(RelMseBeyondReference(test, ref, c.epsilon), "%.3g"),
+                          Fmt(refShare, "%.2g"),
                           std::to_string(ts.converged) + "/" + std::to_string(ts.tiles),
                           std::to_string(ts.offBy5), Fmt(ts.worst, "%.3f"),
                           Fmt(summary.Number("times.emit_s"), "%.2f"),
@@ -196,9 +197,9 @@ int BiasBench(int argc, char **argv) {
     RemoveTree(scratch);
     t.WriteCsv(out + "/bias-" + tag + ".csv");
     std::printf(
-        "\n== Bias against the path reference (two halves of %d x %d paths a pixel; relmse_ref_share "
-        "is the reference's own noise in relmse; tiles of %dx%d, judged where the reference's "
-        "se < 1 %%) ==\n%s",
+        "\n== Bias against the path reference (two halves of %d x %d paths a pixel; relmse against "
+        "the seed-2 half less its own noise, 2 x relmse_ref_share, the mean's share; tiles of "
+        "%dx%d, judged where the reference's se < 1 %%) ==\n%s",
         refSpp, refSamples, tile, tile, t.Format().c_str());
     std::printf("-> %s/bias-%s.csv, tiles-*.csv, biasmap-*.png\n", out.c_str(), tag.c_str());
     return 0;

@@ -8,6 +8,7 @@
 
 #include "stages/core/cli.h"
 #include "tools/bench/reference.h"
+#include "tools/compare/image_metrics.h"
 
 namespace mg::bench {
 
@@ -101,6 +102,13 @@ double ReferenceRelMse(const Image &halfA, const Image &halfB, double eps) {
         }
     }
     return n ? sum / double(n) : 0;
+}
+
+double RelMseBeyondReference(const Image &test, const TwoHalfReference &ref, double eps) {
+    CompareOptions options;
+    options.epsilon = eps;
+    return CompareImages(test, ref.half[1], options).combined.relMse -
+           2 * ReferenceRelMse(ref.half[0], ref.half[1], eps);
 }
 
 std::vector<double> PixelSums(const Image &image) {

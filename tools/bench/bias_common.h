@@ -36,6 +36,13 @@ TwoHalfReference PathReference(const StageRunner &runner, const BiasScene &scene
 // mean(((a-b)/2)^2 / (r^2 + eps)) over R, G, B: the reference's own share of a relMSE.
 double ReferenceRelMse(const Image &halfA, const Image &halfB, double eps);
 
+// The relMSE of `test` beyond the reference's noise: against half[1] alone, less that half's
+// own share (2 ReferenceRelMse: each half has twice the mean's variance). Not against the
+// mean: half[0] is rendered at seed 1, as the renders it judges are, and shares their camera
+// samples' streams, so at a bright edge their errors cancel (Cornell box, 256², 16 spp: the
+// light's rows read 2.3e-3 against half[0] and 1.2e-2 against half[1]).
+double RelMseBeyondReference(const Image &test, const TwoHalfReference &ref, double eps);
+
 // R+G+B per pixel.
 std::vector<double> PixelSums(const Image &image);
 

@@ -288,8 +288,8 @@ int CyclesBench(int argc, char **argv) {
             }
             for (Row &r : rows) {
                 const CompareResult c = CompareImages(r.image, reference);
-                r.relMse = c.combined.relMse;
-                if (refShareEps >= 0) r.relMse -= ReferenceRelMse(halves.half[0], halves.half[1], c.epsilon);
+                r.relMse = refShareEps >= 0 ? RelMseBeyondReference(r.image, halves, c.epsilon)
+                                            : c.combined.relMse;
                 r.bias = 100 * (c.combined.biasRatio - 1);
                 const std::string size = std::to_string(s.width) + "x" + std::to_string(s.height);
                 t.AddRow({s.name, size, r.renderer, r.settings, Fmt(r.cpu, "%.1f"),

@@ -100,8 +100,9 @@ int EqualTimeBench(int argc, char **argv) {
         const double cpu0 = ChildrenCpuSeconds();
         RunStage(cmd, verbose);
         Point p{series, label, ChildrenCpuSeconds() - cpu0};
-        const CompareResult c = CompareImages(ReadExr(exr), ref.mean);
-        p.relMse = c.combined.relMse - ReferenceRelMse(ref.half[0], ref.half[1], c.epsilon);
+        const Image image = ReadExr(exr);
+        const CompareResult c = CompareImages(image, ref.mean);
+        p.relMse = RelMseBeyondReference(image, ref, c.epsilon);
         p.bias = 100 * (c.combined.biasRatio - 1);
         std::fprintf(stderr, "equal-time: %s %s: %.1f CPU-s, relMSE %.3g\n", series.c_str(),
                      label.c_str(), p.cpu, p.relMse);
