@@ -167,8 +167,8 @@ struct EllipseSums {
     }
 };
 
-// The estimates a kernel tests, in the order their sums take them: the cells' estimates (every
-// stride-th with thinning) in visiting order, collected by FootprintLookup into one list so
+// The estimates a kernel tests, in the order their sums take them: the cells' estimates (one in
+// stride with thinning) in visiting order, collected by FootprintLookup into one list so
 // that a kernel runs over full groups across cells.
 struct EstimateList {
     static constexpr uint32_t kCapacity = 256;  // flushed to the kernel when full

@@ -92,7 +92,7 @@ class IrradianceLookup {
 constexpr float kDefaultMaxAnisotropy = 8;
 
 // mg-render's default thinning of dense layers (LookupOptions::thinningSpacing): every layer is
-// read at the coarser layers' spacing at most, so layer 0 at every 9th estimate. Measured at the
+// read at the coarser layers' spacing at most, so layer 0 at one estimate in 9. Measured at the
 // 16 x 16 defaults on six scenes (stages/render/README.md "Thinning"): render 1.5-2.6x faster,
 // means within 0.24 % of the unthinned, the same tiles; `--footprint-thinning 0` reads every one.
 constexpr float kDefaultThinningSpacing = 0.75f;
@@ -106,7 +106,7 @@ struct LookupOptions {
     // (0: the paper's rule, R = the larger differential, as for paper layers).
     float maxAnisotropy = kDefaultMaxAnisotropy;
     // Footprint mode: a layer built denser than this fraction of its radius (layer 0's spacing
-    // is 0.25 r_0, the coarser layers' 0.75 r_k) is read at every s-th estimate,
+    // is 0.25 r_0, the coarser layers' 0.75 r_k) is read at one estimate in s,
     // s = ThinningStride(thinningSpacing, the layer's spacing), so that an ellipse averages
     // about as many estimates in layer 0 as in the others; 0 reads every estimate.
     float thinningSpacing = 0;
@@ -130,8 +130,9 @@ FootprintKernel ActiveFootprintKernel();
 bool SetFootprintKernel(FootprintKernel kernel);
 
 // floor((thinning / layer spacing)^2), at least 1 (1 when either is not > 0): the footprint
-// average of a layer built at `layerSpacing` (a fraction of its radius) reads every s-th
-// estimate of its cells, in visiting order, as if the layer had been built at `thinning`.
+// average of a layer built at `layerSpacing` (a fraction of its radius) reads one estimate in
+// s of each cell (those whose index in the cell is a phase hashed from the hit, mod s), as if
+// the layer had been built at `thinning`.
 uint32_t ThinningStride(float thinningSpacing, float layerSpacing);
 
 // Whether an estimate can stand for the irradiance at a gather hit ("related to the hit"): its

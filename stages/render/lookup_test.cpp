@@ -661,7 +661,7 @@ TEST(FootprintThinning, StrideFollowsTheSpacingRatio) {
     EXPECT_EQ(ThinningStride(0.75f, 0), 1u);     // no spacing recorded
 }
 
-// With thinning, a layer built at spacing 0.25 r is read at every 9th estimate of its cells:
+// With thinning, a layer built at spacing 0.25 r is read at one estimate in 9 of each cell:
 // about a ninth scanned and kept, the same mean within the grid's smooth gradient.
 TEST_F(LookupTest, ThinningReadsEveryNinthEstimateOfADenseLayer) {
     LookupOptions o = Options(100);

@@ -36,9 +36,9 @@
 //                        to major / A when the ellipse is longer (default 8; 0 = the paper's
 //                        rule, the larger differential); stages/render/README.md
 //   --footprint-thinning F  footprint mode: a layer built denser than F r_k (layer 0: 0.25 r_0)
-//                        is averaged over every s-th estimate of its cells, s = floor((F / its
+//                        is averaged over one estimate in s of each cell, s = floor((F / its
 //                        spacing)^2) (default 0.75, the coarser layers' spacing: layer 0 read
-//                        at every 9th; 0 = every estimate); stages/render/README.md
+//                        at one in 9; 0 = every estimate); stages/render/README.md
 //   --tile I/N           tile I of N (0 <= I < N <= height): the band of rows
 //                        [H I/N, H (I+1)/N) as --crop renders it, the guide planned over the
 //                        whole image, so each pixel is the untiled render's (tiles.h)
@@ -133,9 +133,9 @@ const char kHelp[] =
     "  --max-anisotropy A   area layers: level from the minor axis, anisotropy at most A\n"
     "                       (default 8; 0 = the paper's rule, the larger differential)\n"
     "  --footprint-thinning F  footprint mode: a layer built denser than F r_k (layer 0:\n"
-    "                       0.25 r_0) is averaged over every s-th estimate, s =\n"
+    "                       0.25 r_0) is averaged over one estimate in s, s =\n"
     "                       floor((F / its spacing)^2) (default 0.75, the coarser layers'\n"
-    "                       spacing: layer 0 at every 9th; 0 = every estimate)\n"
+    "                       spacing: layer 0 at one in 9; 0 = every estimate)\n"
     "  --seed S             random seed (default 1)\n"
     "  --camera-seed C      seed of the camera samples' positions in the pixels (default: S);\n"
     "                       renders sharing it share them whatever M, mode or sampling\n"
