@@ -28,6 +28,97 @@ double ThreadCpuSeconds() {
     return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
+// The table of records as seen from p (normal n, frame t1, t2): each record adds its mass
+// L Ω_p cos θ_p = w cos θ_p / d_p² to the bin of its direction, d_p² floored at minD2 (the map's
+// resolution), so that a record next to p cannot take the whole table. The records
+// of one fold (FitMix), or all of them (fold −1).
+int FoldOf(size_t record) { return int(MixBits(uint64_t(record) + 0x9e3779b97f4a7c15ull) & 1); }
+void BinRecords(const std::vector<GuideRecord> &records, int fold, const Vec3 &p, const Vec3 &n,
+                const Vec3 &t1, const Vec3 &t2, float minD2, float *mass) {
+    for (int b = 0; b < kGuideBins; ++b) mass[b] = 0;
+    for (size_t i = 0; i < records.size(); ++i) {
+        if (fold >= 0 && FoldOf(i) != fold) continue;
+        const GuideRecord &rec = records[i];
+        const Vec3 v = Vec3(rec.p[0], rec.p[1], rec.p[2]) - p;
+        const float z = Dot(v, n);
+        if (!(z > 0)) continue;
+        const float d2 = Dot(v, v), d = std::sqrt(d2);
+        // cos θ_p / d_p² = z / d³, with d_p² floored.
+        mass[GuideBinOf(Dot(v, t1), Dot(v, t2), z)] += rec.w * (z / d) / std::max(d2, minD2);
+    }
+}
+
+// Each bin keeps 1 − kGuideBlur of its mass and takes kGuideBlur of its 8 neighbours' mean (φ
+// wraps; rows beyond the pole and the horizon do not exist): the probes leave gaps and spikes
+// that a proposal should not follow. Measured on cornell-box-spot (96², 4 spp, M = 64,
+// footprint, 16 × 32 bins, α = 0.7): gather noise 3.35e-4 / 3.14e-4 / 3.86e-4 with 60 / 80 /
+// 100 %. (At 8 × 16 bins, 64²: 1.05e-3 unblurred, 9.0e-4 / 8.5e-4 / 1.10e-3 with 30 / 60 /
+// 100 %.)
+constexpr float kGuideBlur = 0.8f;
+void BlurTable(const float *mass, float *blurred) {
+    for (int r = 0; r < kGuideRows; ++r)
+        for (int c = 0; c < kGuideCols; ++c) {
+            float sum = 0;
+            int count = 0;
+            for (int dr = -1; dr <= 1; ++dr) {
+                const int rr = r + dr;
+                if (rr < 0 || rr >= kGuideRows) continue;
+                const float *row = mass + rr * kGuideCols;
+                sum += row[(c + kGuideCols - 1) % kGuideCols] + row[(c + 1) % kGuideCols];
+                count += 2;
+                if (dr != 0) {
+                    sum += row[c];
+                    ++count;
+                }
+            }
+            blurred[r * kGuideCols + c] =
+                (1 - kGuideBlur) * mass[r * kGuideCols + c] + kGuideBlur * sum / float(count);
+        }
+}
+
+// The mixture weight α that minimises the variance of one-sample MIS at the anchor itself, as
+// its own probes measure it (two-fold cross-validation: the table of one half of the records
+// judged by the other half, and the other way round, so that a table is never scored on the
+// probes it was built from). The halves are drawn by a hash of the record's index: split by
+// parity they were the two probes of each cell's first pass, one in each half of the cell, and
+// the blur gives a sparse table more mass between its records than on them, so a uniform box
+// fitted α = 0.57 instead of 0. A probe j that saw radiance L_j stands for the projected solid angle u_j
+// (π / (B k) for the k probes of its cell); for f = L cos θ and p = (1 − α + α q) cos θ / π,
+//   ∫ f² / p dω ≈ Σ_j L_j² π u_j / (1 − α + α q(ω_j)),
+// convex in α; the minimum over α ∈ {0, 0.05, …, maxMix} is taken (the lower on ties).
+float FitMix(const std::vector<GuideRecord> &records, const std::vector<float> &radiance,
+             const std::vector<float> &share, const Vec3 &a, const Vec3 &n, const Vec3 &t1,
+             const Vec3 &t2, float minD2, float maxMix) {
+    constexpr int kSteps = 20;  // α in steps of 0.05
+    double cost[kSteps + 1] = {};
+    float mass[kGuideBins], blurred[kGuideBins];
+    for (int fold = 0; fold < 2; ++fold) {
+        BinRecords(records, fold, a, n, t1, t2, minD2, mass);
+        BlurTable(mass, blurred);
+        double total = 0;
+        for (float m : blurred) total += m;
+        if (!(total > 0)) continue;  // the fold found nothing: q = 0, only α = 0 is free
+        const double toQ = double(kGuideBins) / total;
+        for (size_t j = 0; j < records.size(); ++j) {
+            if (FoldOf(j) == fold) continue;
+            const Vec3 v = Vec3(records[j].p[0], records[j].p[1], records[j].p[2]) - a;
+            const float z = Dot(v, n);
+            // Probes below the horizon count as q = 0 (the table holds nothing there).
+            const double q =
+                z > 0 ? toQ * blurred[GuideBinOf(Dot(v, t1), Dot(v, t2), z)] : 0.0;
+            const double f2 = double(radiance[j]) * radiance[j] * kPiD * share[j];
+            for (int k = 0; k <= kSteps; ++k) {
+                const double alpha = double(k) / kSteps;
+                cost[k] += f2 / (1 - alpha + alpha * q);
+            }
+        }
+    }
+    int best = 0;
+    for (int k = 1; k <= kSteps && double(k) / kSteps <= double(maxMix) + 1e-9; ++k)
+        if (cost[k] < cost[best]) best = k;
+    return float(best) / kSteps;
+}
+
 }  // namespace
 
 GatherGuide::GatherGuide(const Scene &scene, const RayTracer &tracer, const LayerStack &layers,
@@ -67,6 +158,8 @@ GatherGuide::GatherGuide(const Scene &scene, const RayTracer &tracer, const Laye
     count_ = layers[level_].size();
     reservedRecords_ = count_ * uint64_t(unplannedProbes_);
     anchorRecords_ = std::make_unique<std::vector<GuideRecord>[]>(count_);
+    anchorMix_ = std::make_unique<float[]>(count_);
+    for (uint64_t a = 0; a < count_; ++a) anchorMix_[a] = -1;  // not built
     once_ = std::make_unique<std::once_flag[]>(count_);
 }
 
@@ -149,26 +242,35 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
         if (!tracer_.Intersect(org, dir, 0.0f, INFINITY, &hit)) return 0.0f;
         const SurfacePoint y =
             MakeSurfacePoint(scene_, hit.triangle, hit.u, hit.v, dir, org + dir * hit.t);
-        if (MaxComponent(y.albedo) <= 0) return 0.0f;
+        // An emitter the gather rays count (direct light by MIS): its radiance, times π as
+        // the reflected radiance below is.
+        float emitted = 0;
+        if (options_.emission && MaxComponent(y.emission) > 0)
+            emitted = kPi * (y.emission.x + y.emission.y + y.emission.z) / 3;
+        if (MaxComponent(y.albedo) <= 0) {
+            if (!(emitted > 0) || !std::isfinite(emitted)) return 0.0f;
+            found.push_back({y.p, emitted, std::max(cosTheta, kMinProbeCos), bin});
+            return emitted;
+        }
         // The nearest estimate that faces the probe and lies on the hit's side.
         const int64_t e = probe.Nearest(y.p, reach, [&](const LayerEstimate &est) {
             return Dot(dir, DecodeOct16Unnormalized(est.normal)) < 0 &&
                    RelatedOct16(est.normal, y.ng, threshold);
         });
-        if (e < 0) return 0.0f;
-        const Rgb l = y.albedo * probe[uint64_t(e)].Irradiance();
-        const float v = (l.x + l.y + l.z) / 3;
+        if (e < 0 && !(emitted > 0)) return 0.0f;
+        const Rgb l = e < 0 ? Rgb(0, 0, 0) : y.albedo * probe[uint64_t(e)].Irradiance();
+        const float v = (l.x + l.y + l.z) / 3 + emitted;
         if (!(v > 0) || !std::isfinite(v)) return 0.0f;
         found.push_back({y.p, v, std::max(cosTheta, kMinProbeCos), bin});
         return v;
     };
-    auto binS = [](int bin, float xi) { return ((bin / kGuideCols) + xi) / kGuideRows; };
-    auto binU = [](int bin, float xi) { return ((bin % kGuideCols) + xi) / kGuideCols; };
+    auto binS = [](int bin, float xi) { return ((bin / kProbeCols) + xi) / kProbeRows; };
+    auto binU = [](int bin, float xi) { return ((bin % kProbeCols) + xi) / kProbeCols; };
 
     // Pass 1: two probes per bin, one in each half along φ.
-    double first[kGuideBins], total = 0;
-    int perBin[kGuideBins];
-    for (int b = 0; b < kGuideBins; ++b) {
+    double first[kProbeBins], total = 0;
+    int perBin[kProbeBins];
+    for (int b = 0; b < kProbeBins; ++b) {
         first[b] = 0;
         for (int h = 0; h < 2; ++h)
             first[b] += cast(b, binS(b, rng.Uniform()), binU(b, (h + rng.Uniform()) / 2));
@@ -179,20 +281,20 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
     // to the lower bin), uniformly inside the bin.
     const int rest = probes - kMinProbes;
     if (total > 0 && rest > 0) {
-        int extra[kGuideBins], given = 0;
-        double frac[kGuideBins];
-        for (int b = 0; b < kGuideBins; ++b) {
+        int extra[kProbeBins], given = 0;
+        double frac[kProbeBins];
+        for (int b = 0; b < kProbeBins; ++b) {
             const double share = rest * first[b] / total;
             extra[b] = int(share);
             frac[b] = share - extra[b];
             given += extra[b];
         }
-        std::vector<int> order(kGuideBins);
-        for (int b = 0; b < kGuideBins; ++b) order[b] = b;
+        std::vector<int> order(kProbeBins);
+        for (int b = 0; b < kProbeBins; ++b) order[b] = b;
         std::stable_sort(order.begin(), order.end(),
                          [&](int a, int b) { return frac[a] > frac[b]; });
-        for (int i = 0; given < rest; ++i, ++given) ++extra[order[i % kGuideBins]];
-        for (int b = 0; b < kGuideBins; ++b) {
+        for (int i = 0; given < rest; ++i, ++given) ++extra[order[i % kProbeBins]];
+        for (int b = 0; b < kProbeBins; ++b) {
             for (int j = 0; j < extra[b]; ++j) cast(b, binS(b, rng.Uniform()), binU(b, rng.Uniform()));
             perBin[b] += extra[b];
         }
@@ -202,16 +304,36 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
     // centroid was tried: it cost a third more variance, the centroid of two surfaces being
     // neither.)
     std::vector<GuideRecord> &out = anchorRecords_[anchor];
+    std::vector<float> radiance, share;  // per record: L and the projected solid angle u
     out.reserve(found.size());
     for (const Probe &p : found) {
         const Vec3 d = p.y - anchors[anchor].Position();
-        const float omega = kPi / (float(kGuideBins) * float(perBin[p.bin]) * p.cosTheta);
-        out.push_back({{p.y.x, p.y.y, p.y.z}, p.l * omega * Dot(d, d)});
+        const float u = kPi / (float(kProbeBins) * float(perBin[p.bin]));
+        out.push_back({{p.y.x, p.y.y, p.y.z}, p.l * (u / p.cosTheta) * Dot(d, d)});
+        radiance.push_back(p.l);
+        share.push_back(u);
+    }
+    if (options_.autoMix) {
+        anchorMix_[anchor] = FitMix(out, radiance, share, anchors[anchor].Position(), n, t1, t2,
+                                    reach * reach, options_.mix);
+    } else {
+        anchorMix_[anchor] = options_.mix;
     }
     ++built_;
     records_ += out.size();
     probeRays_ += rays;
     buildNanos_ += uint64_t(std::max(0.0, ThreadCpuSeconds() - start) * 1e9);
+}
+
+double GatherGuide::MeanMix() const {
+    double sum = 0;
+    uint64_t n = 0;
+    for (uint64_t a = 0; a < count_; ++a)
+        if (anchorMix_[a] >= 0) {
+            sum += anchorMix_[a];
+            ++n;
+        }
+    return n ? sum / double(n) : double(options_.mix);
 }
 
 const std::vector<GuideRecord> &GatherGuide::AnchorRecords(uint64_t anchor) const {
@@ -231,45 +353,15 @@ bool GatherGuide::Table(int64_t anchor, const Vec3 &p, const Vec3 &n, LocalGuide
     if (anchor < 0) return false;
     const std::vector<GuideRecord> &records = AnchorRecords(uint64_t(anchor));
     if (records.empty()) return false;
-    // Each record as seen from p: mass L Ω_p cos θ_p = w cos θ_p / d_p² in the bin of its
-    // direction. d_p² is floored at the probe layer's r² (the map's resolution there), so a
-    // record next to p cannot take the whole table.
     Vec3 t1, t2;
     OrthonormalBasis(n, &t1, &t2);
-    const float r = layers_.radii()[probeLevel_], minD2 = r * r;
-    float mass[kGuideBins] = {};
-    for (const GuideRecord &rec : records) {
-        const Vec3 v = Vec3(rec.p[0], rec.p[1], rec.p[2]) - p;
-        const float z = Dot(v, n);
-        if (!(z > 0)) continue;
-        const float d2 = Dot(v, v), d = std::sqrt(d2);
-        // cos θ_p / d_p² = z / d³, with d_p² floored.
-        mass[GuideBinOf(Dot(v, t1), Dot(v, t2), z)] += rec.w * (z / d) / std::max(d2, minD2);
-    }
-    // Each bin keeps 40 % of its mass and takes 60 % of its 8 neighbours' mean (φ wraps; rows
-    // beyond the pole and the horizon do not exist): the probes leave gaps and spikes that a
-    // proposal should not follow. Measured on cornell-box-spot (64², 4 spp, M = 64, footprint):
-    // gather variance 1.05e-3 unblurred, 9.0e-4 / 8.5e-4 / 9.2e-4 / 1.10e-3 with 30 / 60 / 80 /
-    // 100 % (cosine: 1.81e-3); with 256 probes per anchor 2.16e-3 unblurred, 1.01e-3 blurred.
-    constexpr float kBlur = 0.6f;
-    float blurred[kGuideBins];
-    for (int r = 0; r < kGuideRows; ++r)
-        for (int c = 0; c < kGuideCols; ++c) {
-            float sum = 0;
-            int n = 0;
-            for (int dr = -1; dr <= 1; ++dr) {
-                const int rr = r + dr;
-                if (rr < 0 || rr >= kGuideRows) continue;
-                for (int dc = -1; dc <= 1; ++dc) {
-                    if (dr == 0 && dc == 0) continue;
-                    sum += mass[rr * kGuideCols + (c + dc + kGuideCols) % kGuideCols];
-                    ++n;
-                }
-            }
-            blurred[r * kGuideCols + c] = (1 - kBlur) * mass[r * kGuideCols + c] + kBlur * sum / n;
-        }
+    const float r = layers_.radii()[probeLevel_];
+    float mass[kGuideBins], blurred[kGuideBins];
+    BinRecords(records, -1, p, n, t1, t2, r * r, mass);
+    BlurTable(mass, blurred);
     if (!BuildGuideCdf(blurred, out->cdf)) return false;
     out->dist = GuideDistribution(out->cdf, n);
+    out->mix = options_.autoMix ? anchorMix_[uint64_t(anchor)] : options_.mix;
     return true;
 }
 

@@ -36,7 +36,14 @@ namespace mg {
 constexpr float kMinProbeCos = 1e-2f;
 
 struct GuideOptions {
-    float mix = 0.5f;        // α: the share of gather rays drawn from the guide
+    float mix = 0.5f;        // α: the share of gather rays drawn from the guide; with
+                             // autoMix the most an anchor may take
+    // Each anchor's α fitted to its own probes (FitMix in gather_guide.cpp), within [0, mix].
+    bool autoMix = false;
+    // Probes that hit an emitter count its radiance: set when the gather rays carry a share
+    // of the direct light (direct MIS with emissive triangles), so that the guide aims them
+    // there too instead of taking rays from the light.
+    bool emission = false;
     int level = -1;          // anchor layer; −1: the finest layer with at most maxAnchors
     int maxAnchors = 512;    // (auto level)
     // Probe rays per anchor: probeShare × the gather rays its shading points will send (as
@@ -48,8 +55,19 @@ struct GuideOptions {
     uint64_t seed = 1;
     int threads = 0;  // Plan's build (0: all cores)
 };
-constexpr int kMinProbes = 2 * kGuideBins;   // pass 1 alone
-constexpr int kMaxProbes = 32 * kGuideBins;
+// The probes of an anchor are placed on a coarser grid of the same polar cosine map than the
+// shading points' tables (GuideDistribution): two per cell first, the rest by what each cell
+// found. Its cells are 2 × 2 of the table's bins; the records are positions, binned again at
+// each shading point, so the table's resolution does not depend on it.
+constexpr int kProbeRows = 8, kProbeCols = 16, kProbeBins = kProbeRows * kProbeCols;
+// The largest α `--guide-mix auto` gives an anchor: at least a quarter of the rays stay
+// cosine. The fit sees the table at the anchor itself, better than at the shading points that
+// borrow it (parallax). Measured (96², 4 spp, M = 64, footprint, gather noise): cornell-box-spot
+// 2.86e-4 with a cap of 0.75, 3.07e-4 with 0.85 (fixed α = 0.7: 3.14e-4); room-spot 2.80e-5 /
+// 3.03e-5 (fixed 0.5: 3.70e-5, 0.7: 5.04e-5).
+constexpr float kAutoMixMax = 0.75f;
+constexpr int kMinProbes = 2 * kProbeBins;  // pass 1 alone
+constexpr int kMaxProbes = 32 * kProbeBins;
 
 // One probe that found light: its hit point (internal frame) and w = L · A cos θ_y, the
 // radiance it saw times the projected area it stands for (A cos θ_y = Ω d² from the anchor).
@@ -63,6 +81,7 @@ struct GuideRecord {
 struct LocalGuide {
     float cdf[kGuideCdfFloats];
     GuideDistribution dist;
+    float mix = 0;  // α at this point: the anchor's (autoMix) or GuideOptions::mix
 };
 
 class GatherGuide {
@@ -93,6 +112,9 @@ class GatherGuide {
     void Plan(const std::vector<double> &usage);
 
     float mix() const { return options_.mix; }
+    // The mean α of the anchors built so far (options().mix when none is, or without autoMix
+    // options().mix itself). Not thread-safe against builds: call it after the render.
+    double MeanMix() const;
     int anchorLevel() const { return level_; }
     int probeLevel() const { return probeLevel_; }
     // Probes of an anchor Plan did not see: options().unplannedProbes, or less to fit maxBytes.
@@ -125,6 +147,7 @@ class GatherGuide {
     uint64_t count_ = 0;
     mutable std::unique_ptr<std::vector<GuideRecord>[]> anchorRecords_;
     mutable std::unique_ptr<std::once_flag[]> once_;
+    mutable std::unique_ptr<float[]> anchorMix_;  // α per anchor, set by Build
     mutable std::atomic<uint64_t> built_{0}, records_{0}, probeRays_{0}, buildNanos_{0};
 };
 

@@ -73,27 +73,6 @@ float GuideDistribution::BinDensity(int row, int col) const {
     return (cdf_[row + 1] - cdf_[row]) * (c[col + 1] - c[col]) * float(kGuideBins);
 }
 
-static_assert(kGuideCols == 16, "GuideBinOf splits octants in two");
-int GuideBinOf(float x, float y, float z) {
-    const float r2 = x * x + y * y;
-    const int row = std::min(int(r2 / (r2 + z * z) * kGuideRows), kGuideRows - 1);
-    const float ax = std::fabs(x), ay = std::fabs(y);
-    constexpr float kTan = 0.41421356f;  // tan 22.5°
-    // The 22.5° step of the angle inside its quadrant, 0..3, measured from the x axis.
-    const int q = ax >= ay ? (ay < kTan * ax ? 0 : 1) : (ax < kTan * ay ? 3 : 2);
-    int col;
-    if (x >= 0 && y >= 0) {
-        col = q;  // [0°, 90°)
-    } else if (x < 0 && y >= 0) {
-        col = 7 - q;  // [90°, 180°)
-    } else if (x < 0) {
-        col = 8 + q;  // [180°, 270°)
-    } else {
-        col = 15 - q;  // [270°, 360°)
-    }
-    return row * kGuideCols + col;
-}
-
 float GuideDistribution::Pdf(const Vec3 &w) const {
     const float cosTheta = Dot(w, n_);
     if (!(cosTheta > 0)) return 0;

@@ -3,13 +3,20 @@
 // density on the unit square of the polar cosine map around a normal, rows along s = sin²θ and
 // columns along φ/2π. Every bin covers the same projected solid angle (1/kGuideBins of π), so
 // a table of equal values is exactly cosine sampling. Pure maths: no scene, no layers.
+#include <algorithm>
+#include <cmath>
+
 #include "stages/core/math.h"
 
 namespace mg {
 
 // GuideDistribution Definitions
-constexpr int kGuideRows = 8;   // along s = sin²θ ∈ [0, 1)
-constexpr int kGuideCols = 16;  // along φ / 2π ∈ [0, 1)
+// 16 × 32: measured on cornell-box-spot (96², 4 spp, M = 64, footprint) the gather noise fell
+// from 4.6e-4 (8 × 16) to 3.6e-4 with the same records (α = 0.5); a table built at each shading point from
+// 2048 probes of its own (no parallax, visibility exact) did no better than the records at
+// 8 × 16 (4.8e-4): the bins' size, not the records, limited it (ALGORITHM.md §3).
+constexpr int kGuideRows = 16;  // along s = sin²θ ∈ [0, 1)
+constexpr int kGuideCols = 32;  // along φ / 2π ∈ [0, 1)
 constexpr int kGuideBins = kGuideRows * kGuideCols;
 // Row CDF (kGuideRows + 1 values) followed by one column CDF per row (kGuideCols + 1 each).
 constexpr int kGuideCdfFloats = kGuideRows + 1 + kGuideRows * (kGuideCols + 1);
@@ -20,8 +27,35 @@ bool BuildGuideCdf(const float *values, float *cdf);
 
 // The bin (row · kGuideCols + column) of the direction (x, y, z) in a frame, z > 0, any
 // length: the row from s = sin²θ = (x² + y²) / (x² + y² + z²), the column of φ without atan2
-// (the octant from the signs and |x| against |y|, then one comparison with tan 22.5°).
-int GuideBinOf(float x, float y, float z);
+// (the octant from the signs and |x| against |y|, then comparisons with tan 11.25°, 22.5°,
+// 33.75°).
+// Inline: the tables bin every record of an anchor at each shading point.
+static_assert(kGuideCols == 32, "GuideBinOf splits octants in four");
+inline int GuideBinOf(float x, float y, float z) {
+    const float r2 = x * x + y * y;
+    const int row = std::min(int(r2 / (r2 + z * z) * kGuideRows), kGuideRows - 1);
+    const float ax = std::fabs(x), ay = std::fabs(y);
+    // tan of 11.25°, 22.5°, 33.75°: the 11.25° steps of an octant, from its axis.
+    constexpr float kTan1 = 0.19891237f, kTan2 = 0.41421356f, kTan3 = 0.66817864f;
+    // The 11.25° step of the angle inside its quadrant, 0..7, measured from the x axis.
+    int q;
+    if (ax >= ay) {
+        q = (ay >= kTan1 * ax) + (ay >= kTan2 * ax) + (ay >= kTan3 * ax);
+    } else {
+        q = 7 - ((ax >= kTan1 * ay) + (ax >= kTan2 * ay) + (ax >= kTan3 * ay));
+    }
+    int col;
+    if (x >= 0 && y >= 0) {
+        col = q;  // [0°, 90°)
+    } else if (x < 0 && y >= 0) {
+        col = 15 - q;  // [90°, 180°)
+    } else if (x < 0) {
+        col = 16 + q;  // [180°, 270°)
+    } else {
+        col = 31 - q;  // [270°, 360°)
+    }
+    return row * kGuideCols + col;
+}
 
 // The density p(ω) = q(bin(ω)) · cos θ / π over the hemisphere of the unit normal n, q the
 // table normalised to mean 1 (so ∫ p dω = 1), θ measured from n. A view of a CDF it does not own.

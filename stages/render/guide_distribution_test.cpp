@@ -41,7 +41,14 @@ std::vector<float> RandomTable(Rng &rng, int kind) {
                 v[i] = (i / kGuideCols) % 2 == 0 ? 0.0f : -std::log(1 - u);
         }
     }
-    if (kind % 4 == 1) v[std::min(int(rng.Uniform() * kGuideBins), kGuideBins - 1)] = 100;
+    if (kind % 4 == 1) {
+        // The hot spot: a 2 × 2 block of bins (the solid angle of one bin of an 8 × 16 table, so
+        // that PdfIntegratesToOneOnRandomGuides' quadrature, which its edges cut, keeps its error).
+        const int r = std::min(int(rng.Uniform() * (kGuideRows - 1)), kGuideRows - 2),
+                  c = std::min(int(rng.Uniform() * kGuideCols), kGuideCols - 1);
+        for (int dr = 0; dr < 2; ++dr)
+            for (int dc = 0; dc < 2; ++dc) v[(r + dr) * kGuideCols + (c + dc) % kGuideCols] = 100;
+    }
     if (kind % 4 == 2) v[0] = std::max(v[0], 0.5f);  // never all zero
     return v;
 }
@@ -135,7 +142,7 @@ TEST(GuideDistribution, BinOfMatchesTheAngles) {
 
 // The guide's pdf and the mixture's integrate to 1 (numerically, on random guides): the
 // quadrature grid is the world's, so bin edges cut its cells; 1200 × 2400 cells keep that
-// error under 1e-3 (measured: at most 2e-4).
+// error under 1e-3 (measured: at most 6e-4 with 16 × 32 bins, 2e-4 with 8 × 16).
 TEST(GuideDistribution, PdfIntegratesToOneOnRandomGuides) {
     Rng rng(41, 0);
     for (int k = 0; k < 8; ++k) {
@@ -244,7 +251,8 @@ TEST(MixtureSampling, WeightedDirectionsEstimateCosineIntegralsWithoutBias) {
         Vec3 ns = Normalize(na + RandomUnit(rng) * 0.3f);
         while (Dot(ns, na) < 0.9f) ns = Normalize(na + RandomUnit(rng) * 0.3f);
         RandomGuide g = MakeRandomGuide(rng, k, na);
-        const Vec3 v = k < 4 ? g.dist.Sample(rng.Uniform(), rng.Uniform()) : RandomUnit(rng);
+        Vec3 v = k < 4 ? g.dist.Sample(rng.Uniform(), rng.Uniform()) : RandomUnit(rng);
+        if (Dot(v, ns) < 0) v = -v;  // a lobe above the horizon: an integral the test can see
         auto f = [&](const Vec3 &w) { return std::pow(std::max(0.0f, Dot(w, v)), 8.0f); };
         const double truth = SphereIntegral(
             [&](const Vec3 &w) { return f(w) * std::max(0.0f, Dot(w, ns)) / kPiD; }, 1000);
@@ -259,8 +267,11 @@ TEST(MixtureSampling, WeightedDirectionsEstimateCosineIntegralsWithoutBias) {
                 const float piPdf = GatherPiPdf(ns, &g.dist, mix, rays.dirs[j]);
                 ASSERT_NEAR(rays.equivalentCos[j], piPdf, 1e-4f * piPdf + 1e-6f);
                 if (rays.cosTheta[j] > 0) {
+                    // GatherPiPdf takes cos θ from the world direction, the weight from the
+                    // sampling frame: the two differ by a float rounding (~1e-7), which near
+                    // the horizon is a relative 1e-7 / cos θ.
                     ASSERT_NEAR(rays.weight[j], rays.cosTheta[j] / piPdf,
-                                1e-4f * rays.weight[j] + 1e-6f);
+                                (1e-4f + 1e-6f / rays.cosTheta[j]) * rays.weight[j] + 1e-6f);
                 } else {
                     ASSERT_EQ(rays.weight[j], 0.0f);
                 }

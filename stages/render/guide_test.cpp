@@ -68,10 +68,13 @@ RenderOptions Options(int size, int M, uint64_t seed = 1) {
     return o;
 }
 
-// A guide over the rig's layers with mg-render's defaults.
-std::unique_ptr<GatherGuide> MakeGuide(const Rig &rig, float mix = GuideOptions().mix) {
+// A guide over the rig's layers with a fixed mixture weight, or (autoMix) each anchor's fitted
+// within mg-render's cap.
+std::unique_ptr<GatherGuide> MakeGuide(const Rig &rig, float mix = GuideOptions().mix,
+                                       bool autoMix = false) {
     GuideOptions go;
-    go.mix = mix;
+    go.mix = autoMix ? kAutoMixMax : mix;
+    go.autoMix = autoMix;
     return std::make_unique<GatherGuide>(rig.scene, rig.tracer, *rig.layers, go);
 }
 
@@ -127,23 +130,27 @@ Rig *SphereTest::rig_ = nullptr;
 // with 4 se under 0.5 % so that the test can see a 1 % error; path within 4 se.
 TEST_F(SphereTest, GuidedKeepsTheClosedFormFrontAndBack) {
     const double truth = SphereIndirectRadiance();
-    auto guide = MakeGuide(*rig_);
+    auto guide = MakeGuide(*rig_), autoGuide = MakeGuide(*rig_, 0, true);
     const Camera saved = rig_->scene.camera;
     for (int view = 0; view < 2; ++view) {
         // Front: the camera at the centre looks at the lit near side; back: at the far side.
         rig_->scene.camera =
             LookAlong({0, 0, 0}, {0, 0, view == 0 ? 1.0f : -1.0f}, {0, 1, 0}, 0.8f);
         for (GatherMode mode : {GatherMode::kFootprint, GatherMode::kNearest, GatherMode::kPath}) {
-            for (bool guided : {false, true}) {
+            for (int sampling = 0; sampling < 3; ++sampling) {  // cosine, guided, guided auto α
+                const bool guided = sampling > 0;
                 RenderOptions o = Options(mode == GatherMode::kPath ? 32 : 24, 64);
-                o.guide = guided ? guide.get() : nullptr;
+                o.guide = sampling == 1 ? guide.get() : sampling == 2 ? autoGuide.get() : nullptr;
                 RenderResult r = rig_->Run(mode, o);
                 ASSERT_EQ(r.nonFinite, 0u);
                 const MeanSe s = PixelStats(r.indirect);
                 const char *name = view == 0 ? "front" : "back";
                 std::printf("sphere %s %-9s %-6s: indirect %.5f (closed form %.5f): %+.2f%%, se %.2f%%\n",
-                            name, GatherModeName(mode), guided ? "guided" : "cosine", s.mean,
+                            name, GatherModeName(mode),
+                            sampling == 0 ? "cosine" : sampling == 1 ? "guided" : "auto", s.mean,
                             truth, 100 * (s.mean / truth - 1), 100 * s.se / truth);
+                if (sampling == 2 && mode == GatherMode::kFootprint)
+                    std::printf("sphere %s: auto mean α %.3f\n", name, autoGuide->MeanMix());
                 if (guided) {
                     EXPECT_EQ(r.unguidedPoints, 0u) << name;  // every wall point has an anchor
                     EXPECT_EQ(r.guidedPoints, r.cameraRays) << name;
@@ -268,9 +275,10 @@ TEST_F(SphereTest, GuidedSameBytesForOneAndTwoThreadsAndMixZeroIsCosine) {
         EXPECT_EQ(one.gatherRays, two.gatherRays) << GatherModeName(m);
         EXPECT_EQ(guide1->probeRays(), guide2->probeRays()) << GatherModeName(m);
     }
-    // Planned records (the camera pre-pass, built in parallel) too.
-    {
-        auto guide1 = MakeGuide(*rig_), guide2 = MakeGuide(*rig_);
+    // Planned records (the camera pre-pass, built in parallel) too, and each anchor's α.
+    for (bool autoMix : {false, true}) {
+        auto guide1 = MakeGuide(*rig_, GuideOptions().mix, autoMix),
+             guide2 = MakeGuide(*rig_, GuideOptions().mix, autoMix);
         RenderOptions o = Options(16, 16, 5);
         o.spp = 2;
         EXPECT_GT(PlanGuide(rig_->scene, rig_->tracer, guide1.get(), o), 0u);
@@ -280,7 +288,8 @@ TEST_F(SphereTest, GuidedSameBytesForOneAndTwoThreadsAndMixZeroIsCosine) {
         PlanGuide(rig_->scene, rig_->tracer, guide2.get(), o);
         o.guide = guide2.get();
         RenderResult two = rig_->Run(GatherMode::kFootprint, o);
-        EXPECT_TRUE(one.rgb == two.rgb);
+        EXPECT_TRUE(one.rgb == two.rgb) << autoMix;
+        EXPECT_EQ(guide1->MeanMix(), guide2->MeanMix()) << autoMix;
         EXPECT_EQ(guide1->records(), guide2->records());
         EXPECT_EQ(guide1->probeRays(), guide2->probeRays());
     }
@@ -370,6 +379,94 @@ TEST(UniformBox, GuidedAndCosineGiveTheSameMean) {
         EXPECT_NEAR(d.mean, 0, 4 * d.se) << GatherModeName(m);
         EXPECT_LT(4 * d.se, 0.01 * truth);
     }
+}
+
+// Emitters In The Guide
+// With direct MIS the gather rays carry a share of the emitters' light, so a guide that counts
+// the emission its probes hit (GuideOptions::emission) aims rays at the light as well. A grey
+// closed box lit by a small black emitter under its ceiling, one light sample per point: the
+// direct part keeps its mean (paired with cosine, same camera samples) and its noise (two
+// gather seeds, the same camera samples) falls against a guide blind to the emitter. The
+// records reach the emitter only with the option on.
+constexpr float kEmitterHeight = 0.98f;
+Scene MakeEmitterBox() {
+    Scene box = testing::MakeClosedBox(1, Rgb(0.5f, 0.5f, 0.5f));
+    testing::AddQuad(&box, {0, kEmitterHeight, 0}, {0.2f, 0, 0}, {0, 0, 0.2f}, Rgb(0, 0, 0),
+                     Rgb(20, 20, 20));  // facing down
+    testing::FinishScene(&box);
+    box.camera = LookAlong({0, 0, 0.9f}, {0, -0.3f, -1}, {0, 1, 0}, 1.0f);
+    return box;
+}
+
+TEST(EmitterBox, EmissionInTheGuideKeepsTheDirectMeanAndLowersItsNoise) {
+    const float ceiling = kEmitterHeight;
+    Rig rig(MakeEmitterBox());
+    rig.Attach(BuildChain(rig.scene, 100000, 5, "guide_emitter_box"));
+    ASSERT_TRUE(rig.lights.HasEmissiveTriangles());
+    auto onEmitter = [&](const GatherGuide &g) {
+        uint64_t n = 0;
+        for (uint64_t a = 0; a < g.anchors(); ++a)
+            for (const GuideRecord &r : g.AnchorRecords(a))
+                n += std::fabs(r.p[1] - ceiling) < 1e-3f && std::fabs(r.p[0]) <= 0.2f &&
+                     std::fabs(r.p[2]) <= 0.2f;
+        return n;
+    };
+    double noise[2];
+    for (bool emission : {false, true}) {
+        GuideOptions go;
+        go.emission = emission;
+        GatherGuide guide(rig.scene, rig.tracer, *rig.layers, go);
+        RenderOptions o = Options(32, 32, 11);
+        o.spp = 4;
+        o.lightSamples = 1;
+        RenderResult cosine = rig.Run(GatherMode::kFootprint, o);
+        o.guide = &guide;
+        RenderResult a = rig.Run(GatherMode::kFootprint, o);
+        o.seed = 12;
+        RenderResult b = rig.Run(GatherMode::kFootprint, o);
+        const MeanSe m = PixelStats(a.direct), d = DifferenceStats(a.direct, cosine.direct),
+                     n = DifferenceStats(a.direct, b.direct);
+        const size_t pixels = a.direct.size() / 3;
+        noise[emission] = n.se * n.se * double(pixels) / 2;  // per-pixel variance of R + G + B
+        std::printf("emitter box, emission %s: direct %.5f, guided − cosine %+.3f%% (se %.3f%%), "
+                    "noise variance %.4g, records on the emitter %llu\n",
+                    emission ? "on " : "off", m.mean, 100 * d.mean / m.mean, 100 * d.se / m.mean,
+                    noise[emission], (unsigned long long)onEmitter(guide));
+        EXPECT_NEAR(d.mean, 0, 4 * d.se) << emission;
+        EXPECT_LT(4 * d.se, 0.04 * m.mean);
+        if (emission)
+            EXPECT_GT(onEmitter(guide), 0u);
+        else
+            EXPECT_EQ(onEmitter(guide), 0u);
+    }
+    EXPECT_LT(noise[1], 0.8 * noise[0]);
+}
+
+// Auto Mixture Weights
+// `--guide-mix auto` fits each anchor's α to its own probes (FitMix): a guide that knows nothing
+// a cosine does not (the uniform box: every probe sees the same radiance, the table is flat up
+// to the probes' noise) gets α near 0, and one whose light comes from a small emitter (seen by
+// the probes, GuideOptions::emission) gets most of the rays, within the cap.
+TEST(AutoMix, NothingForAUniformGuideMuchForASmallEmitter) {
+    auto meanMix = [](const Rig &rig) {
+        GuideOptions go;
+        go.autoMix = true;
+        go.mix = kAutoMixMax;
+        go.emission = true;
+        GatherGuide guide(rig.scene, rig.tracer, *rig.layers, go);
+        guide.Plan(std::vector<double>(guide.anchors(), 4 * kMaxProbes));  // kMaxProbes each
+        EXPECT_EQ(guide.built(), guide.anchors());
+        return guide.MeanMix();
+    };
+    Rig uniform(testing::MakeClosedBox(1, Rgb(0.6f, 0.5f, 0.3f), Rgb(1.0f, 0.8f, 0.5f)));
+    uniform.Attach(BuildChain(uniform.scene, 100000, 3, "guide_box"));
+    Rig emitter(MakeEmitterBox());
+    emitter.Attach(BuildChain(emitter.scene, 100000, 5, "guide_emitter_box"));
+    const double u = meanMix(uniform), e = meanMix(emitter);
+    std::printf("mean α: uniform box %.3f, emitter box %.3f (cap %.2f)\n", u, e, kAutoMixMax);
+    EXPECT_LE(u, 0.1);
+    EXPECT_GE(e, 0.5);
+    EXPECT_LE(e, kAutoMixMax);
 }
 
 }  // namespace

@@ -247,7 +247,7 @@ RenderResult Render(const Scene &scene, const RayTracer &tracer, const LightDist
                             DirectMis directMis;
                             directMis.n = sp.ns;
                             directMis.guide = guided ? &local.dist : nullptr;
-                            directMis.mix = guided ? o.guide->mix() : 0.0f;
+                            directMis.mix = guided ? local.mix : 0.0f;
                             directMis.gatherRays = M;
                             MapGatherDirections(sp.ns, directMis.guide, directMis.mix,
                                                 square.data(), M, &rays);

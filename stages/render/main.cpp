@@ -22,7 +22,7 @@
 //                        first, the default) or its node's (else its camera's) name
 //   --footprint F        paper | solid-angle initial differentials (default solid-angle)
 //   --gather-sampling S  cosine | guided gather directions (default guided when --layers are
-//                        given, else cosine); --guide-mix A, --guide-level K, --guide-probes N
+//                        given, else cosine); --guide-mix A|auto, --guide-level K, --guide-probes N
 //   --light-samples N    emissive-area shadow rays per shading point (default 4)
 //   --no-direct-mis      emissive-area direct light by the light samples alone (default: MIS of
 //                        the light samples with the gather rays, balance heuristic; --direct-mis
@@ -65,6 +65,7 @@
 #include <atomic>
 #include <cctype>
 #include <cstdio>
+#include <cstdlib>
 #include <mutex>
 
 #include "formats/common/content_hash.h"
@@ -123,7 +124,8 @@ const char kHelp[] =
     "  --gather-sampling S  cosine|guided gather directions (default: guided when --layers\n"
     "                       are given, else cosine); guided in photons or path mode needs\n"
     "                       --layers too (the guide is built from them)\n"
-    "  --guide-mix A        share of guided gather rays, 0 <= A < 1 (default 0.5)\n"
+    "  --guide-mix A|auto   share of guided gather rays, 0 <= A < 1, or auto (the default):\n"
+    "                       each guide anchor's own, fitted to its probes, at most 0.75\n"
     "  --guide-level K      the layer whose estimates anchor the guide (default: the finest\n"
     "                       with at most 512 estimates)\n"
     "  --guide-probe-share F  probe rays per guide anchor as a share of the gather rays\n"
@@ -273,7 +275,9 @@ int main(int argc, char **argv) {
         bool quiet = false, noVerify = false, allowMissingTextures = false, noSceneNotes = false;
         std::string memoryText, sampling, cameraName, lightUnits = "W/sr";
         uint64_t cameraSeed = ~0ull;  // not given: --seed
+        std::string guideMixText = "auto";
         double guideMix = 0.5;
+        bool guideAutoMix = false;
         int guideLevel = -1;
         double guideShare = mg::GuideOptions().probeShare;
         int passCount = 1;
@@ -299,7 +303,7 @@ int main(int argc, char **argv) {
         args.AddOption("--guided-footprint", &guidedFootprint);
         args.AddOption("--footprint-rays", &footprintRays);
         args.AddOption("--gather-sampling", &sampling);
-        args.AddOption("--guide-mix", &guideMix);
+        args.AddOption("--guide-mix", &guideMixText);
         args.AddOption("--guide-level", &guideLevel);
         args.AddOption("--guide-probe-share", &guideShare);
         args.AddOption("--light-samples", &opt.lightSamples);
@@ -400,8 +404,15 @@ int main(int argc, char **argv) {
             throw mg::UsageError("--layers is unused in --gather " + gather +
                                  " with --gather-sampling cosine");
         opt.cameraSeed = cameraSeed != ~0ull ? cameraSeed : opt.seed;
-        if (!(guideMix >= 0 && guideMix < 1))
-            throw mg::UsageError("--guide-mix must be >= 0 and < 1");
+        if (guideMixText == "auto") {
+            guideAutoMix = true;
+            guideMix = mg::kAutoMixMax;
+        } else {
+            char *end = nullptr;
+            guideMix = std::strtod(guideMixText.c_str(), &end);
+            if (guideMixText.empty() || *end != '\0' || !(guideMix >= 0 && guideMix < 1))
+                throw mg::UsageError("--guide-mix must be >= 0 and < 1, or auto");
+        }
         if (guideLevel < -1) throw mg::UsageError("--guide-level must be >= 0");
         if (!(guideShare >= 0 && guideShare <= 100))
             throw mg::UsageError("--guide-probe-share must be in [0, 100]");
@@ -502,6 +513,8 @@ int main(int argc, char **argv) {
         if (guided) {
             mg::GuideOptions go;
             go.mix = float(guideMix);
+            go.autoMix = guideAutoMix;
+            go.emission = opt.directMis && lights.HasEmissiveTriangles();
             go.level = guideLevel;
             go.probeShare = float(guideShare);
             go.threads = opt.threads;
@@ -616,7 +629,7 @@ int main(int argc, char **argv) {
         attr("gather", gather);
         attr("footprint", footprint);
         attr("gather_sampling", sampling);
-        attr("guide_mix", guided ? std::to_string(guideMix) : "none");
+        attr("guide_mix", !guided ? "none" : guideAutoMix ? "auto" : std::to_string(guideMix));
         attr("guide_level", guided ? std::to_string(guide->anchorLevel()) : "none");
         attr("fg_samples", std::to_string(opt.gatherSamples));
         attr("spp", std::to_string(opt.spp));
@@ -662,7 +675,8 @@ int main(int argc, char **argv) {
                 .Set("gather", gather)
                 .Set("footprint", footprint)
                 .Set("gather_sampling", sampling)
-                .Set("guide_mix", guided ? guideMix : 0.0)
+                .Set("guide_mix", guided ? guide->MeanMix() : 0.0)
+                .Set("guide_mix_mode", !guided ? "none" : guideAutoMix ? "auto" : "fixed")
                 .Set("guide_level", guided ? guide->anchorLevel() : -1)
                 .Set("guide_probe_level", guided ? guide->probeLevel() : -1)
                 .Set("guide_probe_share", guided ? guideShare : 0.0)

@@ -41,6 +41,7 @@ ALL="cornell-box|$ROOT/scenes/cornell-box/cornell-box.gltf|96|96
 cornell-box-spot|$ROOT/scenes/cornell-box/cornell-box-spot.gltf|96|96
 room-area|$ROOT/scenes/room-area.gltf|96|96
 room-spot|$ROOT/scenes/room-spot.gltf|96|96
+room-slab|$ROOT/scenes/room-slab.gltf|96|96
 living-room|$SHARED/living-room/living-room-spot.gltf|160|90
 modern-hall|$SHARED/modern-hall/modern-hall.gltf|160|90"
 
