@@ -29,9 +29,9 @@ double ThreadCpuSeconds() {
 }
 
 // The table of records as seen from p (normal n, frame t1, t2): each record adds its mass
-// L Ω_p cos θ_p = w cos θ_p / d_p² to the bin of its direction, d_p² floored at minD2 (the map's
-// resolution), so that a record next to p cannot take the whole table. The records
-// of one fold (FitMix), or all of them (fold −1).
+// L Ω_p cos θ_p = w cos θ_p / d_p² to the bin of its direction, d_p² floored at minD2 (the
+// map's resolution), so that a record next to p cannot take the whole table. The records of
+// one fold (FitMix), or all of them (fold −1).
 int FoldOf(size_t record) { return int(MixBits(uint64_t(record) + 0x9e3779b97f4a7c15ull) & 1); }
 void BinRecords(const std::vector<GuideRecord> &records, int fold, const Vec3 &p, const Vec3 &n,
                 const Vec3 &t1, const Vec3 &t2, float minD2, float *mass) {
@@ -82,8 +82,9 @@ void BlurTable(const float *mass, float *blurred) {
 // probes it was built from). The halves are drawn by a hash of the record's index: split by
 // parity they were the two probes of each cell's first pass, one in each half of the cell, and
 // the blur gives a sparse table more mass between its records than on them, so a uniform box
-// fitted α = 0.57 instead of 0. A probe j that saw radiance L_j stands for the projected solid angle u_j
-// (π / (B k) for the k probes of its cell); for f = L cos θ and p = (1 − α + α q) cos θ / π,
+// fitted α = 0.57 instead of 0. A probe j that saw radiance L_j stands for the projected solid
+// angle u_j (π / (B k) for the k probes of its cell); for f = L cos θ and
+// p = (1 − α + α q) cos θ / π,
 //   ∫ f² / p dω ≈ Σ_j L_j² π u_j / (1 − α + α q(ω_j)),
 // convex in α; the minimum over α ∈ {0, 0.05, …, maxMix} is taken (the lower on ties).
 float FitMix(const std::vector<GuideRecord> &records, const std::vector<float> &radiance,

@@ -12,9 +12,9 @@ namespace mg {
 
 // GuideDistribution Definitions
 // 16 × 32: measured on cornell-box-spot (96², 4 spp, M = 64, footprint) the gather noise fell
-// from 4.6e-4 (8 × 16) to 3.6e-4 with the same records (α = 0.5); a table built at each shading point from
-// 2048 probes of its own (no parallax, visibility exact) did no better than the records at
-// 8 × 16 (4.8e-4): the bins' size, not the records, limited it (ALGORITHM.md §3).
+// from 4.6e-4 (8 × 16) to 3.6e-4 with the same records (α = 0.5); a table built at each
+// shading point from 2048 probes of its own (no parallax, visibility exact) did no better than
+// the records at 8 × 16 (4.8e-4): the bins' size, not the records, limited it (ALGORITHM.md §3).
 constexpr int kGuideRows = 16;  // along s = sin²θ ∈ [0, 1)
 constexpr int kGuideCols = 32;  // along φ / 2π ∈ [0, 1)
 constexpr int kGuideBins = kGuideRows * kGuideCols;
