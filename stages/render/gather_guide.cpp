@@ -10,6 +10,7 @@
 
 #include "stages/core/cli.h"
 #include "stages/core/rng.h"
+#include "stages/core/sampling.h"
 
 namespace mg {
 
@@ -30,15 +31,11 @@ double ThreadCpuSeconds() {
 
 // The table of records as seen from p (normal n, frame t1, t2): each record adds its mass
 // L Ω_p cos θ_p = w cos θ_p / d_p² to the bin of its direction, d_p² floored at minD2 (the
-// map's resolution), so that a record next to p cannot take the whole table. The records of
-// one fold (FitMix), or all of them (fold −1).
-int FoldOf(size_t record) { return int(MixBits(uint64_t(record) + 0x9e3779b97f4a7c15ull) & 1); }
-void BinRecords(const std::vector<GuideRecord> &records, int fold, const Vec3 &p, const Vec3 &n,
+// map's resolution), so that a record next to p cannot take the whole table.
+void BinRecords(const std::vector<GuideRecord> &records, const Vec3 &p, const Vec3 &n,
                 const Vec3 &t1, const Vec3 &t2, float minD2, float *mass) {
     for (int b = 0; b < kGuideBins; ++b) mass[b] = 0;
-    for (size_t i = 0; i < records.size(); ++i) {
-        if (fold >= 0 && FoldOf(i) != fold) continue;
-        const GuideRecord &rec = records[i];
+    for (const GuideRecord &rec : records) {
         const Vec3 v = Vec3(rec.p[0], rec.p[1], rec.p[2]) - p;
         const float z = Dot(v, n);
         if (!(z > 0)) continue;
@@ -76,47 +73,54 @@ void BlurTable(const float *mass, float *blurred) {
         }
 }
 
-// The mixture weight α that minimises the variance of one-sample MIS at the anchor itself, as
-// its own probes measure it (two-fold cross-validation: the table of one half of the records
-// judged by the other half, and the other way round, so that a table is never scored on the
-// probes it was built from). The halves are drawn by a hash of the record's index: split by
-// parity they were the two probes of each cell's first pass, one in each half of the cell, and
-// the blur gives a sparse table more mass between its records than on them, so a uniform box
-// fitted α = 0.57 instead of 0. A probe j that saw radiance L_j stands for the projected solid
-// angle u_j (π / (B k) for the k probes of its cell); for f = L cos θ and
-// p = (1 − α + α q) cos θ / π,
-//   ∫ f² / p dω ≈ Σ_j L_j² π u_j / (1 − α + α q(ω_j)),
-// convex in α; the minimum over α ∈ {0, 0.05, …, maxMix} is taken (the lower on ties).
-float FitMix(const std::vector<GuideRecord> &records, const std::vector<float> &radiance,
-             const std::vector<float> &share, const Vec3 &a, const Vec3 &n, const Vec3 &t1,
-             const Vec3 &t2, float minD2, float maxMix) {
-    constexpr int kSteps = 20;  // α in steps of 0.05
+// The mixture weight α for the shading points that borrow an anchor's records, measured at
+// some of them (`points`: position, normal): the table each would build (BinRecords,
+// BlurTable, normalised to q of mean 1) is judged by kSide² stratified cosine rays of its own,
+// `seen(origin, direction)` answering each as a probe does. For f = L cos θ and
+// p = (1 − α + α q) cos θ / π the one-sample MIS estimator's second moment over the mean's
+// square is, from cosine rays (f / p_c = π L),
+//   V(α) = N Σ_j L_j² / (1 − α + α q(ω_j)) / (Σ_j L_j)²,
+// convex in α; their sum over the points is minimised over α ∈ {0, 0.05, …, maxMix} (the lower
+// on ties). Judged at the anchor itself from its own probes (cross-validated) the fit was too
+// confident: the anchor sees the light its records found, the points that borrow them see it
+// past other occluders and from elsewhere (room-slab: α 0.67 and gather noise 8.3e-5 against
+// 3.6e-5 measured at the points).
+template <typename Seen>
+float FitMix(const std::vector<GuideRecord> &records,
+             const std::vector<std::pair<Vec3, Vec3>> &points, float minD2, float eps,
+             float maxMix, Rng &rng, Seen &&seen) {
+    constexpr int kSide = 16, kSteps = 20;  // α in steps of 0.05
     double cost[kSteps + 1] = {};
     float mass[kGuideBins], blurred[kGuideBins];
-    for (int fold = 0; fold < 2; ++fold) {
-        BinRecords(records, fold, a, n, t1, t2, minD2, mass);
+    for (const auto &[ps, ns] : points) {
+        Vec3 s1, s2;
+        OrthonormalBasis(ns, &s1, &s2);
+        BinRecords(records, ps, ns, s1, s2, minD2, mass);
         BlurTable(mass, blurred);
         double total = 0;
         for (float m : blurred) total += m;
-        if (!(total > 0)) continue;  // the fold found nothing: q = 0, only α = 0 is free
+        if (!(total > 0)) continue;  // nothing above this point's horizon: it samples cosine
         const double toQ = double(kGuideBins) / total;
-        for (size_t j = 0; j < records.size(); ++j) {
-            if (FoldOf(j) == fold) continue;
-            const Vec3 v = Vec3(records[j].p[0], records[j].p[1], records[j].p[2]) - a;
-            const float z = Dot(v, n);
-            // Probes below the horizon count as q = 0 (the table holds nothing there).
-            const double q =
-                z > 0 ? toQ * blurred[GuideBinOf(Dot(v, t1), Dot(v, t2), z)] : 0.0;
-            const double f2 = double(radiance[j]) * radiance[j] * kPiD * share[j];
-            for (int k = 0; k <= kSteps; ++k) {
-                const double alpha = double(k) / kSteps;
-                cost[k] += f2 / (1 - alpha + alpha * q);
+        const Vec3 o = ps + ns * eps;
+        double sumL = 0, sumL2[kSteps + 1] = {};
+        for (int i = 0; i < kSide * kSide; ++i) {
+            const Vec3 local = CosineHemisphere((float(i % kSide) + rng.Uniform()) / kSide,
+                                                (float(i / kSide) + rng.Uniform()) / kSide);
+            const double l = seen(o, ToWorld(local, s1, s2, ns));
+            if (!(l > 0)) continue;
+            const double q = toQ * blurred[GuideBinOf(local.x, local.y, local.z)];
+            sumL += l;
+            for (int a = 0; a <= kSteps; ++a) {
+                const double alpha = double(a) / kSteps;
+                sumL2[a] += l * l / (1 - alpha + alpha * q);
             }
         }
+        if (!(sumL > 0)) continue;
+        for (int a = 0; a <= kSteps; ++a) cost[a] += sumL2[a] * (kSide * kSide) / (sumL * sumL);
     }
     int best = 0;
-    for (int k = 1; k <= kSteps && double(k) / kSteps <= double(maxMix) + 1e-9; ++k)
-        if (cost[k] < cost[best]) best = k;
+    for (int a = 1; a <= kSteps && double(a) / kSteps <= double(maxMix) + 1e-9; ++a)
+        if (cost[a] < cost[best]) best = a;
     return float(best) / kSteps;
 }
 
@@ -232,37 +236,39 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
     };
     std::vector<Probe> found;
     found.reserve(size_t(probes));
+    // The radiance a ray from o along dir sees (0 for none) and where (*where).
+    auto seen = [&](const Vec3 &o, const Vec3 &dir, Vec3 *where) {
+        RayHit hit;
+        ++rays;
+        if (!tracer_.Intersect(o, dir, 0.0f, INFINITY, &hit)) return 0.0f;
+        const SurfacePoint y =
+            MakeSurfacePoint(scene_, hit.triangle, hit.u, hit.v, dir, o + dir * hit.t);
+        *where = y.p;
+        // An emitter the gather rays count (direct light by MIS): its radiance, times π as
+        // the reflected radiance below is.
+        float emitted = 0;
+        if (options_.emission && MaxComponent(y.emission) > 0)
+            emitted = kPi * (y.emission.x + y.emission.y + y.emission.z) / 3;
+        if (MaxComponent(y.albedo) <= 0)
+            return emitted > 0 && std::isfinite(emitted) ? emitted : 0.0f;
+        // The nearest estimate that faces the probe and lies on the hit's side.
+        const int64_t e = probe.Nearest(y.p, reach, [&](const LayerEstimate &est) {
+            return Dot(dir, DecodeOct16Unnormalized(est.normal)) < 0 &&
+                   RelatedOct16(est.normal, y.ng, threshold);
+        });
+        const Rgb l = e < 0 ? Rgb(0, 0, 0) : y.albedo * probe[uint64_t(e)].Irradiance();
+        const float v = (l.x + l.y + l.z) / 3 + emitted;
+        return v > 0 && std::isfinite(v) ? v : 0.0f;
+    };
     auto cast = [&](int bin, float s, float u) {
         const float phi = 2 * kPi * u;
         const float sinTheta = std::sqrt(std::min(s, 1.0f)),
                     cosTheta = std::sqrt(std::max(0.0f, 1 - s));
         const Vec3 dir =
             t1 * (sinTheta * std::cos(phi)) + t2 * (sinTheta * std::sin(phi)) + n * cosTheta;
-        RayHit hit;
-        ++rays;
-        if (!tracer_.Intersect(org, dir, 0.0f, INFINITY, &hit)) return 0.0f;
-        const SurfacePoint y =
-            MakeSurfacePoint(scene_, hit.triangle, hit.u, hit.v, dir, org + dir * hit.t);
-        // An emitter the gather rays count (direct light by MIS): its radiance, times π as
-        // the reflected radiance below is.
-        float emitted = 0;
-        if (options_.emission && MaxComponent(y.emission) > 0)
-            emitted = kPi * (y.emission.x + y.emission.y + y.emission.z) / 3;
-        if (MaxComponent(y.albedo) <= 0) {
-            if (!(emitted > 0) || !std::isfinite(emitted)) return 0.0f;
-            found.push_back({y.p, emitted, std::max(cosTheta, kMinProbeCos), bin});
-            return emitted;
-        }
-        // The nearest estimate that faces the probe and lies on the hit's side.
-        const int64_t e = probe.Nearest(y.p, reach, [&](const LayerEstimate &est) {
-            return Dot(dir, DecodeOct16Unnormalized(est.normal)) < 0 &&
-                   RelatedOct16(est.normal, y.ng, threshold);
-        });
-        if (e < 0 && !(emitted > 0)) return 0.0f;
-        const Rgb l = e < 0 ? Rgb(0, 0, 0) : y.albedo * probe[uint64_t(e)].Irradiance();
-        const float v = (l.x + l.y + l.z) / 3 + emitted;
-        if (!(v > 0) || !std::isfinite(v)) return 0.0f;
-        found.push_back({y.p, v, std::max(cosTheta, kMinProbeCos), bin});
+        Vec3 y;
+        const float v = seen(org, dir, &y);
+        if (v > 0) found.push_back({y, v, std::max(cosTheta, kMinProbeCos), bin});
         return v;
     };
     auto binS = [](int bin, float xi) { return ((bin / kProbeCols) + xi) / kProbeRows; };
@@ -305,20 +311,38 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
     // centroid was tried: it cost a third more variance, the centroid of two surfaces being
     // neither.)
     std::vector<GuideRecord> &out = anchorRecords_[anchor];
-    std::vector<float> radiance, share;  // per record: L and the projected solid angle u
     out.reserve(found.size());
     for (const Probe &p : found) {
         const Vec3 d = p.y - anchors[anchor].Position();
-        const float u = kPi / (float(kProbeBins) * float(perBin[p.bin]));
-        out.push_back({{p.y.x, p.y.y, p.y.z}, p.l * (u / p.cosTheta) * Dot(d, d)});
-        radiance.push_back(p.l);
-        share.push_back(u);
+        const float omega = kPi / (float(kProbeBins) * float(perBin[p.bin]) * p.cosTheta);
+        out.push_back({{p.y.x, p.y.y, p.y.z}, p.l * omega * Dot(d, d)});
     }
-    if (options_.autoMix) {
-        anchorMix_[anchor] = FitMix(out, radiance, share, anchors[anchor].Position(), n, t1, t2,
-                                    reach * reach, options_.mix);
-    } else {
-        anchorMix_[anchor] = options_.mix;
+    anchorMix_[anchor] = options_.mix;
+    if (options_.autoMix && !out.empty()) {
+        // The points that will borrow these records: kMixPoints estimates of the probe layer
+        // within the anchor's reach whose normals are related to its own, spread over its
+        // disc (the layer's order is spatial), or the anchor itself when there is none.
+        constexpr size_t kMixPoints = 4;
+        std::vector<uint64_t> near;
+        probe.ForEachWithin(anchors[anchor].Position(), layers_.radii()[level_],
+                            [&](const LayerEstimate &e, uint64_t i) {
+                                if (RelatedOct16(e.normal, n, anchors.header().normalThreshold))
+                                    near.push_back(i);
+                            });
+        std::sort(near.begin(), near.end());
+        std::vector<std::pair<Vec3, Vec3>> points;
+        const size_t count = std::min(kMixPoints, near.size());
+        for (size_t k = 0; k < count; ++k) {
+            const LayerEstimate &e = probe[near[(2 * k + 1) * near.size() / (2 * count)]];
+            points.push_back({e.Position(), e.Normal()});
+        }
+        if (points.empty()) points.push_back({anchors[anchor].Position(), n});
+        anchorMix_[anchor] =
+            FitMix(out, points, reach * reach, scene_.RayEpsilon(), options_.mix, rng,
+                   [&](const Vec3 &o, const Vec3 &dir) {
+                       Vec3 y;
+                       return seen(o, dir, &y);
+                   });
     }
     ++built_;
     records_ += out.size();
@@ -358,7 +382,7 @@ bool GatherGuide::Table(int64_t anchor, const Vec3 &p, const Vec3 &n, LocalGuide
     OrthonormalBasis(n, &t1, &t2);
     const float r = layers_.radii()[probeLevel_];
     float mass[kGuideBins], blurred[kGuideBins];
-    BinRecords(records, -1, p, n, t1, t2, r * r, mass);
+    BinRecords(records, p, n, t1, t2, r * r, mass);
     BlurTable(mass, blurred);
     if (!BuildGuideCdf(blurred, out->cdf)) return false;
     out->dist = GuideDistribution(out->cdf, n);
