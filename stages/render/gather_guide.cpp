@@ -378,6 +378,10 @@ bool GatherGuide::Table(int64_t anchor, const Vec3 &p, const Vec3 &n, LocalGuide
     if (anchor < 0) return false;
     const std::vector<GuideRecord> &records = AnchorRecords(uint64_t(anchor));
     if (records.empty()) return false;
+    // α = 0 is cosine sampling (the same directions, weights and densities, bit for bit): no
+    // table to build.
+    const float mix = options_.autoMix ? anchorMix_[uint64_t(anchor)] : options_.mix;
+    if (!(mix > 0)) return false;
     Vec3 t1, t2;
     OrthonormalBasis(n, &t1, &t2);
     const float r = layers_.radii()[probeLevel_];
@@ -386,7 +390,7 @@ bool GatherGuide::Table(int64_t anchor, const Vec3 &p, const Vec3 &n, LocalGuide
     BlurTable(mass, blurred);
     if (!BuildGuideCdf(blurred, out->cdf)) return false;
     out->dist = GuideDistribution(out->cdf, n);
-    out->mix = options_.autoMix ? anchorMix_[uint64_t(anchor)] : options_.mix;
+    out->mix = mix;
     return true;
 }
 

@@ -38,7 +38,8 @@ constexpr float kMinProbeCos = 1e-2f;
 struct GuideOptions {
     float mix = 0.5f;        // α: the share of gather rays drawn from the guide; with
                              // autoMix the most an anchor may take
-    // Each anchor's α fitted to its own probes (FitMix in gather_guide.cpp), within [0, mix].
+    // Each anchor's α fitted where its records are used (FitMix in gather_guide.cpp: a few
+    // nearby surface points judge the tables they would build), within [0, mix].
     bool autoMix = false;
     // Probes that hit an emitter count its radiance: set when the gather rays carry a share
     // of the direct light (direct MIS with emissive triangles), so that the guide aims them
@@ -61,10 +62,10 @@ struct GuideOptions {
 // each shading point, so the table's resolution does not depend on it.
 constexpr int kProbeRows = 8, kProbeCols = 16, kProbeBins = kProbeRows * kProbeCols;
 // The largest α `--guide-mix auto` gives an anchor: at least a quarter of the rays stay
-// cosine. The fit sees the table at the anchor itself, better than at the shading points that
-// borrow it (parallax). Measured (96², 4 spp, M = 64, footprint, gather noise): cornell-box-spot
-// 2.86e-4 with a cap of 0.75, 3.07e-4 with 0.85 (fixed α = 0.7: 3.14e-4); room-spot 2.80e-5 /
-// 3.03e-5 (fixed 0.5: 3.70e-5, 0.7: 5.04e-5).
+// cosine. Chosen with an earlier fit (at the anchor, from its own probes; ALGORITHM.md §3),
+// measured (96², 4 spp, M = 64, footprint, gather noise): cornell-box-spot 2.86e-4 with a cap
+// of 0.75, 3.07e-4 with 0.85; room-spot 2.80e-5 / 3.03e-5. Not re-tuned for the fit at the
+// points, which gives lower α (mean 0.27–0.66 over the scenes of tools/bench/guided.sh).
 constexpr float kAutoMixMax = 0.75f;
 constexpr int kMinProbes = 2 * kProbeBins;  // pass 1 alone
 constexpr int kMaxProbes = 32 * kProbeBins;
@@ -95,7 +96,8 @@ class GatherGuide {
 
     // The guide at shading point p (internal frame) with unit normal n, from the nearest anchor
     // within reach whose normal is related to n (n·n_a ≥ the layer's threshold); false (cosine
-    // sampling only) when there is none or its records give nothing above n's horizon. Builds
+    // sampling only) when there is none, its α is 0 (cosine sampling bit for bit, without
+    // building a table) or its records give nothing above n's horizon. Builds
     // that anchor's records on first use; thread-safe.
     bool Find(const Vec3 &p, const Vec3 &n, LocalGuide *out) const;
     // Find in two steps: the anchor (−1 for none), and the table of p from its records.

@@ -443,10 +443,10 @@ TEST(EmitterBox, EmissionInTheGuideKeepsTheDirectMeanAndLowersItsNoise) {
 }
 
 // Auto Mixture Weights
-// `--guide-mix auto` fits each anchor's α to its own probes (FitMix): a guide that knows nothing
-// a cosine does not (the uniform box: every probe sees the same radiance, the table is flat up
-// to the probes' noise) gets α near 0, and one whose light comes from a small emitter (seen by
-// the probes, GuideOptions::emission) gets most of the rays, within the cap.
+// `--guide-mix auto` fits each anchor's α where its records are used (FitMix): a guide that
+// knows nothing a cosine does not (the uniform box: every probe sees the same radiance, the
+// table is flat up to the probes' noise) gets α near 0, and one whose light comes from a small
+// emitter (seen by the probes, GuideOptions::emission) gets most of the rays, within the cap.
 TEST(AutoMix, NothingForAUniformGuideMuchForASmallEmitter) {
     auto meanMix = [](const Rig &rig) {
         GuideOptions go;
