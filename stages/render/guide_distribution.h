@@ -34,26 +34,16 @@ static_assert(kGuideCols == 32, "GuideBinOf splits octants in four");
 inline int GuideBinOf(float x, float y, float z) {
     const float r2 = x * x + y * y;
     const int row = std::min(int(r2 / (r2 + z * z) * kGuideRows), kGuideRows - 1);
-    const float ax = std::fabs(x), ay = std::fabs(y);
+    const float ax = std::fabs(x), ay = std::fabs(y), hi = std::max(ax, ay), lo = std::min(ax, ay);
     // tan of 11.25°, 22.5°, 33.75°: the 11.25° steps of an octant, from its axis.
     constexpr float kTan1 = 0.19891237f, kTan2 = 0.41421356f, kTan3 = 0.66817864f;
-    // The 11.25° step of the angle inside its quadrant, 0..7, measured from the x axis.
-    int q;
-    if (ax >= ay) {
-        q = (ay >= kTan1 * ax) + (ay >= kTan2 * ax) + (ay >= kTan3 * ax);
-    } else {
-        q = 7 - ((ax >= kTan1 * ay) + (ax >= kTan2 * ay) + (ax >= kTan3 * ay));
-    }
-    int col;
-    if (x >= 0 && y >= 0) {
-        col = q;  // [0°, 90°)
-    } else if (x < 0 && y >= 0) {
-        col = 15 - q;  // [90°, 180°)
-    } else if (x < 0) {
-        col = 16 + q;  // [180°, 270°)
-    } else {
-        col = 31 - q;  // [270°, 360°)
-    }
+    // The 11.25° step of the angle inside its quadrant, 0..7, measured from the x axis; then
+    // the quadrant: [0°, 90°) q, [90°, 180°) 15 − q, [180°, 270°) 16 + q, [270°, 360°) 31 − q.
+    // Without branches (the signs of a table's records are unpredictable).
+    const int k = int(lo >= kTan1 * hi) + int(lo >= kTan2 * hi) + int(lo >= kTan3 * hi);
+    const int q = ax >= ay ? k : 7 - k;
+    const int below = int(y < 0), flip = int(x < 0) ^ below;
+    const int col = 16 * below + flip * (15 - 2 * q) + q;
     return row * kGuideCols + col;
 }
 
