@@ -14,6 +14,9 @@
 # the footprints' sizes.
 # Equal time: each curve (M = $MS, one render each) is interpolated log-log in relMSE against
 # render CPU-seconds (times.render_cpu_s) at the guided render's time for M = $M_EQUAL.
+# Where the reference's own noise (ref noise column) is not far below the relMSE, the relMSE
+# and its ratios say nothing (the modern hall: 2.1e-3 at REF_M 2048, and the curves go
+# negative); compare the noise columns there (the bias is the same for both samplings).
 # Environment: PHOTONS (1e6), SPP (4), MS ("32 64 128 256"), M_EQUAL (64), REF_M (2048),
 # THREADS (2), GUIDED_ARGS (extra mg-render options for the guided renders), TAG (guided: the
 # name of the guided variant in the files and the table, so that variants share OUT_DIR; renders
@@ -111,7 +114,13 @@ import csv, math, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
 m_eq = int(sys.argv[2])
 tag = sys.argv[4]
-noise = {}
+noise, refnoise = {}, {}
+import os
+rn = os.path.join(os.path.dirname(sys.argv[1]), "reference_noise.txt")
+if os.path.exists(rn):
+    for line in open(rn):
+        name, _, value = line.partition(":")
+        refnoise[name] = float(value.split("=")[-1])
 for line in open(sys.argv[3]):
     f = line.strip().split(",")
     if len(f) == 4: noise[(f[0], f[1])] = float(f[3])
@@ -128,8 +137,8 @@ def at_time(pts, t):  # log-log interpolation (linear extrapolation at the ends)
     y0, y1 = math.log(max(lo[1], 1e-12)), math.log(max(hi[1], 1e-12))
     f = (math.log(t) - x0) / (x1 - x0) if x1 != x0 else 0
     return math.exp(y0 + f * (y1 - y0))
-print("| scene | cosine relMSE (M=%d) | guided | ratio at equal M | guided render CPU-s | cosine at that time | ratio at equal time | noise: cosine | guided | ratio at equal M | at equal time | guide build (thread-s) | anchors built | probe rays | guide MiB |" % m_eq)
-print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+print("| scene | ref noise | cosine relMSE (M=%d) | guided | ratio at equal M | guided render CPU-s | cosine at that time | ratio at equal time | noise: cosine | guided | ratio at equal M | at equal time | guide build (thread-s) | anchors built | probe rays | guide MiB |" % m_eq)
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for scene in dict.fromkeys(r["scene"] for r in rows):
     c, g = curve(scene, "cosine"), curve(scene, tag)
     ce = [p for p in c if p[2] == m_eq]; ge = [p for p in g if p[2] == m_eq]
@@ -139,8 +148,8 @@ for scene in dict.fromkeys(r["scene"] for r in rows):
     ct = at_time(c, t)
     nc, ng = noise.get((scene, "cosine"), float("nan")), noise.get((scene, tag), float("nan"))
     # Noise at equal time: variance x CPU time is constant along a curve (variance ~ 1/M).
-    print("| %s | %.3g | %.3g | **%.2f** | %.2f | %.3g | **%.2f** | %.3g | %.3g | %.2f | %.2f | %.2f | %s | %s | %.2f |" % (
-        scene, ce[0][1], ge[0][1], ce[0][1] / ge[0][1], t, ct, ct / ge[0][1],
+    print("| %s | %.2g | %.3g | %.3g | **%.2f** | %.2f | %.3g | **%.2f** | %.3g | %.3g | %.2f | %.2f | %.2f | %s | %s | %.2f |" % (
+        scene, refnoise.get(scene, float("nan")), ce[0][1], ge[0][1], ce[0][1] / ge[0][1], t, ct, ct / ge[0][1],
         nc, ng, nc / ng, nc * ce[0][0] / (ng * t),
         float(gr["guide_build_thread_s"]), gr["guide_anchors_built"], gr["guide_probe_rays"],
         int(gr["guide_bytes"]) / 2**20))
