@@ -10,6 +10,7 @@
 
 #include "stages/core/cli.h"
 #include "stages/core/rng.h"
+#include "stages/core/sampling.h"
 
 namespace mg {
 
@@ -26,6 +27,101 @@ double ThreadCpuSeconds() {
     timespec t {};
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
     return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+// The table of records as seen from p (normal n, frame t1, t2): each record adds its mass
+// L Ω_p cos θ_p = w cos θ_p / d_p² to the bin of its direction, d_p² floored at minD2 (the
+// map's resolution), so that a record next to p cannot take the whole table.
+void BinRecords(const std::vector<GuideRecord> &records, const Vec3 &p, const Vec3 &n,
+                const Vec3 &t1, const Vec3 &t2, float minD2, float *mass) {
+    for (int b = 0; b < kGuideBins; ++b) mass[b] = 0;
+    for (const GuideRecord &rec : records) {
+        const Vec3 v = Vec3(rec.p[0], rec.p[1], rec.p[2]) - p;
+        const float z = Dot(v, n);
+        if (!(z > 0)) continue;
+        const float d2 = Dot(v, v), d = std::sqrt(d2);
+        // cos θ_p / d_p² = z / d³, with d_p² floored.
+        mass[GuideBinOf(Dot(v, t1), Dot(v, t2), z)] += rec.w * (z / d) / std::max(d2, minD2);
+    }
+}
+
+// Each bin keeps 1 − kGuideBlur of its mass and takes kGuideBlur of its 8 neighbours' mean (φ
+// wraps; rows beyond the pole and the horizon do not exist): the probes leave gaps and spikes
+// that a proposal should not follow. Measured on cornell-box-spot (96², 4 spp, M = 64,
+// footprint, 16 × 32 bins, α = 0.7): gather noise 3.35e-4 / 3.14e-4 / 3.86e-4 with 60 / 80 /
+// 100 %. (At 8 × 16 bins, 64²: 1.05e-3 unblurred, 9.0e-4 / 8.5e-4 / 1.10e-3 with 30 / 60 /
+// 100 %.)
+constexpr float kGuideBlur = 0.8f;
+void BlurTable(const float *mass, float *blurred) {
+    for (int r = 0; r < kGuideRows; ++r)
+        for (int c = 0; c < kGuideCols; ++c) {
+            float sum = 0;
+            int count = 0;
+            for (int dr = -1; dr <= 1; ++dr) {
+                const int rr = r + dr;
+                if (rr < 0 || rr >= kGuideRows) continue;
+                const float *row = mass + rr * kGuideCols;
+                sum += row[(c + kGuideCols - 1) % kGuideCols] + row[(c + 1) % kGuideCols];
+                count += 2;
+                if (dr != 0) {
+                    sum += row[c];
+                    ++count;
+                }
+            }
+            blurred[r * kGuideCols + c] =
+                (1 - kGuideBlur) * mass[r * kGuideCols + c] + kGuideBlur * sum / float(count);
+        }
+}
+
+// The mixture weight α for the shading points that borrow an anchor's records, measured at
+// some of them (`points`: position, normal): the table each would build (BinRecords,
+// BlurTable, normalised to q of mean 1) is judged by kSide² stratified cosine rays of its own,
+// `seen(origin, direction)` answering each as a probe does. For f = L cos θ and
+// p = (1 − α + α q) cos θ / π the one-sample MIS estimator's second moment over the mean's
+// square is, from cosine rays (f / p_c = π L),
+//   V(α) = N Σ_j L_j² / (1 − α + α q(ω_j)) / (Σ_j L_j)²,
+// convex in α; their sum over the points is minimised over α ∈ {0, 0.05, …, maxMix} (the lower
+// on ties). Judged at the anchor itself from its own probes (cross-validated) the fit was too
+// confident: the anchor sees the light its records found, the points that borrow them see it
+// past other occluders and from elsewhere (room-slab: α 0.67 and gather noise 8.3e-5 against
+// 3.6e-5 measured at the points).
+template <typename Seen>
+float FitMix(const std::vector<GuideRecord> &records,
+             const std::vector<std::pair<Vec3, Vec3>> &points, float minD2, float eps,
+             float maxMix, Rng &rng, Seen &&seen) {
+    constexpr int kSide = 16, kSteps = 20;  // α in steps of 0.05
+    double cost[kSteps + 1] = {};
+    float mass[kGuideBins], blurred[kGuideBins];
+    for (const auto &[ps, ns] : points) {
+        Vec3 s1, s2;
+        OrthonormalBasis(ns, &s1, &s2);
+        BinRecords(records, ps, ns, s1, s2, minD2, mass);
+        BlurTable(mass, blurred);
+        double total = 0;
+        for (float m : blurred) total += m;
+        if (!(total > 0)) continue;  // nothing above this point's horizon: it samples cosine
+        const double toQ = double(kGuideBins) / total;
+        const Vec3 o = ps + ns * eps;
+        double sumL = 0, sumL2[kSteps + 1] = {};
+        for (int i = 0; i < kSide * kSide; ++i) {
+            const Vec3 local = CosineHemisphere((float(i % kSide) + rng.Uniform()) / kSide,
+                                                (float(i / kSide) + rng.Uniform()) / kSide);
+            const double l = seen(o, ToWorld(local, s1, s2, ns));
+            if (!(l > 0)) continue;
+            const double q = toQ * blurred[GuideBinOf(local.x, local.y, local.z)];
+            sumL += l;
+            for (int a = 0; a <= kSteps; ++a) {
+                const double alpha = double(a) / kSteps;
+                sumL2[a] += l * l / (1 - alpha + alpha * q);
+            }
+        }
+        if (!(sumL > 0)) continue;
+        for (int a = 0; a <= kSteps; ++a) cost[a] += sumL2[a] * (kSide * kSide) / (sumL * sumL);
+    }
+    int best = 0;
+    for (int a = 1; a <= kSteps && double(a) / kSteps <= double(maxMix) + 1e-9; ++a)
+        if (cost[a] < cost[best]) best = a;
+    return float(best) / kSteps;
 }
 
 }  // namespace
@@ -67,6 +163,8 @@ GatherGuide::GatherGuide(const Scene &scene, const RayTracer &tracer, const Laye
     count_ = layers[level_].size();
     reservedRecords_ = count_ * uint64_t(unplannedProbes_);
     anchorRecords_ = std::make_unique<std::vector<GuideRecord>[]>(count_);
+    anchorMix_ = std::make_unique<float[]>(count_);
+    for (uint64_t a = 0; a < count_; ++a) anchorMix_[a] = -1;  // not built
     once_ = std::make_unique<std::once_flag[]>(count_);
 }
 
@@ -138,37 +236,48 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
     };
     std::vector<Probe> found;
     found.reserve(size_t(probes));
+    // The radiance a ray from o along dir sees (0 for none) and where (*where).
+    auto seen = [&](const Vec3 &o, const Vec3 &dir, Vec3 *where) {
+        RayHit hit;
+        ++rays;
+        if (!tracer_.Intersect(o, dir, 0.0f, INFINITY, &hit)) return 0.0f;
+        const SurfacePoint y =
+            MakeSurfacePoint(scene_, hit.triangle, hit.u, hit.v, dir, o + dir * hit.t);
+        *where = y.p;
+        // An emitter the gather rays count (direct light by MIS): its radiance, times π as
+        // the reflected radiance below is.
+        float emitted = 0;
+        if (options_.emission && MaxComponent(y.emission) > 0)
+            emitted = kPi * (y.emission.x + y.emission.y + y.emission.z) / 3;
+        if (MaxComponent(y.albedo) <= 0)
+            return emitted > 0 && std::isfinite(emitted) ? emitted : 0.0f;
+        // The nearest estimate that faces the probe and lies on the hit's side.
+        const int64_t e = probe.Nearest(y.p, reach, [&](const LayerEstimate &est) {
+            return Dot(dir, DecodeOct16Unnormalized(est.normal)) < 0 &&
+                   RelatedOct16(est.normal, y.ng, threshold);
+        });
+        const Rgb l = e < 0 ? Rgb(0, 0, 0) : y.albedo * probe[uint64_t(e)].Irradiance();
+        const float v = (l.x + l.y + l.z) / 3 + emitted;
+        return v > 0 && std::isfinite(v) ? v : 0.0f;
+    };
     auto cast = [&](int bin, float s, float u) {
         const float phi = 2 * kPi * u;
         const float sinTheta = std::sqrt(std::min(s, 1.0f)),
                     cosTheta = std::sqrt(std::max(0.0f, 1 - s));
         const Vec3 dir =
             t1 * (sinTheta * std::cos(phi)) + t2 * (sinTheta * std::sin(phi)) + n * cosTheta;
-        RayHit hit;
-        ++rays;
-        if (!tracer_.Intersect(org, dir, 0.0f, INFINITY, &hit)) return 0.0f;
-        const SurfacePoint y =
-            MakeSurfacePoint(scene_, hit.triangle, hit.u, hit.v, dir, org + dir * hit.t);
-        if (MaxComponent(y.albedo) <= 0) return 0.0f;
-        // The nearest estimate that faces the probe and lies on the hit's side.
-        const int64_t e = probe.Nearest(y.p, reach, [&](const LayerEstimate &est) {
-            return Dot(dir, DecodeOct16Unnormalized(est.normal)) < 0 &&
-                   RelatedOct16(est.normal, y.ng, threshold);
-        });
-        if (e < 0) return 0.0f;
-        const Rgb l = y.albedo * probe[uint64_t(e)].Irradiance();
-        const float v = (l.x + l.y + l.z) / 3;
-        if (!(v > 0) || !std::isfinite(v)) return 0.0f;
-        found.push_back({y.p, v, std::max(cosTheta, kMinProbeCos), bin});
+        Vec3 y;
+        const float v = seen(org, dir, &y);
+        if (v > 0) found.push_back({y, v, std::max(cosTheta, kMinProbeCos), bin});
         return v;
     };
-    auto binS = [](int bin, float xi) { return ((bin / kGuideCols) + xi) / kGuideRows; };
-    auto binU = [](int bin, float xi) { return ((bin % kGuideCols) + xi) / kGuideCols; };
+    auto binS = [](int bin, float xi) { return ((bin / kProbeCols) + xi) / kProbeRows; };
+    auto binU = [](int bin, float xi) { return ((bin % kProbeCols) + xi) / kProbeCols; };
 
     // Pass 1: two probes per bin, one in each half along φ.
-    double first[kGuideBins], total = 0;
-    int perBin[kGuideBins];
-    for (int b = 0; b < kGuideBins; ++b) {
+    double first[kProbeBins], total = 0;
+    int perBin[kProbeBins];
+    for (int b = 0; b < kProbeBins; ++b) {
         first[b] = 0;
         for (int h = 0; h < 2; ++h)
             first[b] += cast(b, binS(b, rng.Uniform()), binU(b, (h + rng.Uniform()) / 2));
@@ -179,20 +288,20 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
     // to the lower bin), uniformly inside the bin.
     const int rest = probes - kMinProbes;
     if (total > 0 && rest > 0) {
-        int extra[kGuideBins], given = 0;
-        double frac[kGuideBins];
-        for (int b = 0; b < kGuideBins; ++b) {
+        int extra[kProbeBins], given = 0;
+        double frac[kProbeBins];
+        for (int b = 0; b < kProbeBins; ++b) {
             const double share = rest * first[b] / total;
             extra[b] = int(share);
             frac[b] = share - extra[b];
             given += extra[b];
         }
-        std::vector<int> order(kGuideBins);
-        for (int b = 0; b < kGuideBins; ++b) order[b] = b;
+        std::vector<int> order(kProbeBins);
+        for (int b = 0; b < kProbeBins; ++b) order[b] = b;
         std::stable_sort(order.begin(), order.end(),
                          [&](int a, int b) { return frac[a] > frac[b]; });
-        for (int i = 0; given < rest; ++i, ++given) ++extra[order[i % kGuideBins]];
-        for (int b = 0; b < kGuideBins; ++b) {
+        for (int i = 0; given < rest; ++i, ++given) ++extra[order[i % kProbeBins]];
+        for (int b = 0; b < kProbeBins; ++b) {
             for (int j = 0; j < extra[b]; ++j) cast(b, binS(b, rng.Uniform()), binU(b, rng.Uniform()));
             perBin[b] += extra[b];
         }
@@ -205,13 +314,51 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
     out.reserve(found.size());
     for (const Probe &p : found) {
         const Vec3 d = p.y - anchors[anchor].Position();
-        const float omega = kPi / (float(kGuideBins) * float(perBin[p.bin]) * p.cosTheta);
+        const float omega = kPi / (float(kProbeBins) * float(perBin[p.bin]) * p.cosTheta);
         out.push_back({{p.y.x, p.y.y, p.y.z}, p.l * omega * Dot(d, d)});
+    }
+    anchorMix_[anchor] = options_.mix;
+    if (options_.autoMix && !out.empty()) {
+        // The points that will borrow these records: kMixPoints estimates of the probe layer
+        // within the anchor's reach whose normals are related to its own, spread over its
+        // disc (the layer's order is spatial), or the anchor itself when there is none.
+        constexpr size_t kMixPoints = 4;
+        std::vector<uint64_t> near;
+        probe.ForEachWithin(anchors[anchor].Position(), layers_.radii()[level_],
+                            [&](const LayerEstimate &e, uint64_t i) {
+                                if (RelatedOct16(e.normal, n, anchors.header().normalThreshold))
+                                    near.push_back(i);
+                            });
+        std::sort(near.begin(), near.end());
+        std::vector<std::pair<Vec3, Vec3>> points;
+        const size_t count = std::min(kMixPoints, near.size());
+        for (size_t k = 0; k < count; ++k) {
+            const LayerEstimate &e = probe[near[(2 * k + 1) * near.size() / (2 * count)]];
+            points.push_back({e.Position(), e.Normal()});
+        }
+        if (points.empty()) points.push_back({anchors[anchor].Position(), n});
+        anchorMix_[anchor] =
+            FitMix(out, points, reach * reach, scene_.RayEpsilon(), options_.mix, rng,
+                   [&](const Vec3 &o, const Vec3 &dir) {
+                       Vec3 y;
+                       return seen(o, dir, &y);
+                   });
     }
     ++built_;
     records_ += out.size();
     probeRays_ += rays;
     buildNanos_ += uint64_t(std::max(0.0, ThreadCpuSeconds() - start) * 1e9);
+}
+
+double GatherGuide::MeanMix() const {
+    double sum = 0;
+    uint64_t n = 0;
+    for (uint64_t a = 0; a < count_; ++a)
+        if (anchorMix_[a] >= 0) {
+            sum += anchorMix_[a];
+            ++n;
+        }
+    return n ? sum / double(n) : double(options_.mix);
 }
 
 const std::vector<GuideRecord> &GatherGuide::AnchorRecords(uint64_t anchor) const {
@@ -231,45 +378,19 @@ bool GatherGuide::Table(int64_t anchor, const Vec3 &p, const Vec3 &n, LocalGuide
     if (anchor < 0) return false;
     const std::vector<GuideRecord> &records = AnchorRecords(uint64_t(anchor));
     if (records.empty()) return false;
-    // Each record as seen from p: mass L Ω_p cos θ_p = w cos θ_p / d_p² in the bin of its
-    // direction. d_p² is floored at the probe layer's r² (the map's resolution there), so a
-    // record next to p cannot take the whole table.
+    // α = 0 is cosine sampling (the same directions, weights and densities, bit for bit): no
+    // table to build.
+    const float mix = options_.autoMix ? anchorMix_[uint64_t(anchor)] : options_.mix;
+    if (!(mix > 0)) return false;
     Vec3 t1, t2;
     OrthonormalBasis(n, &t1, &t2);
-    const float r = layers_.radii()[probeLevel_], minD2 = r * r;
-    float mass[kGuideBins] = {};
-    for (const GuideRecord &rec : records) {
-        const Vec3 v = Vec3(rec.p[0], rec.p[1], rec.p[2]) - p;
-        const float z = Dot(v, n);
-        if (!(z > 0)) continue;
-        const float d2 = Dot(v, v), d = std::sqrt(d2);
-        // cos θ_p / d_p² = z / d³, with d_p² floored.
-        mass[GuideBinOf(Dot(v, t1), Dot(v, t2), z)] += rec.w * (z / d) / std::max(d2, minD2);
-    }
-    // Each bin keeps 40 % of its mass and takes 60 % of its 8 neighbours' mean (φ wraps; rows
-    // beyond the pole and the horizon do not exist): the probes leave gaps and spikes that a
-    // proposal should not follow. Measured on cornell-box-spot (64², 4 spp, M = 64, footprint):
-    // gather variance 1.05e-3 unblurred, 9.0e-4 / 8.5e-4 / 9.2e-4 / 1.10e-3 with 30 / 60 / 80 /
-    // 100 % (cosine: 1.81e-3); with 256 probes per anchor 2.16e-3 unblurred, 1.01e-3 blurred.
-    constexpr float kBlur = 0.6f;
-    float blurred[kGuideBins];
-    for (int r = 0; r < kGuideRows; ++r)
-        for (int c = 0; c < kGuideCols; ++c) {
-            float sum = 0;
-            int n = 0;
-            for (int dr = -1; dr <= 1; ++dr) {
-                const int rr = r + dr;
-                if (rr < 0 || rr >= kGuideRows) continue;
-                for (int dc = -1; dc <= 1; ++dc) {
-                    if (dr == 0 && dc == 0) continue;
-                    sum += mass[rr * kGuideCols + (c + dc + kGuideCols) % kGuideCols];
-                    ++n;
-                }
-            }
-            blurred[r * kGuideCols + c] = (1 - kBlur) * mass[r * kGuideCols + c] + kBlur * sum / n;
-        }
+    const float r = layers_.radii()[probeLevel_];
+    float mass[kGuideBins], blurred[kGuideBins];
+    BinRecords(records, p, n, t1, t2, r * r, mass);
+    BlurTable(mass, blurred);
     if (!BuildGuideCdf(blurred, out->cdf)) return false;
     out->dist = GuideDistribution(out->cdf, n);
+    out->mix = mix;
     return true;
 }
 

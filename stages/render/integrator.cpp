@@ -308,7 +308,7 @@ void PixelRenderer::MapDirections(ShadingPoint *sp) {
     DirectMis &d = sp->gather;
     d.n = p.ns;
     d.guide = sp->guided ? &table_.dist : nullptr;
-    d.mix = sp->guided ? o_.guide->mix() : 0.0f;
+    d.mix = sp->guided ? table_.mix : 0.0f;
     d.gatherRays = in_.M;
     MapGatherDirections(p.ns, d.guide, d.mix, square_.data(), in_.M, &rays_);
 }
