@@ -29,22 +29,6 @@ double ThreadCpuSeconds() {
     return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
-// The table of records as seen from p (normal n, frame t1, t2): each record adds its mass
-// L Ω_p cos θ_p = w cos θ_p / d_p² to the bin of its direction, d_p² floored at minD2 (the
-// map's resolution), so that a record next to p cannot take the whole table.
-void BinRecords(const std::vector<GuideRecord> &records, const Vec3 &p, const Vec3 &n,
-                const Vec3 &t1, const Vec3 &t2, float minD2, float *mass) {
-    for (int b = 0; b < kGuideBins; ++b) mass[b] = 0;
-    for (const GuideRecord &rec : records) {
-        const Vec3 v = Vec3(rec.p[0], rec.p[1], rec.p[2]) - p;
-        const float z = Dot(v, n);
-        if (!(z > 0)) continue;
-        const float d2 = Dot(v, v), d = std::sqrt(d2);
-        // cos θ_p / d_p² = z / d³, with d_p² floored.
-        mass[GuideBinOf(Dot(v, t1), Dot(v, t2), z)] += rec.w * (z / d) / std::max(d2, minD2);
-    }
-}
-
 // Each bin keeps 1 − kGuideBlur of its mass and takes kGuideBlur of its 8 neighbours' mean (φ
 // wraps; rows beyond the pole and the horizon do not exist): the probes leave gaps and spikes
 // that a proposal should not follow. Measured on cornell-box-spot (96², 4 spp, M = 64,
@@ -74,7 +58,7 @@ void BlurTable(const float *mass, float *blurred) {
 }
 
 // The mixture weight α for the shading points that borrow an anchor's records, measured at
-// some of them (`points`: position, normal): the table each would build (BinRecords,
+// some of them (`points`: position, normal): the table each would build (BinGuideRecords,
 // BlurTable, normalised to q of mean 1) is judged by kSide² stratified cosine rays of its own,
 // `seen(origin, direction)` answering each as a probe does. For f = L cos θ and
 // p = (1 − α + α q) cos θ / π the one-sample MIS estimator's second moment over the mean's
@@ -95,7 +79,7 @@ float FitMix(const std::vector<GuideRecord> &records,
     for (const auto &[ps, ns] : points) {
         Vec3 s1, s2;
         OrthonormalBasis(ns, &s1, &s2);
-        BinRecords(records, ps, ns, s1, s2, minD2, mass);
+        BinGuideRecords(records, ps, ns, s1, s2, minD2, mass);
         BlurTable(mass, blurred);
         double total = 0;
         for (float m : blurred) total += m;
@@ -386,7 +370,7 @@ bool GatherGuide::Table(int64_t anchor, const Vec3 &p, const Vec3 &n, LocalGuide
     OrthonormalBasis(n, &t1, &t2);
     const float r = layers_.radii()[probeLevel_];
     float mass[kGuideBins], blurred[kGuideBins];
-    BinRecords(records, p, n, t1, t2, r * r, mass);
+    BinGuideRecords(records, p, n, t1, t2, r * r, mass);
     BlurTable(mass, blurred);
     if (!BuildGuideCdf(blurred, out->cdf)) return false;
     out->dist = GuideDistribution(out->cdf, n);

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "stages/core/math.h"
+#include "stages/render/guide_binning.h"
 #include "stages/render/guide_distribution.h"
 #include "stages/render/layer_stack.h"
 #include "stages/scene/ray_tracer.h"
@@ -69,14 +70,6 @@ constexpr int kProbeRows = 8, kProbeCols = 16, kProbeBins = kProbeRows * kProbeC
 constexpr float kAutoMixMax = 0.75f;
 constexpr int kMinProbes = 2 * kProbeBins;  // pass 1 alone
 constexpr int kMaxProbes = 32 * kProbeBins;
-
-// One probe that found light: its hit point (internal frame) and w = L · A cos θ_y, the
-// radiance it saw times the projected area it stands for (A cos θ_y = Ω d² from the anchor).
-// Seen from a point x at distance d_x it covers the solid angle ≈ w / (L d_x²).
-struct GuideRecord {
-    float p[3];
-    float w;
-};
 
 // A shading point's guide: its table (CDF) and the distribution over it.
 struct LocalGuide {
