@@ -113,6 +113,14 @@ bool LightDistribution::SampleEmitterArea(float u0, float u1, float u2, AreaSamp
     return true;
 }
 
+bool LightDistribution::SampleEmitterArea(float u, float v, AreaSample *out) const {
+    if (triangleCdf_.empty()) return false;
+    const size_t k = SampleCdf(triangleCdf_, u);
+    const double lo = k ? triangleCdf_[k - 1] : 0.0, width = triangleCdf_[k] - lo;
+    const float w = width > 0 ? float((double(u) - lo) / width) : 0.5f;
+    return SampleEmitterArea(u, std::clamp(w, 0.0f, std::nextafter(1.0f, 0.0f)), v, out);
+}
+
 float LightDistribution::EmitterPdfArea(uint32_t tri) const {
     if (!(triangleTotal_ > 0) || tri >= scene_.triangleMaterial.size()) return 0;
     const Rgb p = TrianglePower(scene_, tri);

@@ -51,6 +51,11 @@ class LightDistribution {
         uint32_t triangle;
     };
     bool SampleEmitterArea(float u0, float u1, float u2, AreaSample *out) const;
+    // The same density from one point (u, v) of the unit square: u picks the triangle and,
+    // rescaled within its share of the CDF, places the point on it with v. A stratified set of
+    // (u, v) is then stratified over the emitters' area too (the map is continuous on each
+    // triangle's share), which three independent numbers are not.
+    bool SampleEmitterArea(float u, float v, AreaSample *out) const;
     // SampleEmitterArea's density per unit area at a point of emissive triangle tri (0 for a
     // triangle it never picks): what multiple importance sampling needs for a direction that
     // another technique found the emitter along.

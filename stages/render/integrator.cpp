@@ -16,7 +16,7 @@ namespace mg {
 
 Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
                      const Vec3 &p, const Vec3 &ng, const Vec3 &ns, Rng &rng, int lightSamples,
-                     uint64_t *shadowRays, const DirectMis *mis) {
+                     uint64_t *shadowRays, const DirectMis *mis, const float *square) {
     const float eps = scene.RayEpsilon();
     const Vec3 org = p + ng * eps;
     Rgb e(0, 0, 0);
@@ -38,7 +38,10 @@ Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDis
         Rgb sum(0, 0, 0);
         for (int s = 0; s < lightSamples; ++s) {
             LightDistribution::AreaSample a;
-            lights.SampleEmitterArea(rng.Uniform(), rng.Uniform(), rng.Uniform(), &a);
+            if (square)
+                lights.SampleEmitterArea(square[2 * s], square[2 * s + 1], &a);
+            else
+                lights.SampleEmitterArea(rng.Uniform(), rng.Uniform(), rng.Uniform(), &a);
             Vec3 toLight = a.point - org;
             float d2 = LengthSquared(toLight);
             if (!(d2 > 0)) continue;
@@ -180,7 +183,9 @@ struct ShadingPoint {
 class PixelRenderer {
    public:
     explicit PixelRenderer(const RenderInputs &in)
-        : in_(in), o_(in.o), strata_(in.M, in.o.spp), square_(2 * size_t(in.M)) {}
+        : in_(in), o_(in.o), strata_(in.M, in.o.spp), square_(2 * size_t(in.M)),
+          lightStrata_(std::max(in.o.lightSamples, 1), in.o.spp),
+          lightSquare_(2 * size_t(std::max(in.o.lightSamples, 1))) {}
 
     // Rows [y0, y1) of the window; false when stopRequested ended them early.
     bool RenderRows(int y0, int y1, const PixelWindow &window, std::atomic<bool> *stopped,
@@ -217,6 +222,9 @@ class PixelRenderer {
     ThreadTally tally_;
     PixelGatherStrata strata_;
     std::vector<float> square_;  // one camera sample's 2 M points of the unit square
+    // The emissive-area light samples, stratified over the pixel as the gathers are.
+    PixelGatherStrata lightStrata_;
+    std::vector<float> lightSquare_;  // one camera sample's light points
     GatherRays rays_;            // one camera sample's gather directions
     // The guide table of the pixel's last camera sample, its anchor (-2: none yet) and normal.
     LocalGuide table_;
@@ -232,6 +240,9 @@ void PixelRenderer::RenderPixel(int x, int y, RenderResult *out) {
     // in M, mode or gather sampling share them.
     Rng rng(in_.seed, pixel), cameraRng(in_.cameraStream, pixel);
     strata_.Shuffle(rng);
+    // (Only where there are area samples: scenes lit by punctual lights draw what they did.)
+    const bool areaSamples = o_.lightSamples > 0 && in_.lights.HasEmissiveTriangles();
+    if (areaSamples) lightStrata_.Shuffle(rng);
     tableAnchor_ = -2;
     tableNormal_ = Vec3();
     tableValid_ = false;
@@ -271,14 +282,19 @@ void PixelRenderer::CameraSample(int x, int y, int s, Rng &rng, Rng &cameraRng, 
     // after them (off: before, as always).
     sp.mis = o_.directMis && in_.lights.HasEmissiveTriangles();
     Rgb eDirect(0, 0, 0);
+    const float *lightSquare = nullptr;
+    if (o_.lightSamples > 0 && in_.lights.HasEmissiveTriangles()) {
+        lightStrata_.Points(s, rng, lightSquare_.data());
+        lightSquare = lightSquare_.data();
+    }
     if (!sp.mis)
         eDirect = DirectIrradiance(in_.scene, in_.tracer, in_.lights, p.p, p.ng, p.ns, rng,
-                                   o_.lightSamples, &tally_.shadowRays);
+                                   o_.lightSamples, &tally_.shadowRays, nullptr, lightSquare);
     strata_.Points(s, rng, square_.data());
     MapDirections(&sp);
     if (sp.mis)
         eDirect = DirectIrradiance(in_.scene, in_.tracer, in_.lights, p.p, p.ng, p.ns, rng,
-                                   o_.lightSamples, &tally_.shadowRays, &sp.gather);
+                                   o_.lightSamples, &tally_.shadowRays, &sp.gather, lightSquare);
     const Rgb eIndirect = GatherIrradiance(sp, rng, &eDirect, &acc->lookups);
     const Rgb direct = p.albedo * eDirect / kPi, indirect = p.albedo * eIndirect / kPi;
     if (!IsFinite(direct) || !IsFinite(indirect) || !IsFinite(le)) {

@@ -108,9 +108,13 @@ struct DirectMis {
         return float(lightSamples) * pLight + float(gatherRays) * pGather;
     }
 };
+// The emissive-area samples take their points of the unit square from `square` (2 ·
+// lightSamples floats: a camera sample's share of its pixel's stratified set) when given, else
+// from rng.
 Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDistribution &lights,
                      const Vec3 &p, const Vec3 &ng, const Vec3 &ns, Rng &rng, int lightSamples,
-                     uint64_t *shadowRays, const DirectMis *mis = nullptr);
+                     uint64_t *shadowRays, const DirectMis *mis = nullptr,
+                     const float *square = nullptr);
 
 // Radiance leaving the surface point y toward the previous vertex by path tracing (next-event
 // estimation at every vertex, Russian roulette on the albedo, at most o.maxDepth vertices, with
