@@ -1,0 +1,128 @@
+// The emissive-area light samples of a pixel stratified as one set (DirectIrradiance with
+// PixelGatherStrata's points): the same mean as independent samples, the closed-form
+// irradiance under an unoccluded square emitter (Lambert's polygon formula), and a measured
+// cut in the pixel's variance, also where an occluder casts a penumbra.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "stages/core/rng.h"
+#include "stages/lights/light_distribution.h"
+#include "stages/render/gather_directions.h"
+#include "stages/render/integrator.h"
+#include "stages/scene/ray_tracer.h"
+#include "tests/support/test_scenes.h"
+
+namespace mg {
+namespace {
+
+constexpr float kHeight = 1.0f, kHalf = 0.5f;  // the emitter: a 1 × 1 square at y = 1
+constexpr double kRadiance = 2.0;
+
+// Irradiance at p (normal +y) from the emitter's polygon, radiance kRadiance:
+// E = L/2 |Σ_i angle(v_i, v_i+1) · n·unit(v_i × v_i+1)| (Lambert).
+double ClosedFormIrradiance(const Vec3 &p) {
+    const double corners[4][3] = {{-kHalf, kHeight, -kHalf}, {kHalf, kHeight, -kHalf},
+                                  {kHalf, kHeight, kHalf}, {-kHalf, kHeight, kHalf}};
+    double sum = 0;
+    for (int i = 0; i < 4; ++i) {
+        const double *a = corners[i], *b = corners[(i + 1) % 4];
+        const double u[3] = {a[0] - p.x, a[1] - p.y, a[2] - p.z},
+                     v[3] = {b[0] - p.x, b[1] - p.y, b[2] - p.z};
+        const double lu = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]),
+                     lv = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        const double c[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
+                             u[0] * v[1] - u[1] * v[0]};
+        const double lc = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+        const double angle = std::acos((u[0] * v[0] + u[1] * v[1] + u[2] * v[2]) / (lu * lv));
+        sum += angle * c[1] / lc;
+    }
+    return kRadiance / 2 * std::fabs(sum);
+}
+
+struct PixelStats {
+    double mean = 0, variance = 0;
+};
+
+// `trials` pixels of spp camera samples at p, each sample with `lightSamples` area samples:
+// stratified over the pixel (a new shuffle per pixel) or independent.
+PixelStats Pixels(const Scene &scene, const Vec3 &p, int spp, int lightSamples, bool stratified,
+                  int trials) {
+    RayTracer tracer(scene);
+    LightDistribution lights(scene);
+    PixelGatherStrata strata(lightSamples, spp);
+    std::vector<float> square(2 * size_t(lightSamples));
+    const Vec3 n(0, 1, 0);
+    double sum = 0, sum2 = 0;
+    uint64_t rays = 0;
+    for (int t = 0; t < trials; ++t) {
+        Rng rng(7, uint64_t(t));
+        strata.Shuffle(rng);
+        double pixel = 0;
+        for (int s = 0; s < spp; ++s) {
+            strata.Points(s, rng, square.data());
+            pixel += DirectIrradiance(scene, tracer, lights, p, n, n, rng, lightSamples, &rays,
+                                      nullptr, stratified ? square.data() : nullptr)
+                         .x;
+        }
+        pixel /= spp;
+        sum += pixel;
+        sum2 += pixel * pixel;
+    }
+    PixelStats out;
+    out.mean = sum / trials;
+    out.variance = (sum2 / trials - out.mean * out.mean) * trials / (trials - 1);
+    return out;
+}
+
+Scene Emitter(bool occluder) {
+    Scene s;
+    const float L = float(kRadiance);
+    // Facing down (Cross(u, v) = −y).
+    testing::AddQuad(&s, {0, kHeight, 0}, {kHalf, 0, 0}, {0, 0, kHalf}, Rgb(0, 0, 0),
+                     Rgb(L, L, L));
+    // A blocker half way up, its edge under the emitter's middle: a penumbra at the origin.
+    if (occluder)
+        testing::AddQuad(&s, {-0.25f, 0.5f, 0}, {0.25f, 0, 0}, {0, 0, 0.5f}, Rgb(0.5f, 0.5f, 0.5f),
+                         Rgb(0, 0, 0));
+    testing::FinishScene(&s);
+    return s;
+}
+
+TEST(StratifiedLightSamples, KeepTheClosedFormAndCutThePixelVariance) {
+    const Scene scene = Emitter(false);
+    for (const Vec3 &p : {Vec3(0, 0, 0), Vec3(0.4f, 0, 0.2f), Vec3(1.2f, 0, -0.3f)}) {
+        const double want = ClosedFormIrradiance(p);
+        const PixelStats strat = Pixels(scene, p, 16, 4, true, 4000),
+                         indep = Pixels(scene, p, 16, 4, false, 4000);
+        const double seS = std::sqrt(strat.variance / 4000), seI = std::sqrt(indep.variance / 4000);
+        std::printf("p (%.1f, %.1f): closed form %.6f, stratified %.6f (se %.2g), independent "
+                    "%.6f (se %.2g), variance ratio %.1f\n",
+                    p.x, p.z, want, strat.mean, seS, indep.mean, seI,
+                    indep.variance / strat.variance);
+        EXPECT_NEAR(strat.mean, want, 4 * seS + 1e-4 * want);
+        EXPECT_NEAR(indep.mean, want, 4 * seI + 1e-4 * want);
+        // Measured 5.9 (under the centre), 21.7 and 26.2: 64 stratified points over the square.
+        EXPECT_GT(indep.variance, 3 * strat.variance);
+    }
+}
+
+TEST(StratifiedLightSamples, SameMeanAndLessVarianceInAPenumbra) {
+    const Scene scene = Emitter(true);
+    const Vec3 p(0, 0, 0);
+    const PixelStats strat = Pixels(scene, p, 16, 4, true, 4000),
+                     indep = Pixels(scene, p, 16, 4, false, 4000);
+    const double se = std::sqrt(strat.variance / 4000 + indep.variance / 4000);
+    std::printf("penumbra: stratified %.6f, independent %.6f (se of the difference %.2g), "
+                "unoccluded %.6f, variance ratio %.1f\n",
+                strat.mean, indep.mean, se, ClosedFormIrradiance(p),
+                indep.variance / strat.variance);
+    EXPECT_NEAR(strat.mean, indep.mean, 4 * se);
+    EXPECT_LT(strat.mean, 0.9 * ClosedFormIrradiance(p));  // the blocker does block
+    EXPECT_GT(indep.variance, 4 * strat.variance);  // measured 12.5
+}
+
+}  // namespace
+}  // namespace mg
