@@ -14,6 +14,11 @@
 
 namespace mg {
 
+// Emissive-area shadow rays per shading point. 16 with the pixel's light samples stratified as
+// one set (16 spp x 16 = 256 a pixel): on the Cornell box at 256² (three seeds) relMSE
+// 2.1/1.5/3.1e-4 with 4, 1.6/0.99/2.6e-4 with 16, for +1.2 render CPU-s of ~12 (docs/RESULTS.md).
+constexpr int kDefaultLightSamples = 16;
+
 struct RenderOptions {
     GatherMode mode = GatherMode::kFootprint;
     int width = 256, height = 256;
@@ -31,7 +36,7 @@ struct RenderOptions {
     // so each stands for 1/(spp M p) of the hemisphere; ALGORITHM.md §3) or by the hit's M
     // (false: the paper's rule, one camera sample a pixel).
     bool footprintPerPixel = true;
-    int lightSamples = 4;     // emissive-area shadow rays per shading point
+    int lightSamples = kDefaultLightSamples;  // emissive-area shadow rays per shading point
     // Direct light from emissive triangles by multiple importance sampling (balance heuristic)
     // of the light samples with the M gather rays, which then count the emission they hit
     // (mg-render's default; --no-direct-mis: light samples alone, the images of earlier

@@ -23,7 +23,7 @@
 //   --footprint F        paper | solid-angle initial differentials (default solid-angle)
 //   --gather-sampling S  cosine | guided gather directions (default guided when --layers are
 //                        given, else cosine); --guide-mix A|auto, --guide-level K, --guide-probes N
-//   --light-samples N    emissive-area shadow rays per shading point (default 4)
+//   --light-samples N    emissive-area shadow rays per shading point (default 16)
 //   --emission-samples K camera rays of emission alone in pixels at a visible emitter's edge,
 //                        whose shaded samples then add only reflected light (default 256; 0: off)
 //   --no-direct-mis      emissive-area direct light by the light samples alone (default: MIS of
@@ -122,7 +122,7 @@ const char kHelp[] =
     "                       with at most 512 estimates)\n"
     "  --guide-probe-share F  probe rays per guide anchor as a share of the gather rays\n"
     "                       its pixels send, within 256..4096 (default 0.25)\n"
-    "  --light-samples N    emissive-area shadow rays per shading point (default 4)\n"
+    "  --light-samples N    emissive-area shadow rays per shading point (default 16)\n"
     "  --emission-samples K camera rays of emission alone in each pixel at the edge of a\n"
     "                       visible emitter; its shaded samples add only reflected light\n"
     "                       (default 256; 0: emission from the shaded samples)\n"
