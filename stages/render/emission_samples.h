@@ -15,9 +15,11 @@
 
 namespace mg {
 
-// mg-render's --emission-samples default: a pixel at an emitter's edge takes 256 camera rays
-// of emission (16x the default spp; measured in docs/RESULTS.md, "Emitters seen by the camera").
-constexpr int kDefaultEmissionSamples = 256;
+// mg-render's --emission-samples default: a pixel at an emitter's edge takes 1024 camera rays
+// of emission (64x the default spp). Measured on the Cornell box at 256² (seed 3): relMSE
+// 2.6e-4 / 1.9e-4 / 1.8e-4 with 256 / 1024 / 4096, render CPU +0.1 s for 1024 (the modern
+// hall +1 %): emission-only rays cost one intersection each (docs/RESULTS.md).
+constexpr int kDefaultEmissionSamples = 1024;
 
 // Per pixel of the w × h image: 1 at an emitter's edge, where the rays through the centres of
 // the pixel and its 8 neighbours see different emitted radiance (a fixed, sample-free choice,

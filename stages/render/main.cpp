@@ -25,7 +25,7 @@
 //                        given, else cosine); --guide-mix A|auto, --guide-level K, --guide-probes N
 //   --light-samples N    emissive-area shadow rays per shading point (default 16)
 //   --emission-samples K camera rays of emission alone in pixels at a visible emitter's edge,
-//                        whose shaded samples then add only reflected light (default 256; 0: off)
+//                        whose shaded samples then add only reflected light (default 1024; 0: off)
 //   --no-direct-mis      emissive-area direct light by the light samples alone (default: MIS of
 //                        the light samples with the gather rays, balance heuristic; --direct-mis
 //                        says so explicitly)
@@ -125,7 +125,7 @@ const char kHelp[] =
     "  --light-samples N    emissive-area shadow rays per shading point (default 16)\n"
     "  --emission-samples K camera rays of emission alone in each pixel at the edge of a\n"
     "                       visible emitter; its shaded samples add only reflected light\n"
-    "                       (default 256; 0: emission from the shaded samples)\n"
+    "                       (default 1024; 0: emission from the shaded samples)\n"
     "  --no-direct-mis      emitters' direct light by the light samples alone (default:\n"
     "                       MIS of the light samples with the gather rays, which then count\n"
     "                       the emission they hit; --direct-mis: the default, explicitly)\n"

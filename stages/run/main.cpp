@@ -90,7 +90,7 @@ const char kHelp[] =
     "                     layers, i.e. in the layer modes and photons mode)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
     "  --emission-samples K  mg-render's camera rays of emission at a visible emitter's\n"
-    "                     edge (default: mg-render's, 256; 0 = off)\n"
+    "                     edge (default: mg-render's, 1024; 0 = off)\n"
     "  --no-direct-mis    mg-render's direct light by light samples alone (default: MIS\n"
     "                     of the light samples with the gather rays)\n"
     "  --memory SIZE      memory budget of each stage (default: each stage's)\n"
