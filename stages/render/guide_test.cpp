@@ -151,9 +151,13 @@ TEST_F(SphereTest, GuidedKeepsTheClosedFormFrontAndBack) {
                             truth, 100 * (s.mean / truth - 1), 100 * s.se / truth);
                 if (sampling == 2 && mode == GatherMode::kFootprint)
                     std::printf("sphere %s: auto mean α %.3f\n", name, autoGuide->MeanMix());
-                if (guided) {
+                if (sampling == 1) {
                     EXPECT_EQ(r.unguidedPoints, 0u) << name;  // every wall point has an anchor
                     EXPECT_EQ(r.guidedPoints, r.cameraRays) << name;
+                } else if (sampling == 2) {
+                    // Auto α: an anchor whose table would cut the variance by less than a
+                    // tenth samples cosine (the sphere's light is nearly uniform).
+                    EXPECT_EQ(r.guidedPoints + r.unguidedPoints, r.cameraRays) << name;
                 }
                 if (mode == GatherMode::kPath) {
                     EXPECT_NEAR(s.mean, truth, 4 * s.se) << name << " " << guided;
