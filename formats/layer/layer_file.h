@@ -14,6 +14,7 @@
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#include <immintrin.h>
 #include <xmmintrin.h>
 #endif
 
@@ -234,6 +235,38 @@ inline unsigned Distance2x4(const LayerEstimate *e, uint32_t n, const Vec3 &p, f
 }
 }  // namespace layer_detail
 
+#if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__) && !defined(__clang__)
+#define MG_HAVE_DISTANCE2X8 1
+namespace layer_detail {
+// Distance2x4 on eight estimates e[0..7] with AVX2 (no FMA: every lane rounds as the scalar
+// code does): bit j of the result for d2[j] <= bound. For CPUs where kHaveAvx2.
+__attribute__((target("avx2"))) inline unsigned Distance2x8(const LayerEstimate *e,
+                                                            const Vec3 &p, float bound,
+                                                            float d2[8]) {
+    // Estimates j and j + 4 in the low and high halves (no lambda: it would not be avx2 code).
+#define MG_PAIR(j)                                                                      \
+    _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(e[j].position)),          \
+                         _mm_loadu_ps(e[(j) + 4].position), 1)
+    const __m256 a = MG_PAIR(0), b = MG_PAIR(1), c = MG_PAIR(2), d = MG_PAIR(3);
+#undef MG_PAIR
+    const __m256 ab = _mm256_unpacklo_ps(a, b), cd = _mm256_unpacklo_ps(c, d),
+                 abz = _mm256_unpackhi_ps(a, b), cdz = _mm256_unpackhi_ps(c, d);
+    const __m256 x = _mm256_shuffle_ps(ab, cd, 0x44), y = _mm256_shuffle_ps(ab, cd, 0xEE),
+                 z = _mm256_shuffle_ps(abz, cdz, 0x44);
+    const __m256 dx = _mm256_sub_ps(x, _mm256_set1_ps(p.x)), dy = _mm256_sub_ps(y, _mm256_set1_ps(p.y)),
+                 dz = _mm256_sub_ps(z, _mm256_set1_ps(p.z));
+    const __m256 v = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                                   _mm256_mul_ps(dz, dz));
+    _mm256_storeu_ps(d2, v);
+    return unsigned(_mm256_movemask_ps(_mm256_cmp_ps(v, _mm256_set1_ps(bound), _CMP_LE_OQ)));
+}
+inline const bool kHaveAvx2 = [] {
+    __builtin_cpu_init();
+    return bool(__builtin_cpu_supports("avx2"));
+}();
+}  // namespace layer_detail
+#endif
+
 inline const IrradianceLayer::Cell *IrradianceLayer::FindCell(uint64_t morton) const {
     // Open() checked that at least half the slots are empty, so this loop ends.
     const uint64_t key = morton + 1;
@@ -408,22 +441,33 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
     float bestD2 = maxRadius * maxRadius;
     // Squared distances four at a time (layer_detail::Distance2x4), then the rare candidates
     // no farther than the best so far in index order: the same answer as one at a time.
-    auto scan = [&](const Cell &cell) {
+    // The lanes of one group (estimates e[i ..]) no farther than the best so far, in index
+    // order: bestD2 only shrinks, so a lane past the group's mask cannot win later in it.
+    auto candidates = [&](const Cell &cell, uint32_t i, unsigned m, const float *d2) {
         const LayerEstimate *e = estimates_ + cell.begin;
-        for (uint32_t i = 0; i < cell.count; i += 4) {
-            const uint32_t n = std::min<uint32_t>(4, cell.count - i);
-            float d2[4];
-            // bestD2 only shrinks, so a lane past the group's mask cannot win later in it.
-            for (unsigned m = layer_detail::Distance2x4(e + i, n, p, bestD2, d2); m; m &= m - 1) {
-                const uint32_t j = uint32_t(__builtin_ctz(m));
-                if (!(d2[j] <= bestD2)) continue;
-                const int64_t idx = int64_t(cell.begin) + i + j;
-                if ((d2[j] < bestD2 || best < 0 || idx < best) && pred(e[i + j])) {
-                    best = idx;
-                    bestD2 = d2[j];
-                }
+        for (; m; m &= m - 1) {
+            const uint32_t j = uint32_t(__builtin_ctz(m));
+            if (!(d2[j] <= bestD2)) continue;
+            const int64_t idx = int64_t(cell.begin) + i + j;
+            if ((d2[j] < bestD2 || best < 0 || idx < best) && pred(e[i + j])) {
+                best = idx;
+                bestD2 = d2[j];
             }
         }
+    };
+    auto scan = [&](const Cell &cell) {
+        const LayerEstimate *e = estimates_ + cell.begin;
+        uint32_t i = 0;
+#if defined(MG_HAVE_DISTANCE2X8)
+        if (layer_detail::kHaveAvx2)
+            for (float d2[8]; i + 8 <= cell.count; i += 8)
+                candidates(cell, i, layer_detail::Distance2x8(e + i, p, bestD2, d2), d2);
+#endif
+        for (float d2[4]; i < cell.count; i += 4)
+            candidates(cell, i,
+                       layer_detail::Distance2x4(e + i, std::min<uint32_t>(4, cell.count - i), p,
+                                                 bestD2, d2),
+                       d2);
     };
     // The search radius shrinks to the best distance found (grid units, padded as in MakeBox).
     auto searchRg2 = [&] {

@@ -60,7 +60,7 @@ void BlurTable(const float *mass, float *blurred) {
 // The mixture weight α for the shading points that borrow an anchor's records, measured at
 // some of them (`points`: position, normal): the table each would build (BinGuideRecords,
 // BlurTable, normalised to q of mean 1) is judged by kSide² stratified cosine rays of its own,
-// `seen(origin, direction)` answering each as a probe does. For f = L cos θ and
+// `seen(origin, normal, direction)` answering each as a probe does. For f = L cos θ and
 // p = (1 − α + α q) cos θ / π the one-sample MIS estimator's second moment over the mean's
 // square is, from cosine rays (f / p_c = π L),
 //   V(α) = N Σ_j L_j² / (1 − α + α q(ω_j)) / (Σ_j L_j)²,
@@ -90,7 +90,7 @@ float FitMix(const std::vector<GuideRecord> &records,
         for (int i = 0; i < kSide * kSide; ++i) {
             const Vec3 local = CosineHemisphere((float(i % kSide) + rng.Uniform()) / kSide,
                                                 (float(i / kSide) + rng.Uniform()) / kSide);
-            const double l = seen(o, ToWorld(local, s1, s2, ns));
+            const double l = seen(o, ns, ToWorld(local, s1, s2, ns));
             if (!(l > 0)) continue;
             const double q = toQ * blurred[GuideBinOf(local.x, local.y, local.z)];
             sumL += l;
@@ -106,11 +106,13 @@ float FitMix(const std::vector<GuideRecord> &records,
     for (int a = 1; a <= kSteps && double(a) / kSteps <= double(maxMix) + 1e-9; ++a)
         if (cost[a] < cost[best]) best = a;
     // A table costs its binning and every direction's mixture density (on the modern hall, a
-    // sixth of a guided render): worth it only where it cuts the variance by a tenth at least;
-    // elsewhere the points sample cosine. Measured (160 × 90, 4 spp, M = 64, gather noise at
-    // equal time against cosine): the hall 0.94 → 0.98 (gain thresholds 0.05 / 0.1 / 0.2: 0.97 /
-    // 0.98 / 0.98); cornell-box-spot and room-spot unchanged (their anchors gain far more).
-    constexpr double kMinGuideGain = 0.1;
+    // sixth of a guided render), and the fit is optimistic (its 4 × 256 rays see only the
+    // records' light): a table must promise a cut of 30 % at least; elsewhere the points
+    // sample cosine. Measured (tools/bench/guided.sh, relMSE at equal time against cosine):
+    // thresholds 0.1 / 0.3 / 0.5: the hall 0.94 / 0.98 / 0.92, the Cornell box 0.89 / 0.91 /
+    // 0.99, cornell-box-spot 2.98 / 3.01 / 2.84 (without it the sphere's points were all
+    // guided, for no gain).
+    constexpr double kMinGuideGain = 0.3;
     if (cost[best] > (1 - kMinGuideGain) * cost[0]) best = 0;
     return float(best) / kSteps;
 }
@@ -227,8 +229,8 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
     };
     std::vector<Probe> found;
     found.reserve(size_t(probes));
-    // The radiance a ray from o along dir sees (0 for none) and where (*where).
-    auto seen = [&](const Vec3 &o, const Vec3 &dir, Vec3 *where) {
+    // The radiance a ray from o (normal no) along dir sees (0 for none) and where (*where).
+    auto seen = [&](const Vec3 &o, const Vec3 &no, const Vec3 &dir, Vec3 *where) {
         RayHit hit;
         ++rays;
         if (!tracer_.Intersect(o, dir, 0.0f, INFINITY, &hit)) return 0.0f;
@@ -238,8 +240,17 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
         // An emitter the gather rays count (direct light by MIS): its radiance, times π as
         // the reflected radiance below is.
         float emitted = 0;
-        if (options_.emission && MaxComponent(y.emission) > 0)
+        if (options_.emission && MaxComponent(y.emission) > 0) {
             emitted = kPi * (y.emission.x + y.emission.y + y.emission.z) / 3;
+            if (options_.lights && options_.lightSamples > 0) {
+                const float cosL = std::fabs(Dot(y.ng, dir)),
+                            pLight = options_.lights->EmitterPdfArea(hit.triangle) * hit.t *
+                                     hit.t / std::max(cosL, 1e-8f),
+                            pGather = float(std::max(options_.gatherRays, 1)) *
+                                      std::max(Dot(no, dir), 0.0f) / kPi;
+                emitted *= pGather / (float(options_.lightSamples) * pLight + pGather);
+            }
+        }
         if (MaxComponent(y.albedo) <= 0)
             return emitted > 0 && std::isfinite(emitted) ? emitted : 0.0f;
         // The nearest estimate that faces the probe and lies on the hit's side.
@@ -258,7 +269,7 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
         const Vec3 dir =
             t1 * (sinTheta * std::cos(phi)) + t2 * (sinTheta * std::sin(phi)) + n * cosTheta;
         Vec3 y;
-        const float v = seen(org, dir, &y);
+        const float v = seen(org, n, dir, &y);
         if (v > 0) found.push_back({y, v, std::max(cosTheta, kMinProbeCos), bin});
         return v;
     };
@@ -330,9 +341,9 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
         if (points.empty()) points.push_back({anchors[anchor].Position(), n});
         anchorMix_[anchor] =
             FitMix(out, points, reach * reach, scene_.RayEpsilon(), options_.mix, rng,
-                   [&](const Vec3 &o, const Vec3 &dir) {
+                   [&](const Vec3 &o, const Vec3 &no, const Vec3 &dir) {
                        Vec3 y;
-                       return seen(o, dir, &y);
+                       return seen(o, no, dir, &y);
                    });
     }
     ++built_;

@@ -27,6 +27,7 @@
 #include "stages/core/math.h"
 #include "stages/render/guide_binning.h"
 #include "stages/render/guide_distribution.h"
+#include "stages/lights/light_distribution.h"
 #include "stages/render/layer_stack.h"
 #include "stages/scene/ray_tracer.h"
 
@@ -46,6 +47,14 @@ struct GuideOptions {
     // of the direct light (direct MIS with emissive triangles), so that the guide aims them
     // there too instead of taking rays from the light.
     bool emission = false;
+    // With `lights` set, an emitter a probe finds counts only the share of its light that the
+    // gather rays carry under the balance heuristic, M p_c / (n p_l + M p_c) (p_c the cosine
+    // density at the probe's origin, p_l the light samples' density, lightSamples n and
+    // gatherRays M of the render): the rest is the light samples', and rays aimed at it are
+    // lost to the indirect light (the Cornell box with 16 stratified light samples: guided
+    // 0.7× cosine's error at equal M with the emitter counted whole).
+    const LightDistribution *lights = nullptr;
+    int lightSamples = 0, gatherRays = 0;
     int level = -1;          // anchor layer; −1: the finest layer with at most maxAnchors
     int maxAnchors = 512;    // (auto level)
     // Probe rays per anchor: probeShare × the gather rays its shading points will send (as

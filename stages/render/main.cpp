@@ -468,6 +468,9 @@ int main(int argc, char **argv) {
             go.mix = float(guideMix);
             go.autoMix = guideAutoMix;
             go.emission = opt.directMis && lights.HasEmissiveTriangles();
+            go.lights = &lights;
+            go.lightSamples = opt.lightSamples;
+            go.gatherRays = opt.gatherSamples;
             go.level = guideLevel;
             go.probeShare = float(guideShare);
             go.threads = opt.threads;
