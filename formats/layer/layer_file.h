@@ -18,6 +18,7 @@
 #include <xmmintrin.h>
 #endif
 
+#include "formats/common/cpu_features.h"
 #include "formats/common/mapped_file.h"
 #include "formats/common/math.h"
 #include "formats/common/morton.h"
@@ -235,11 +236,10 @@ inline unsigned Distance2x4(const LayerEstimate *e, uint32_t n, const Vec3 &p, f
 }
 }  // namespace layer_detail
 
-#if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__) && !defined(__clang__)
-#define MG_HAVE_DISTANCE2X8 1
+#if defined(MG_AVX2_TARGET)
 namespace layer_detail {
 // Distance2x4 on eight estimates e[0..7] with AVX2 (no FMA: every lane rounds as the scalar
-// code does): bit j of the result for d2[j] <= bound. For CPUs where kHaveAvx2.
+// code does): bit j of the result for d2[j] <= bound. For CPUs where CpuHasAvx2().
 __attribute__((target("avx2"))) inline unsigned Distance2x8(const LayerEstimate *e,
                                                             const Vec3 &p, float bound,
                                                             float d2[8]) {
@@ -260,10 +260,6 @@ __attribute__((target("avx2"))) inline unsigned Distance2x8(const LayerEstimate 
     _mm256_storeu_ps(d2, v);
     return unsigned(_mm256_movemask_ps(_mm256_cmp_ps(v, _mm256_set1_ps(bound), _CMP_LE_OQ)));
 }
-inline const bool kHaveAvx2 = [] {
-    __builtin_cpu_init();
-    return bool(__builtin_cpu_supports("avx2"));
-}();
 }  // namespace layer_detail
 #endif
 
@@ -458,8 +454,8 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
     auto scan = [&](const Cell &cell) {
         const LayerEstimate *e = estimates_ + cell.begin;
         uint32_t i = 0;
-#if defined(MG_HAVE_DISTANCE2X8)
-        if (layer_detail::kHaveAvx2)
+#if defined(MG_AVX2_TARGET)
+        if (CpuHasAvx2())
             for (float d2[8]; i + 8 <= cell.count; i += 8)
                 candidates(cell, i, layer_detail::Distance2x8(e + i, p, bestD2, d2), d2);
 #endif

@@ -3,6 +3,8 @@
 // (ALGORITHM.md §0: the two halves of the image must agree in absolute units).
 // Lights are punctual lights and emissive triangles; each is chosen in proportion to its
 // power (sum of RGB), so every emitted photon carries the same scalar power.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -60,6 +62,11 @@ class LightDistribution {
     // triangle it never picks): what multiple importance sampling needs for a direction that
     // another technique found the emitter along.
     float EmitterPdfArea(uint32_t tri) const;
+    // The same density per unit solid angle for a ray along unit `dir` that hit emissive
+    // triangle tri (geometric normal ng) at distance t: p_A t² / |ng · dir|.
+    float EmitterPdfSolidAngle(uint32_t tri, const Vec3 &ng, const Vec3 &dir, float t) const {
+        return EmitterPdfArea(tri) * t * t / std::max(std::fabs(Dot(ng, dir)), 1e-8f);
+    }
     bool HasEmissiveTriangles() const { return !triangleCdf_.empty(); }
 
   private:

@@ -243,9 +243,8 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
         if (options_.emission && MaxComponent(y.emission) > 0) {
             emitted = kPi * (y.emission.x + y.emission.y + y.emission.z) / 3;
             if (options_.lights && options_.lightSamples > 0) {
-                const float cosL = std::fabs(Dot(y.ng, dir)),
-                            pLight = options_.lights->EmitterPdfArea(hit.triangle) * hit.t *
-                                     hit.t / std::max(cosL, 1e-8f),
+                const float pLight =
+                                options_.lights->EmitterPdfSolidAngle(hit.triangle, y.ng, dir, hit.t),
                             pGather = float(std::max(options_.gatherRays, 1)) *
                                       std::max(Dot(no, dir), 0.0f) / kPi;
                 emitted *= pGather / (float(options_.lightSamples) * pLight + pGather);

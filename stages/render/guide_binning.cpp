@@ -5,6 +5,7 @@
 
 #include <immintrin.h>
 
+#include "formats/common/cpu_features.h"
 #include "stages/render/guide_distribution.h"
 
 namespace mg {
@@ -26,8 +27,7 @@ void BinScalar(const GuideRecord *records, size_t count, const Vec3 &p, const Ve
     for (size_t i = 0; i < count; ++i) BinOne(records[i], p, n, t1, t2, minD2, mass);
 }
 
-#if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__) && !defined(__clang__)
-#define MG_HAVE_AVX2_BINNING 1
+#if defined(MG_AVX2_TARGET)
 // BinOne on eight records at a time: the same operations in the same order (no FMA: the target
 // is avx2 alone), then the masses added to the table one record at a time, in record order.
 #pragma GCC push_options
@@ -116,19 +116,15 @@ void BinGuideRecords(const std::vector<GuideRecord> &records, const Vec3 &p, con
                      const Vec3 &t1, const Vec3 &t2, float minD2, float *mass,
                      GuideBinningKernel kernel) {
     std::fill(mass, mass + kGuideBins, 0.0f);
-#if defined(MG_HAVE_AVX2_BINNING)
-    if (kernel == GuideBinningKernel::kAvx2 && __builtin_cpu_supports("avx2"))
+#if defined(MG_AVX2_TARGET)
+    if (kernel == GuideBinningKernel::kAvx2 && CpuHasAvx2())
         return BinAvx2(records.data(), records.size(), p, n, t1, t2, minD2, mass);
 #endif
     BinScalar(records.data(), records.size(), p, n, t1, t2, minD2, mass);
 }
 
 GuideBinningKernel BestGuideBinningKernel() {
-#if defined(MG_HAVE_AVX2_BINNING)
-    __builtin_cpu_init();
-    if (__builtin_cpu_supports("avx2")) return GuideBinningKernel::kAvx2;
-#endif
-    return GuideBinningKernel::kScalar;
+    return CpuHasAvx2() ? GuideBinningKernel::kAvx2 : GuideBinningKernel::kScalar;
 }
 
 }  // namespace mg

@@ -184,6 +184,7 @@ class PixelRenderer {
    public:
     explicit PixelRenderer(const RenderInputs &in)
         : in_(in), o_(in.o), strata_(in.M, in.o.spp), square_(2 * size_t(in.M)),
+          areaSamples_(in.o.lightSamples > 0 && in.lights.HasEmissiveTriangles()),
           lightStrata_(std::max(in.o.lightSamples, 1), in.o.spp),
           lightSquare_(2 * size_t(std::max(in.o.lightSamples, 1))) {}
 
@@ -222,7 +223,9 @@ class PixelRenderer {
     ThreadTally tally_;
     PixelGatherStrata strata_;
     std::vector<float> square_;  // one camera sample's 2 M points of the unit square
-    // The emissive-area light samples, stratified over the pixel as the gathers are.
+    // The emissive-area light samples, stratified over the pixel as the gathers are (only
+    // where there are some: scenes lit by punctual lights draw what they did).
+    bool areaSamples_;
     PixelGatherStrata lightStrata_;
     std::vector<float> lightSquare_;  // one camera sample's light points
     GatherRays rays_;            // one camera sample's gather directions
@@ -240,9 +243,7 @@ void PixelRenderer::RenderPixel(int x, int y, RenderResult *out) {
     // in M, mode or gather sampling share them.
     Rng rng(in_.seed, pixel), cameraRng(in_.cameraStream, pixel);
     strata_.Shuffle(rng);
-    // (Only where there are area samples: scenes lit by punctual lights draw what they did.)
-    const bool areaSamples = o_.lightSamples > 0 && in_.lights.HasEmissiveTriangles();
-    if (areaSamples) lightStrata_.Shuffle(rng);
+    if (areaSamples_) lightStrata_.Shuffle(rng);
     tableAnchor_ = -2;
     tableNormal_ = Vec3();
     tableValid_ = false;
@@ -283,7 +284,7 @@ void PixelRenderer::CameraSample(int x, int y, int s, Rng &rng, Rng &cameraRng, 
     sp.mis = o_.directMis && in_.lights.HasEmissiveTriangles();
     Rgb eDirect(0, 0, 0);
     const float *lightSquare = nullptr;
-    if (o_.lightSamples > 0 && in_.lights.HasEmissiveTriangles()) {
+    if (areaSamples_) {
         lightStrata_.Points(s, rng, lightSquare_.data());
         lightSquare = lightSquare_.data();
     }
@@ -362,8 +363,7 @@ Rgb PixelRenderer::GatherIrradiance(const ShadingPoint &sp, Rng &rng, Rgb *eDire
 // f / (n p_light + M p_gather) (DirectIrradiance).
 void PixelRenderer::AddEmissionFound(const ShadingPoint &sp, const Vec3 &dir, const RayHit &g,
                                      const SurfacePoint &ys, Rgb *eDirect) const {
-    const float cosL = std::fabs(Dot(ys.ng, dir)),
-                pLight = in_.lights.EmitterPdfArea(g.triangle) * g.t * g.t / std::max(cosL, 1e-8f);
+    const float pLight = in_.lights.EmitterPdfSolidAngle(g.triangle, ys.ng, dir, g.t);
     const float cosS = Dot(sp.surface.ns, dir);
     if (cosS > 0)
         *eDirect +=

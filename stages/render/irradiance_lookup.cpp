@@ -12,6 +12,7 @@
 #include <immintrin.h>
 #endif
 
+#include "formats/common/cpu_features.h"
 #include "formats/common/rng.h"
 
 namespace mg {
@@ -278,8 +279,7 @@ void SumSse2(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
 }
 #endif
 
-#if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__) && !defined(__clang__)
-#define MG_HAVE_AVX2_KERNEL 1
+#if defined(MG_AVX2_TARGET)
 // The SSE2 kernel's operations on eight lanes (no FMA: the target is avx2 alone, so no
 // multiply-add is fused and every lane rounds as the scalar code does). The pragma, unlike a
 // function attribute, also covers the lambdas inside.
@@ -407,7 +407,7 @@ using SumFn = void (*)(const EllipseTest &, const EstimateList &, EllipseSums *)
 
 SumFn KernelFunction(FootprintKernel k) {
     switch (k) {
-#if defined(MG_HAVE_AVX2_KERNEL)
+#if defined(MG_AVX2_TARGET)
         case FootprintKernel::kAvx2:
             return SumAvx2;
 #endif
@@ -421,10 +421,7 @@ SumFn KernelFunction(FootprintKernel k) {
 }
 
 FootprintKernel BestKernel() {
-#if defined(MG_HAVE_AVX2_KERNEL)
-    __builtin_cpu_init();
-    if (__builtin_cpu_supports("avx2")) return FootprintKernel::kAvx2;
-#endif
+    if (CpuHasAvx2()) return FootprintKernel::kAvx2;
 #if defined(__SSE2__)
     return FootprintKernel::kSse2;
 #else
@@ -645,10 +642,7 @@ bool SetFootprintKernel(FootprintKernel kernel) {
 #if defined(__SSE2__)
     available = available || kernel == FootprintKernel::kSse2;
 #endif
-#if defined(MG_HAVE_AVX2_KERNEL)
-    __builtin_cpu_init();
-    available = available || (kernel == FootprintKernel::kAvx2 && __builtin_cpu_supports("avx2"));
-#endif
+    available = available || (kernel == FootprintKernel::kAvx2 && CpuHasAvx2());
     if (available) gKernel.store(kernel);
     return available;
 }
