@@ -1,7 +1,9 @@
 // The emissive-area light samples of a pixel stratified as one set (DirectIrradiance with
 // PixelGatherStrata's points): the same mean as independent samples, the closed-form
 // irradiance under an unoccluded square emitter (Lambert's polygon formula), and a measured
-// cut in the pixel's variance, also where an occluder casts a penumbra.
+// cut in the pixel's variance, also where an occluder casts a penumbra. And their MIS with the
+// gather rays (direct_mis.h): the closed form kept, and no noise added where the light samples
+// are the better technique.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +12,8 @@
 
 #include "stages/core/rng.h"
 #include "stages/lights/light_distribution.h"
+#include "stages/core/sampling.h"
+#include "stages/render/direct_mis.h"
 #include "stages/render/gather_directions.h"
 #include "stages/render/integrator.h"
 #include "stages/scene/ray_tracer.h"
@@ -122,6 +126,102 @@ TEST(StratifiedLightSamples, SameMeanAndLessVarianceInAPenumbra) {
     EXPECT_NEAR(strat.mean, indep.mean, 4 * se);
     EXPECT_LT(strat.mean, 0.9 * ClosedFormIrradiance(p));  // the blocker does block
     EXPECT_GT(indep.variance, 4 * strat.variance);  // measured 12.5
+}
+
+// Direct light at p (normal +y) by MIS: n stratified light samples weighted against M cosine
+// gather rays, which add the emission they find with the complementary weight, as the renderer
+// does (PixelRenderer::AddEmissionFound). `balance` weighs both by the balance heuristic
+// instead (1 / (n p_l + M p_g)), the renderer's rule before the power heuristic.
+PixelStats MisPixels(const Scene &scene, const Vec3 &p, int spp, int lightSamples, int M,
+                     bool balance, int trials) {
+    RayTracer tracer(scene);
+    LightDistribution lights(scene);
+    PixelGatherStrata strata(lightSamples, spp);
+    std::vector<float> square(2 * size_t(lightSamples));
+    const Vec3 n(0, 1, 0);
+    Vec3 t1, t2;
+    OrthonormalBasis(n, &t1, &t2);
+    DirectMis mis;
+    mis.n = n;
+    mis.gatherRays = M;
+    const Vec3 o = p + n * scene.RayEpsilon();
+    double sum = 0, sum2 = 0;
+    uint64_t rays = 0;
+    for (int t = 0; t < trials; ++t) {
+        Rng rng(11, uint64_t(t));
+        strata.Shuffle(rng);
+        double pixel = 0;
+        for (int s = 0; s < spp; ++s) {
+            strata.Points(s, rng, square.data());
+            if (balance) {
+                // The light samples by hand with balance weights.
+                double e = 0;
+                for (int k = 0; k < lightSamples; ++k) {
+                    LightDistribution::AreaSample a;
+                    lights.SampleEmitterArea(square[2 * k], square[2 * k + 1], &a);
+                    const Vec3 d = a.point - o;
+                    const float d2 = Dot(d, d), len = std::sqrt(d2);
+                    const Vec3 wi = d / len;
+                    const float cosS = wi.y, cosL = -Dot(a.normal, wi);
+                    if (cosS <= 0 || cosL <= 0 || tracer.Occluded(o, wi, 0, len * 0.999f)) continue;
+                    const float pl = a.pdfArea * d2 / cosL;
+                    e += a.radiance.x * cosS / (lightSamples * pl + mis.GatherDensity(wi));
+                }
+                pixel += e;
+            } else {
+                pixel += DirectIrradiance(scene, tracer, lights, p, n, n, rng, lightSamples, &rays,
+                                          &mis, square.data())
+                             .x;
+            }
+            for (int j = 0; j < M; ++j) {
+                const Vec3 dir = ToWorld(CosineHemisphere(rng.Uniform(), rng.Uniform()), t1, t2, n);
+                RayHit hit;
+                if (!tracer.Intersect(o, dir, 0.0f, INFINITY, &hit)) continue;
+                const SurfacePoint y =
+                    MakeSurfacePoint(scene, hit.triangle, hit.u, hit.v, dir, o + dir * hit.t);
+                if (!(y.emission.x > 0)) continue;
+                const float pl = lights.EmitterPdfSolidAngle(hit.triangle, y.ng, dir, hit.t);
+                pixel += y.emission.x * dir.y *
+                         (balance ? 1 / (lightSamples * pl + mis.GatherDensity(dir))
+                                  : mis.GatherFactor(lightSamples, pl, dir));
+            }
+        }
+        pixel /= spp;
+        sum += pixel;
+        sum2 += pixel * pixel;
+    }
+    PixelStats out;
+    out.mean = sum / trials;
+    out.variance = (sum2 / trials - out.mean * out.mean) * trials / (trials - 1);
+    return out;
+}
+
+// The power heuristic's weights add up to one (the closed form is kept, as with the balance
+// heuristic), and where the stratified light samples are the better technique (off to the
+// side of the emitter: y = M p_g / (n p_l) ≈ 0.2) it leaves the rare gather hits a share y²
+// instead of y: the balance heuristic's pixel variance is several times its own there.
+// (Neither beats the stratified light samples alone at a single point; the gather rays are
+// for points near large emitters, UniformBoxTest.DirectMisKeepsTheClosedFormDirectLight.)
+TEST(DirectMis, PowerHeuristicKeepsTheClosedFormWithLessNoiseThanBalance) {
+    const Scene scene = Emitter(false);
+    constexpr int kTrials = 3000, kSpp = 4, kLight = 16, kM = 64;
+    for (const Vec3 &p : {Vec3(0, 0, 0), Vec3(1.2f, 0, -0.3f)}) {
+        const double want = ClosedFormIrradiance(p);
+        const PixelStats light = Pixels(scene, p, kSpp, kLight, true, kTrials),
+                         power = MisPixels(scene, p, kSpp, kLight, kM, false, kTrials),
+                         balance = MisPixels(scene, p, kSpp, kLight, kM, true, kTrials);
+        const double se = std::sqrt(power.variance / kTrials);
+        std::printf("p (%.1f, %.1f): closed form %.6f, power MIS %.6f (se %.2g), balance %.6f; "
+                    "variance over the light samples': power %.2f, balance %.2f\n",
+                    p.x, p.z, want, power.mean, se, balance.mean, power.variance / light.variance,
+                    balance.variance / light.variance);
+        EXPECT_NEAR(power.mean, want, 4 * se + 1e-4 * want);
+        EXPECT_NEAR(balance.mean, want, 4 * std::sqrt(balance.variance / kTrials) + 1e-4 * want);
+        if (p.x > 1) {
+            // Measured: 4.5 and 18 times the light samples' variance alone.
+            EXPECT_GT(balance.variance, 2.5 * power.variance);
+        }
+    }
 }
 
 }  // namespace

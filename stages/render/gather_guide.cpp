@@ -11,6 +11,7 @@
 #include "stages/core/cli.h"
 #include "stages/core/rng.h"
 #include "stages/core/sampling.h"
+#include "stages/render/direct_mis.h"
 
 namespace mg {
 
@@ -69,8 +70,12 @@ void BlurTable(const float *mass, float *blurred) {
 // confident: the anchor sees the light its records found, the points that borrow them see it
 // past other occluders and from elsewhere (room-slab: α 0.67 and gather noise 8.3e-5 against
 // 3.6e-5 measured at the points).
+struct MixFit {
+    float alpha = 0;
+    float cut = 0;  // the predicted cut in the gather variance at alpha, 1 − V(α)/V(0)
+};
 template <typename Seen>
-float FitMix(const std::vector<GuideRecord> &records,
+MixFit FitMix(const std::vector<GuideRecord> &records,
              const std::vector<std::pair<Vec3, Vec3>> &points, float minD2, float eps,
              float maxMix, Rng &rng, Seen &&seen) {
     constexpr int kSide = 16, kSteps = 20;  // α in steps of 0.05
@@ -114,7 +119,10 @@ float FitMix(const std::vector<GuideRecord> &records,
     // guided, for no gain).
     constexpr double kMinGuideGain = 0.3;
     if (cost[best] > (1 - kMinGuideGain) * cost[0]) best = 0;
-    return float(best) / kSteps;
+    MixFit fit;
+    fit.alpha = float(best) / kSteps;
+    if (best > 0) fit.cut = float(1 - cost[best] / cost[0]);
+    return fit;
 }
 
 }  // namespace
@@ -157,7 +165,8 @@ GatherGuide::GatherGuide(const Scene &scene, const RayTracer &tracer, const Laye
     reservedRecords_ = count_ * uint64_t(unplannedProbes_);
     anchorRecords_ = std::make_unique<std::vector<GuideRecord>[]>(count_);
     anchorMix_ = std::make_unique<float[]>(count_);
-    for (uint64_t a = 0; a < count_; ++a) anchorMix_[a] = -1;  // not built
+    anchorCut_ = std::make_unique<float[]>(count_);
+    for (uint64_t a = 0; a < count_; ++a) anchorMix_[a] = -1, anchorCut_[a] = 0;  // not built
     once_ = std::make_unique<std::once_flag[]>(count_);
 }
 
@@ -197,13 +206,37 @@ void GatherGuide::Plan(const std::vector<double> &usage) {
     }
     reservedRecords_ = asked + lazy;
     tbb::task_arena arena(options_.threads > 0 ? options_.threads : tbb::task_arena::automatic);
-    arena.execute([&] {
-        tbb::parallel_for(size_t(0), planned.size(), [&](size_t i) {
-            EnableFlushToZero();
-            const uint64_t a = planned[i];
-            std::call_once(once_[a], [&] { Build(a, probes[i]); });
+    auto build = [&](const std::vector<size_t> &which) {
+        arena.execute([&] {
+            tbb::parallel_for(size_t(0), which.size(), [&](size_t k) {
+                EnableFlushToZero();
+                const size_t i = which[k];
+                std::call_once(once_[planned[i]], [&] { Build(planned[i], probes[i]); });
+            });
         });
-    });
+    };
+    std::vector<size_t> sample, rest;
+    const bool judge = options_.autoMix && options_.minPredictedCut > 0;
+    const size_t stride = std::max<size_t>(1, planned.size() / kJudgedAnchors);
+    for (size_t i = 0; i < planned.size(); ++i)
+        (judge && i % stride == stride / 2 ? sample : rest).push_back(i);
+    // The guide judged on a sample of the planned anchors first (every stride-th): their fits'
+    // cuts, weighted by the rays that will use them, predict what guiding saves this render.
+    // Below minPredictedCut the guide is dropped, before the rest of its cost is paid.
+    if (judge) {
+        build(sample);
+        double cut = 0, used = 0;
+        for (size_t i : sample) {
+            cut += usage[planned[i]] * double(anchorCut_[planned[i]]);
+            used += usage[planned[i]];
+        }
+        predictedCut_ = used > 0 ? cut / used : 0;
+        if (predictedCut_ < options_.minPredictedCut) {
+            dropped_ = true;
+            return;
+        }
+    }
+    build(rest);
 }
 
 void GatherGuide::Build(uint64_t anchor, int probes) const {
@@ -247,7 +280,8 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
                                 options_.lights->EmitterPdfSolidAngle(hit.triangle, y.ng, dir, hit.t),
                             pGather = float(std::max(options_.gatherRays, 1)) *
                                       std::max(Dot(no, dir), 0.0f) / kPi;
-                emitted *= pGather / (float(options_.lightSamples) * pLight + pGather);
+                const float nLight = float(options_.lightSamples) * pLight;
+                emitted = pGather >= nLight ? emitted * GatherMisWeight(nLight, pGather) : 0.0f;
             }
         }
         if (MaxComponent(y.albedo) <= 0)
@@ -338,12 +372,14 @@ void GatherGuide::Build(uint64_t anchor, int probes) const {
             points.push_back({e.Position(), e.Normal()});
         }
         if (points.empty()) points.push_back({anchors[anchor].Position(), n});
-        anchorMix_[anchor] =
+        const MixFit fit =
             FitMix(out, points, reach * reach, scene_.RayEpsilon(), options_.mix, rng,
                    [&](const Vec3 &o, const Vec3 &no, const Vec3 &dir) {
                        Vec3 y;
                        return seen(o, no, dir, &y);
                    });
+        anchorMix_[anchor] = fit.alpha;
+        anchorCut_[anchor] = fit.cut;
     }
     ++built_;
     records_ += out.size();

@@ -37,6 +37,15 @@ namespace mg {
 // A probe's cos θ at the anchor is floored here before its solid angle π/(B k cos θ) is taken.
 constexpr float kMinProbeCos = 1e-2f;
 
+// The least cut in gather variance that a guide must promise a render (GuideOptions::
+// minPredictedCut): below it the guide costs more than it saves. Predicted with 32 anchors
+// (96², 4 spp, M = 64, two seeds; ALGORITHM.md §3): the modern hall 0.005 and room-area 0,
+// whose guides saved nothing, against 0.37–0.69 on the scenes whose guides cut the gather
+// noise by 33–82 % (the Cornell box lowest). 16 anchors gave the hall 0.13 at one seed.
+constexpr float kMinPredictedCut = 0.2f;
+// Anchors Plan builds first to judge the guide by (all of them when there are fewer).
+constexpr size_t kJudgedAnchors = 32;
+
 struct GuideOptions {
     float mix = 0.5f;        // α: the share of gather rays drawn from the guide; with
                              // autoMix the most an anchor may take
@@ -47,12 +56,17 @@ struct GuideOptions {
     // of the direct light (direct MIS with emissive triangles), so that the guide aims them
     // there too instead of taking rays from the light.
     bool emission = false;
-    // With `lights` set, an emitter a probe finds counts only the share of its light that the
-    // gather rays carry under the balance heuristic, M p_c / (n p_l + M p_c) (p_c the cosine
-    // density at the probe's origin, p_l the light samples' density, lightSamples n and
-    // gatherRays M of the render): the rest is the light samples', and rays aimed at it are
-    // lost to the indirect light (the Cornell box with 16 stratified light samples: guided
-    // 0.7× cosine's error at equal M with the emitter counted whole).
+    // With `lights` set, an emitter a probe finds counts only where the gather rays carry
+    // most of its light under MIS (direct_mis.h) with cosine sampling: M p_c ≥ n p_l (p_c the
+    // cosine density at the probe's origin, p_l the light samples' density, lightSamples n and
+    // gatherRays M of the render), and then their share y² / (1 + y²), y = M p_c / (n p_l).
+    // Where the light samples dominate (y < 1) a guide aiming at the emitter raises the gather
+    // rays' weight with their density, and their variance ((f w)² / p grows as y³ / (1 + y²)²
+    // up to y = √3): room-area, pair noise at 96², M 64: 2.5e-5 guided against 1.9e-5 cosine
+    // with the share counted everywhere, 1.8e-5 for both with this rule; the modern hall, where
+    // gather rays carry the light of its large emitters, loses its guide's small gain without
+    // the emitter (8.5e-4 against cosine's 8.0–8.2e-4). (With the emitter counted whole, the
+    // Cornell box was guided 0.7× cosine's error at equal M.)
     const LightDistribution *lights = nullptr;
     int lightSamples = 0, gatherRays = 0;
     int level = -1;          // anchor layer; −1: the finest layer with at most maxAnchors
@@ -61,6 +75,10 @@ struct GuideOptions {
     // Plan estimates them), within [kMinProbes, kMaxProbes]; an anchor Plan did not see gets
     // unplannedProbes when first used.
     float probeShare = 0.25f;
+    // With autoMix, Plan judges the guide on a sample of its anchors and drops it (dropped())
+    // when their fitted tables, weighted by the rays that will use them, promise to cut the
+    // gather variance by less than this share (kMinPredictedCut); 0: never dropped.
+    float minPredictedCut = kMinPredictedCut;
     int unplannedProbes = 1024;
     uint64_t maxBytes = 64ull << 20;  // the records of every anchor of the chosen layer
     uint64_t seed = 1;
@@ -114,6 +132,11 @@ class GatherGuide {
     // built on first use.
     // Deterministic: each anchor's records depend on its probe count and its own stream only.
     void Plan(const std::vector<double> &usage);
+    // After Plan: the sample's predicted cut in gather variance (0 before Plan or without
+    // judging), and whether it fell below minPredictedCut: the render should then sample
+    // cosine and not use this guide (its other anchors were not built).
+    double predictedCut() const { return predictedCut_; }
+    bool dropped() const { return dropped_; }
 
     float mix() const { return options_.mix; }
     // The mean α of the anchors built so far (options().mix when none is, or without autoMix
@@ -152,6 +175,9 @@ class GatherGuide {
     mutable std::unique_ptr<std::vector<GuideRecord>[]> anchorRecords_;
     mutable std::unique_ptr<std::once_flag[]> once_;
     mutable std::unique_ptr<float[]> anchorMix_;  // α per anchor, set by Build
+    mutable std::unique_ptr<float[]> anchorCut_;  // its fit's predicted cut (autoMix)
+    double predictedCut_ = 0;
+    bool dropped_ = false;
     mutable std::atomic<uint64_t> built_{0}, records_{0}, probeRays_{0}, buildNanos_{0};
 };
 

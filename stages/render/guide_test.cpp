@@ -387,12 +387,15 @@ TEST(UniformBox, GuidedAndCosineGiveTheSameMean) {
 }
 
 // Emitters In The Guide
-// With direct MIS the gather rays carry a share of the emitters' light, so a guide that counts
-// the emission its probes hit (GuideOptions::emission) aims rays at the light as well. A grey
-// closed box lit by a small black emitter under its ceiling, one light sample per point: the
-// direct part keeps its mean (paired with cosine, same camera samples) and its noise (two
-// gather seeds, the same camera samples) falls against a guide blind to the emitter. The
-// records reach the emitter only with the option on.
+// With direct MIS the gather rays carry a share of the emitters' light (direct_mis.h), so a
+// guide may count the emission its probes hit (GuideOptions::emission). A grey closed box lit
+// by a small black emitter under its ceiling, one light sample per point: the direct part keeps
+// its mean (paired with cosine, same camera samples) with the emitter counted whole, by the
+// rule (GuideOptions::lights: only where the gather rays carry most of it) or not at all. Its
+// noise (two gather seeds, the same camera samples) shows why the rule exists: under the power
+// heuristic a guide aiming at an emitter that the light samples carry better raises the gather
+// rays' weight there, and the direct noise with it; the rule keeps the blind guide's noise.
+// The records reach the emitter only when it is counted.
 constexpr float kEmitterHeight = 0.98f;
 Scene MakeEmitterBox() {
     Scene box = testing::MakeClosedBox(1, Rgb(0.5f, 0.5f, 0.5f));
@@ -403,7 +406,7 @@ Scene MakeEmitterBox() {
     return box;
 }
 
-TEST(EmitterBox, EmissionInTheGuideKeepsTheDirectMeanAndLowersItsNoise) {
+TEST(EmitterBox, EmissionInTheGuideKeepsTheDirectMeanAndTheRuleItsNoise) {
     const float ceiling = kEmitterHeight;
     Rig rig(MakeEmitterBox());
     rig.Attach(BuildChain(rig.scene, 100000, 5, "guide_emitter_box"));
@@ -416,14 +419,22 @@ TEST(EmitterBox, EmissionInTheGuideKeepsTheDirectMeanAndLowersItsNoise) {
                      std::fabs(r.p[2]) <= 0.2f;
         return n;
     };
-    double noise[2];
-    for (bool emission : {false, true}) {
-        GuideOptions go;
-        go.emission = emission;
-        GatherGuide guide(rig.scene, rig.tracer, *rig.layers, go);
+    enum { kBlind, kWhole, kRule };
+    const char *names[] = {"blind", "whole", "rule "};
+    double noise[3];
+    uint64_t records[3];
+    for (int mode : {kBlind, kWhole, kRule}) {
         RenderOptions o = Options(32, 32, 11);
         o.spp = 4;
         o.lightSamples = 1;
+        GuideOptions go;
+        go.emission = mode != kBlind;
+        if (mode == kRule) {
+            go.lights = &rig.lights;
+            go.lightSamples = o.lightSamples;
+            go.gatherRays = o.gatherSamples;
+        }
+        GatherGuide guide(rig.scene, rig.tracer, *rig.layers, go);
         RenderResult cosine = rig.Run(GatherMode::kFootprint, o);
         o.guide = &guide;
         RenderResult a = rig.Run(GatherMode::kFootprint, o);
@@ -432,19 +443,30 @@ TEST(EmitterBox, EmissionInTheGuideKeepsTheDirectMeanAndLowersItsNoise) {
         const MeanSe m = PixelStats(a.direct), d = DifferenceStats(a.direct, cosine.direct),
                      n = DifferenceStats(a.direct, b.direct);
         const size_t pixels = a.direct.size() / 3;
-        noise[emission] = n.se * n.se * double(pixels) / 2;  // per-pixel variance of R + G + B
+        noise[mode] = n.se * n.se * double(pixels) / 2;  // per-pixel variance of R + G + B
+        records[mode] = onEmitter(guide);
         std::printf("emitter box, emission %s: direct %.5f, guided − cosine %+.3f%% (se %.3f%%), "
                     "noise variance %.4g, records on the emitter %llu\n",
-                    emission ? "on " : "off", m.mean, 100 * d.mean / m.mean, 100 * d.se / m.mean,
-                    noise[emission], (unsigned long long)onEmitter(guide));
-        EXPECT_NEAR(d.mean, 0, 4 * d.se) << emission;
-        EXPECT_LT(4 * d.se, 0.04 * m.mean);
-        if (emission)
-            EXPECT_GT(onEmitter(guide), 0u);
-        else
-            EXPECT_EQ(onEmitter(guide), 0u);
+                    names[mode], m.mean, 100 * d.mean / m.mean, 100 * d.se / m.mean, noise[mode],
+                    (unsigned long long)records[mode]);
+        EXPECT_NEAR(d.mean, 0, 4 * d.se) << names[mode];
+        EXPECT_LT(4 * d.se, 0.04 * m.mean) << names[mode];
     }
-    EXPECT_LT(noise[1], 0.8 * noise[0]);
+    EXPECT_EQ(records[kBlind], 0u);
+    EXPECT_GT(records[kWhole], 0u);
+    // One light sample against 32 gather rays: they carry less than half of the emitter's
+    // light everywhere here (measured: no record on it); against 1024 they carry most of it
+    // below, and the rule counts it there.
+    EXPECT_LT(records[kRule], records[kWhole]);
+    GuideOptions many;
+    many.emission = true;
+    many.lights = &rig.lights;
+    many.lightSamples = 1;
+    many.gatherRays = 1024;
+    EXPECT_GT(onEmitter(GatherGuide(rig.scene, rig.tracer, *rig.layers, many)), 0u);
+    // Measured: whole 5.1× the blind guide's noise variance; the rule's the same as blind.
+    EXPECT_GT(noise[kWhole], 2 * noise[kBlind]);
+    EXPECT_LT(noise[kRule], 1.25 * noise[kBlind]);
 }
 
 // Auto Mixture Weights
@@ -458,6 +480,7 @@ TEST(AutoMix, NothingForAUniformGuideMuchForASmallEmitter) {
         go.autoMix = true;
         go.mix = kAutoMixMax;
         go.emission = true;
+        go.minPredictedCut = 0;  // every anchor built (the judgement: the next test)
         GatherGuide guide(rig.scene, rig.tracer, *rig.layers, go);
         guide.Plan(std::vector<double>(guide.anchors(), 4 * kMaxProbes));  // kMaxProbes each
         EXPECT_EQ(guide.built(), guide.anchors());
@@ -472,6 +495,45 @@ TEST(AutoMix, NothingForAUniformGuideMuchForASmallEmitter) {
     EXPECT_LE(u, 0.1);
     EXPECT_GE(e, 0.5);
     EXPECT_LE(e, kAutoMixMax);
+}
+
+// Plan judges the guide on kJudgedAnchors of the planned anchors first (their fits' cuts,
+// weighted by use) and drops it when they promise too little: the uniform box's guide is
+// dropped with only that sample built, the small emitter's kept with all its anchors; and
+// with minPredictedCut 0 nothing is dropped.
+TEST(AutoMix, PlanDropsAGuideThatPromisesTooLittle) {
+    auto plan = [](const Rig &rig, float minCut, double *cut, uint64_t *built) {
+        GuideOptions go;
+        go.autoMix = true;
+        go.mix = kAutoMixMax;
+        go.emission = true;
+        go.minPredictedCut = minCut;
+        GatherGuide guide(rig.scene, rig.tracer, *rig.layers, go);
+        guide.Plan(std::vector<double>(guide.anchors(), 4 * kMaxProbes));
+        *cut = guide.predictedCut();
+        *built = guide.built();
+        EXPECT_GT(guide.anchors(), 2 * kJudgedAnchors);  // a sample, not all of them
+        return guide.dropped();
+    };
+    Rig uniform(testing::MakeClosedBox(1, Rgb(0.6f, 0.5f, 0.3f), Rgb(1.0f, 0.8f, 0.5f)));
+    uniform.Attach(BuildChain(uniform.scene, 100000, 3, "guide_box"));
+    Rig emitter(MakeEmitterBox());
+    emitter.Attach(BuildChain(emitter.scene, 100000, 5, "guide_emitter_box"));
+    double cu, ce, c0;
+    uint64_t bu, be, b0;
+    const bool du = plan(uniform, kMinPredictedCut, &cu, &bu),
+               de = plan(emitter, kMinPredictedCut, &ce, &be),
+               d0 = plan(uniform, 0, &c0, &b0);
+    std::printf("predicted cut: uniform box %.3f (dropped %d, %llu built), emitter box %.3f "
+                "(dropped %d, %llu built)\n",
+                cu, du, (unsigned long long)bu, ce, de, (unsigned long long)be);
+    EXPECT_TRUE(du);
+    EXPECT_LT(cu, kMinPredictedCut);
+    EXPECT_LE(bu, 2 * kJudgedAnchors);
+    EXPECT_FALSE(de);
+    EXPECT_GE(ce, 0.5);
+    EXPECT_FALSE(d0);
+    EXPECT_EQ(c0, 0.0);  // not judged
 }
 
 }  // namespace

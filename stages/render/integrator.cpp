@@ -55,10 +55,8 @@ Rgb DirectIrradiance(const Scene &scene, const RayTracer &tracer, const LightDis
             // Stop short of the emitter itself (its offset scales with the scene).
             if (tracer.Occluded(org, wi, 0.0f, d - 2 * eps)) continue;
             if (mis) {
-                // f / p_light x n p_light / (n p_light + M p_gather).
                 const float pLight = a.pdfArea * d2 / cosL;
-                sum += a.radiance * (cosS * float(lightSamples) /
-                                     mis->BalanceDenominator(lightSamples, pLight, wi));
+                sum += a.radiance * (cosS * mis->LightFactor(lightSamples, pLight, wi));
             } else {
                 sum += a.radiance * (cosS * cosL / (d2 * a.pdfArea));
             }
@@ -360,14 +358,14 @@ Rgb PixelRenderer::GatherIrradiance(const ShadingPoint &sp, Rng &rng, Rgb *eDire
 }
 
 // The emitter a gather ray found, weighted against the light samples:
-// f / (n p_light + M p_gather) (DirectIrradiance).
+// f / (M p_gather) times the gather rays' MIS weight (direct_mis.h).
 void PixelRenderer::AddEmissionFound(const ShadingPoint &sp, const Vec3 &dir, const RayHit &g,
                                      const SurfacePoint &ys, Rgb *eDirect) const {
     const float pLight = in_.lights.EmitterPdfSolidAngle(g.triangle, ys.ng, dir, g.t);
     const float cosS = Dot(sp.surface.ns, dir);
     if (cosS > 0)
         *eDirect +=
-            ys.emission * (cosS / sp.gather.BalanceDenominator(o_.lightSamples, pLight, dir));
+            ys.emission * (cosS * sp.gather.GatherFactor(o_.lightSamples, pLight, dir));
 }
 
 // Radiance leaving gather hit ys (of ray j) toward the shading point: path traced, or the

@@ -7,6 +7,7 @@
 
 #include "stages/core/rng.h"
 #include "stages/lights/light_distribution.h"
+#include "stages/render/direct_mis.h"
 #include "stages/render/gather_directions.h"
 #include "stages/render/gather_guide.h"
 #include "stages/render/irradiance_lookup.h"
@@ -37,8 +38,9 @@ struct RenderOptions {
     // (false: the paper's rule, one camera sample a pixel).
     bool footprintPerPixel = true;
     int lightSamples = kDefaultLightSamples;  // emissive-area shadow rays per shading point
-    // Direct light from emissive triangles by multiple importance sampling (balance heuristic)
-    // of the light samples with the M gather rays, which then count the emission they hit
+    // Direct light from emissive triangles by multiple importance sampling (power heuristic,
+    // direct_mis.h) of the light samples with the M gather rays, which then count the emission
+    // they hit
     // (mg-render's default; --no-direct-mis: light samples alone, the images of earlier
     // versions). Points near a large emitter otherwise get its 1/d² speckle (docs/BIAS.md).
     bool directMis = true;
@@ -99,20 +101,8 @@ struct RenderResult {
 // Irradiance at p from every light (point, spot, emissive triangles), by shadow rays.
 // ng is the geometric normal on the side being lit, ns the shading normal.
 // With mis set, each emissive-area sample is weighted against the gather rays of the shading
-// point (balance heuristic: n p_light / (n p_light + M p_gather)); the gather rays then add
-// the emission they hit with the complementary weight (Render).
-struct DirectMis {
-    Vec3 n;                                  // the gather directions' normal (shading normal)
-    const GuideDistribution *guide = nullptr;  // their guide (null: cosine)
-    float mix = 0;                           // its share
-    int gatherRays = 0;                      // M
-    // n p_light + M p_gather for direction w (densities per solid angle): both techniques
-    // divide their finds by it, so their weights add up to one.
-    float BalanceDenominator(int lightSamples, float pLight, const Vec3 &w) const {
-        const float pGather = GatherPiPdf(n, guide, mix, w) / kPi;
-        return float(lightSamples) * pLight + float(gatherRays) * pGather;
-    }
-};
+// point (direct_mis.h); the gather rays then add the emission they hit with the complementary
+// weight (Render).
 // The emissive-area samples take their points of the unit square from `square` (2 ·
 // lightSamples floats: a camera sample's share of its pixel's stratified set) when given, else
 // from rng.

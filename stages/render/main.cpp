@@ -22,12 +22,13 @@
 //                        first, the default) or its node's (else its camera's) name
 //   --footprint F        paper | solid-angle initial differentials (default solid-angle)
 //   --gather-sampling S  cosine | guided gather directions (default guided when --layers are
-//                        given, else cosine); --guide-mix A|auto, --guide-level K, --guide-probes N
+//                        given, else cosine); --guide-mix A|auto, --guide-level K,
+//                        --guide-probe-share F, --guide-min-cut F
 //   --light-samples N    emissive-area shadow rays per shading point (default 16)
 //   --emission-samples K camera rays of emission alone in pixels at a visible emitter's edge,
 //                        whose shaded samples then add only reflected light (default 1024; 0: off)
 //   --no-direct-mis      emissive-area direct light by the light samples alone (default: MIS of
-//                        the light samples with the gather rays, balance heuristic; --direct-mis
+//                        the light samples with the gather rays, power heuristic; --direct-mis
 //                        says so explicitly)
 //   --knn K              photons mode: photons per estimate (default 50)
 //   --knn-radius R       photons mode: radius cap (default 0.03 x scene diagonal)
@@ -122,6 +123,9 @@ const char kHelp[] =
     "                       with at most 512 estimates)\n"
     "  --guide-probe-share F  probe rays per guide anchor as a share of the gather rays\n"
     "                       its pixels send, within 256..4096 (default 0.25)\n"
+    "  --guide-min-cut F    with --guide-mix auto, drop the guide (sample cosine) when a\n"
+    "                       sample of its anchors promises to cut the gather variance by\n"
+    "                       less than F (default 0.2; 0: always guide)\n"
     "  --light-samples N    emissive-area shadow rays per shading point (default 16)\n"
     "  --emission-samples K camera rays of emission alone in each pixel at the edge of a\n"
     "                       visible emitter; its shaded samples add only reflected light\n"
@@ -195,7 +199,7 @@ int Assemble(const mg::ArgParser &args, const std::vector<std::string> &position
          {"--gather", "--layers", "--photons", "--fg-samples", "--spp", "--camera",
           "--light-units", "--width", "--height", "--footprint", "--guided-footprint",
           "--footprint-rays", "--gather-sampling", "--guide-mix", "--guide-level",
-          "--guide-probe-share", "--light-samples", "--emission-samples", "--direct-mis", "--no-direct-mis", "--knn", "--knn-radius", "--max-depth",
+          "--guide-probe-share", "--guide-min-cut", "--light-samples", "--emission-samples", "--direct-mis", "--no-direct-mis", "--knn", "--knn-radius", "--max-depth",
           "--max-anisotropy", "--footprint-thinning", "--seed", "--camera-seed", "--threads",
           "--crop", "--tile", "--memory", "--no-verify-layers", "--allow-missing-textures",
           "--no-scene-notes", "--passes", "--time", "--noise"})
@@ -248,6 +252,7 @@ int main(int argc, char **argv) {
         bool guideAutoMix = false;
         int guideLevel = -1;
         double guideShare = mg::GuideOptions().probeShare;
+        double guideMinCut = mg::GuideOptions().minPredictedCut;
         int passCount = 1;
         double timeBudget = 0, noiseTarget = 0;
         mg::ArgParser args("mg-render", kHelp);
@@ -274,6 +279,7 @@ int main(int argc, char **argv) {
         args.AddOption("--guide-mix", &guideMixText);
         args.AddOption("--guide-level", &guideLevel);
         args.AddOption("--guide-probe-share", &guideShare);
+        args.AddOption("--guide-min-cut", &guideMinCut);
         args.AddOption("--light-samples", &opt.lightSamples);
         args.AddOption("--emission-samples", &opt.emissionSamples);
         bool directMisFlag = false, noDirectMis = false;
@@ -386,6 +392,8 @@ int main(int argc, char **argv) {
         if (guideLevel < -1) throw mg::UsageError("--guide-level must be >= 0");
         if (!(guideShare >= 0 && guideShare <= 100))
             throw mg::UsageError("--guide-probe-share must be in [0, 100]");
+        if (!(guideMinCut >= 0 && guideMinCut <= 1))
+            throw mg::UsageError("--guide-min-cut must be in [0, 1]");
         if (opt.mode != mg::GatherMode::kPhotons && !photonPath.empty())
             throw mg::UsageError("--photons is used only by --gather photons");
 
@@ -473,6 +481,7 @@ int main(int argc, char **argv) {
             go.gatherRays = opt.gatherSamples;
             go.level = guideLevel;
             go.probeShare = float(guideShare);
+            go.minPredictedCut = float(guideMinCut);
             go.threads = opt.threads;
             go.maxBytes = budget / 4;
             go.seed = opt.seed;
@@ -497,6 +506,7 @@ int main(int argc, char **argv) {
             if (!tileText.empty()) std::fill(planOptions.crop, planOptions.crop + 4, 0);
             guidePlanned = mg::PlanGuide(scene, tracer, guide.get(), planOptions);
             guidePlanSeconds = mg::NowSeconds() - tp;
+            if (guide->dropped()) opt.guide = nullptr;  // it promised too little: cosine
         }
         // What the lazily built anchors may still add (within the guide's share).
         const uint64_t guideReserve = guide ? guide->maxBytes() - guide->bytes() : 0;
@@ -612,6 +622,9 @@ int main(int argc, char **argv) {
                 .Set("guide_level", guided ? guide->anchorLevel() : -1)
                 .Set("guide_probe_level", guided ? guide->probeLevel() : -1)
                 .Set("guide_probe_share", guided ? guideShare : 0.0)
+                .Set("guide_min_cut", guided ? guideMinCut : 0.0)
+                .Set("guide_predicted_cut", guided ? guide->predictedCut() : 0.0)
+                .Set("guide_dropped", guided && guide->dropped())
                 .Set("fg_samples", opt.gatherSamples)
                 .Set("spp", opt.spp)
                 .Set("width", width)

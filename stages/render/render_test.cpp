@@ -401,7 +401,7 @@ void CheckUniformBox(const Rig &rig, bool paper, size_t storedPhotons) {
 }
 
 // Direct light by MIS of the light samples with the gather rays (--direct-mis): the emitter is
-// then found by both techniques, weighted by the balance heuristic, so the direct part keeps
+// then found by both techniques, weighted by the power heuristic, so the direct part keeps
 // its closed form (ρ L_e, as above) within 4 se, and its noise falls (se 9× lower here).
 TEST_F(UniformBoxTest, DirectMisKeepsTheClosedFormDirectLight) {
     RenderOptions o = SmallOptions(24, 16);

@@ -104,15 +104,25 @@ echo "ok: exit status $rc, output matches /$regex/"
                      ${MG_AREA} -o ${MG_RENDER_DIR}/guided_ph.exr --gather photons
                      --photons ${MG_RENDER_DIR}/area.mgph --layers ${MG_RENDER_DIR}/area0.mglayer
                      --stats ${MG_RENDER_DIR}/guided_ph.json ${MG_TINY})
+  # --guide-min-cut 0 keeps the guide that room-area's judgement drops (guide_dropped below:
+  # its light comes evenly from everywhere, ALGORITHM.md §3).
   mg_render_cli_test(default_footprint ok "^"
                      ${MG_AREA} -o ${MG_RENDER_DIR}/default_fp.exr --gather footprint
-                     --layers ${MG_RENDER_DIR}/area0.mglayer
+                     --layers ${MG_RENDER_DIR}/area0.mglayer --guide-min-cut 0
                      --stats ${MG_RENDER_DIR}/default_fp.json ${MG_TINY})
+  mg_render_cli_test(guide_dropped ok "^"
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/dropped.exr --gather footprint
+                     --layers ${MG_RENDER_DIR}/area0.mglayer
+                     --stats ${MG_RENDER_DIR}/dropped.json ${MG_TINY})
+  mg_render_cli_test(guide_min_cut_range fail "--guide-min-cut must be in .0, 1."
+                     ${MG_AREA} -o ${MG_RENDER_DIR}/x.exr --gather footprint --guide-min-cut 2
+                     --layers ${MG_RENDER_DIR}/area0.mglayer ${MG_TINY})
   mg_render_cli_test(default_path ok "^"
                      ${MG_AREA} -o ${MG_RENDER_DIR}/default_path.exr --gather path
                      --stats ${MG_RENDER_DIR}/default_path.json ${MG_TINY})
   set_tests_properties(render_cli_cosine_path_refuses_layers render_cli_guide_mix_range
                        render_cli_guide_level_absent render_cli_default_footprint
+                       render_cli_guide_dropped render_cli_guide_min_cut_range
                        PROPERTIES FIXTURES_REQUIRED render_cli_inputs)
   set_tests_properties(render_cli_guided_photons PROPERTIES
                        FIXTURES_REQUIRED "render_cli_inputs;render_cli_photons")
@@ -121,6 +131,9 @@ echo "ok: exit status $rc, output matches /$regex/"
                 "guided_ph.json:\"guide_build_thread_s\": "
                 "default_fp.json:\"gather_sampling\": \"guided\""
                 "default_fp.json:\"guided_points\": [1-9]"
+                "dropped.json:\"gather_sampling\": \"guided\""
+                "dropped.json:\"guide_dropped\": true"
+                "dropped.json:\"guided_points\": 0[,}]"
                 "default_path.json:\"gather_sampling\": \"cosine\"")
     string(REGEX MATCH "^[^:]+" file "${check}")
     string(REGEX REPLACE "^[^:]+:" "" pattern "${check}")
@@ -128,6 +141,6 @@ echo "ok: exit status $rc, output matches /$regex/"
     add_test(NAME render_cli_stats_${id}
              COMMAND bash -c "grep -Eq -- '${pattern}' '${MG_RENDER_DIR}/${file}'")
     set_tests_properties(render_cli_stats_${id} PROPERTIES LABELS cli DEPENDS
-                         "render_cli_guided_photons;render_cli_default_footprint;render_cli_default_path")
+                         "render_cli_guided_photons;render_cli_default_footprint;render_cli_default_path;render_cli_guide_dropped")
   endforeach()
 endif()
