@@ -39,10 +39,11 @@ constexpr float kMinProbeCos = 1e-2f;
 
 // The least cut in gather variance that a guide must promise a render (GuideOptions::
 // minPredictedCut): below it the guide costs more than it saves. Predicted with 32 anchors
-// (96², 4 spp, M = 64, two seeds; ALGORITHM.md §3): the modern hall 0.005 and room-area 0,
-// whose guides saved nothing, against 0.37–0.69 on the scenes whose guides cut the gather
-// noise by 33–82 % (the Cornell box lowest). 16 anchors gave the hall 0.13 at one seed.
-constexpr float kMinPredictedCut = 0.2f;
+// (two seeds; ALGORITHM.md §3), at 96² × 4 spp × 64 and at mg-run's sizes × 16 × 16: the modern
+// hall 0.005 / 0.01 and room-area 0 / 0.007, whose guides saved nothing, against the Cornell
+// box 0.37 / 0.17–0.18 (at 256² × 16 × 16 guided relMSE 1.07e-4 against cosine's 1.37e-4 for
+// 12.9 against 10.4 render CPU-s) and 0.42–0.70 elsewhere. 16 anchors gave the hall 0.13.
+constexpr float kMinPredictedCut = 0.1f;
 // Anchors Plan builds first to judge the guide by (all of them when there are fewer).
 constexpr size_t kJudgedAnchors = 32;
 

@@ -125,7 +125,7 @@ const char kHelp[] =
     "                       its pixels send, within 256..4096 (default 0.25)\n"
     "  --guide-min-cut F    with --guide-mix auto, drop the guide (sample cosine) when a\n"
     "                       sample of its anchors promises to cut the gather variance by\n"
-    "                       less than F (default 0.2; 0: always guide)\n"
+    "                       less than F (default 0.1; 0: always guide)\n"
     "  --light-samples N    emissive-area shadow rays per shading point (default 16)\n"
     "  --emission-samples K camera rays of emission alone in each pixel at the edge of a\n"
     "                       visible emitter; its shaded samples add only reflected light\n"
