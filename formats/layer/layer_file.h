@@ -123,17 +123,9 @@ class IrradianceLayer {
     struct CellRange {
         const LayerEstimate *estimates;
         uint32_t begin, count;  // index of the first estimate, estimates in the cell
-        uint32_t x, y, z;       // cell coordinates: the box gridOrigin + [x, x + 1] * cellSize
     };
     template <typename F>
     void ForEachCellWithin(const Vec3 &p, float radius, F &&f) const;
-    // The same cells, narrowed first by the caller's own bound on where its accepted estimates
-    // can lie: rowRange(y, z, &xlo, &xhi) may raise xlo and lower xhi (cell coordinates,
-    // inclusive) or return false to skip the row (y, z), so that cells outside a region
-    // smaller than the sphere are never probed. It must keep every cell that could hold an
-    // estimate the caller accepts; the visiting order of the cells kept is unchanged.
-    template <typename F, typename RowRange>
-    void ForEachCellWithin(const Vec3 &p, float radius, F &&f, RowRange &&rowRange) const;
     // The occupied cells of the inclusive box of cell coordinates lo..hi (clamped to the grid),
     // z, then y, then x ascending (a table scan, in slot order, when the box holds more cells
     // than the table has slots): for callers that bound their own region (the renderer's
@@ -329,18 +321,10 @@ void IrradianceLayer::ScanAllCells(const CellBox &box, V &&visit) const {
 
 template <typename F>
 void IrradianceLayer::ForEachCellWithin(const Vec3 &p, float radius, F &&f) const {
-    ForEachCellWithin(p, radius, f, [](int64_t, int64_t, int64_t *, int64_t *) { return true; });
-}
-
-template <typename F, typename RowRange>
-void IrradianceLayer::ForEachCellWithin(const Vec3 &p, float radius, F &&f,
-                                        RowRange &&rowRange) const {
     CellBox box;
     if (header_.count == 0 || !(radius >= 0) || !MakeBox(p, radius, &box)) return;
     auto visit = [&](const Cell &cell) {
-        const uint64_t m = cell.key - 1;
-        f(CellRange{estimates_ + cell.begin, cell.begin, cell.count, layer_detail::CompactBits3(m),
-                    layer_detail::CompactBits3(m >> 1), layer_detail::CompactBits3(m >> 2)});
+        f(CellRange{estimates_ + cell.begin, cell.begin, cell.count});
     };
     const uint64_t n = uint64_t(box.hi[0] - box.lo[0] + 1) * uint64_t(box.hi[1] - box.lo[1] + 1) *
                        uint64_t(box.hi[2] - box.lo[2] + 1);
@@ -358,10 +342,7 @@ void IrradianceLayer::ForEachCellWithin(const Vec3 &p, float radius, F &&f,
             const double dy = gap(box.g[1], y);
             const double dyz2 = dy * dy + dz * dz;
             if (dyz2 > rg2) continue;
-            int64_t xlo = box.lo[0], xhi = box.hi[0];
-            if (!rowRange(y, z, &xlo, &xhi)) continue;
-            xlo = std::max(xlo, box.lo[0]);
-            xhi = std::min(xhi, box.hi[0]);
+            const int64_t xlo = box.lo[0], xhi = box.hi[0];
             const uint64_t myz = mz | layer_detail::SpreadBits3(uint32_t(y)) << 1;
             // x's spread bits, stepped: filling the gaps with ones carries the +1 across them.
             constexpr uint64_t kXBits = 0x1249249249249249ull;
@@ -370,8 +351,7 @@ void IrradianceLayer::ForEachCellWithin(const Vec3 &p, float radius, F &&f,
                 const double dx = gap(box.g[0], x);
                 if (dx * dx + dyz2 > rg2) continue;  // cell misses the sphere
                 if (const Cell *cell = FindCell(myz | mx))
-                    f(CellRange{estimates_ + cell->begin, cell->begin, cell->count, uint32_t(x),
-                                uint32_t(y), uint32_t(z)});
+                    f(CellRange{estimates_ + cell->begin, cell->begin, cell->count});
             }
         }
     }
@@ -396,7 +376,7 @@ void IrradianceLayer::ForEachCellInBox(const int64_t lo[3], const int64_t hi[3],
             const uint32_t x = layer_detail::CompactBits3(m), y = layer_detail::CompactBits3(m >> 1),
                            z = layer_detail::CompactBits3(m >> 2);
             if (x < l[0] || x > h[0] || y < l[1] || y > h[1] || z < l[2] || z > h[2]) continue;
-            f(CellRange{estimates_ + c.begin, c.begin, c.count, x, y, z});
+            f(CellRange{estimates_ + c.begin, c.begin, c.count});
         }
         return;
     }
@@ -410,8 +390,7 @@ void IrradianceLayer::ForEachCellInBox(const int64_t lo[3], const int64_t hi[3],
             uint64_t mx = mx0;
             for (int64_t x = l[0]; x <= h[0]; ++x, mx = ((mx | ~kXBits) + 1) & kXBits)
                 if (const Cell *cell = FindCell(myz | mx))
-                    f(CellRange{estimates_ + cell->begin, cell->begin, cell->count, uint32_t(x),
-                                uint32_t(y), uint32_t(z)});
+                    f(CellRange{estimates_ + cell->begin, cell->begin, cell->count});
         }
     }
 }

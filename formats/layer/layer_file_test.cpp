@@ -314,54 +314,6 @@ TEST(LayerQuery, MatchesBruteForceOnRandomData) {
     }
 }
 
-// The caller's row range narrows the cells visited and changes nothing else: the cells kept
-// come in the order the unnarrowed query gives them.
-TEST(LayerQuery, RowRangeVisitsTheSameCellsInTheSameOrderNarrowed) {
-    std::string path = TempPath("rowrange.mglayer");
-    WriteLayerFile(path, MakeHeader(0.05f), RandomEstimates(4000, 5, 0.05f));
-    IrradianceLayer l(path);
-    using Cell = std::array<uint32_t, 4>;  // x, y, z, begin
-    auto visit = [&](Vec3 p, float r, auto rowRange) {
-        std::vector<Cell> out;
-        l.ForEachCellWithin(
-            p, r, [&](const IrradianceLayer::CellRange &c) { out.push_back({c.x, c.y, c.z, c.begin}); },
-            rowRange);
-        return out;
-    };
-    std::mt19937_64 rng(3);
-    std::uniform_real_distribution<float> u(0, 1);
-    for (int q = 0; q < 50; ++q) {
-        const Vec3 p(u(rng), u(rng), u(rng));
-        const float r = 0.05f + 0.2f * u(rng);
-        std::vector<Cell> all;
-        l.ForEachCellWithin(p, r, [&](const IrradianceLayer::CellRange &c) {
-            all.push_back({c.x, c.y, c.z, c.begin});
-        });
-        ASSERT_FALSE(all.empty());
-        EXPECT_EQ(visit(p, r, [](int64_t, int64_t, int64_t *, int64_t *) { return true; }), all);
-        EXPECT_TRUE(visit(p, r, [](int64_t, int64_t, int64_t *, int64_t *) { return false; }).empty());
-        // Only x = x0 in rows with even y: the matching subsequence.
-        const uint32_t x0 = all[all.size() / 2][0];
-        std::vector<Cell> want;
-        for (const Cell &c : all)
-            if (c[0] == x0 && c[1] % 2 == 0) want.push_back(c);
-        EXPECT_EQ(visit(p, r,
-                        [&](int64_t y, int64_t, int64_t *lo, int64_t *hi) {
-                            *lo = *hi = x0;
-                            return y % 2 == 0;
-                        }),
-                  want);
-        // A range wider than the box is clipped to it.
-        EXPECT_EQ(visit(p, r,
-                        [](int64_t, int64_t, int64_t *lo, int64_t *hi) {
-                            *lo = -100;
-                            *hi = int64_t(1) << 30;
-                            return true;
-                        }),
-                  all);
-    }
-}
-
 TEST(LayerQuery, SingleEstimateAndEmptyLayers) {
     std::string one = TempPath("one.mglayer"), none = TempPath("none.mglayer");
     WriteLayerFile(one, MakeHeader(0.1f),

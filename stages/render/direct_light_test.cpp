@@ -50,6 +50,22 @@ struct PixelStats {
     double mean = 0, variance = 0;
 };
 
+// The mean and sample variance of `trials` pixels, pixel(rng) drawing each from its own stream.
+template <typename F>
+PixelStats OverPixels(int trials, uint64_t seed, F &&pixel) {
+    double sum = 0, sum2 = 0;
+    for (int t = 0; t < trials; ++t) {
+        Rng rng(seed, uint64_t(t));
+        const double v = pixel(rng);
+        sum += v;
+        sum2 += v * v;
+    }
+    PixelStats out;
+    out.mean = sum / trials;
+    out.variance = (sum2 / trials - out.mean * out.mean) * trials / (trials - 1);
+    return out;
+}
+
 // `trials` pixels of spp camera samples at p, each sample with `lightSamples` area samples:
 // stratified over the pixel (a new shuffle per pixel) or independent.
 PixelStats Pixels(const Scene &scene, const Vec3 &p, int spp, int lightSamples, bool stratified,
@@ -59,10 +75,8 @@ PixelStats Pixels(const Scene &scene, const Vec3 &p, int spp, int lightSamples, 
     PixelGatherStrata strata(lightSamples, spp);
     std::vector<float> square(2 * size_t(lightSamples));
     const Vec3 n(0, 1, 0);
-    double sum = 0, sum2 = 0;
     uint64_t rays = 0;
-    for (int t = 0; t < trials; ++t) {
-        Rng rng(7, uint64_t(t));
+    return OverPixels(trials, 7, [&](Rng &rng) {
         strata.Shuffle(rng);
         double pixel = 0;
         for (int s = 0; s < spp; ++s) {
@@ -71,14 +85,8 @@ PixelStats Pixels(const Scene &scene, const Vec3 &p, int spp, int lightSamples, 
                                       nullptr, stratified ? square.data() : nullptr)
                          .x;
         }
-        pixel /= spp;
-        sum += pixel;
-        sum2 += pixel * pixel;
-    }
-    PixelStats out;
-    out.mean = sum / trials;
-    out.variance = (sum2 / trials - out.mean * out.mean) * trials / (trials - 1);
-    return out;
+        return pixel / spp;
+    });
 }
 
 Scene Emitter(bool occluder) {
@@ -145,10 +153,8 @@ PixelStats MisPixels(const Scene &scene, const Vec3 &p, int spp, int lightSample
     mis.n = n;
     mis.gatherRays = M;
     const Vec3 o = p + n * scene.RayEpsilon();
-    double sum = 0, sum2 = 0;
     uint64_t rays = 0;
-    for (int t = 0; t < trials; ++t) {
-        Rng rng(11, uint64_t(t));
+    return OverPixels(trials, 11, [&](Rng &rng) {
         strata.Shuffle(rng);
         double pixel = 0;
         for (int s = 0; s < spp; ++s) {
@@ -163,7 +169,8 @@ PixelStats MisPixels(const Scene &scene, const Vec3 &p, int spp, int lightSample
                     const float d2 = Dot(d, d), len = std::sqrt(d2);
                     const Vec3 wi = d / len;
                     const float cosS = wi.y, cosL = -Dot(a.normal, wi);
-                    if (cosS <= 0 || cosL <= 0 || tracer.Occluded(o, wi, 0, len * 0.999f)) continue;
+                    if (cosS <= 0 || cosL <= 0 || tracer.Occluded(o, wi, 0, len * 0.999f))
+                        continue;
                     const float pl = a.pdfArea * d2 / cosL;
                     e += a.radiance.x * cosS / (lightSamples * pl + mis.GatherDensity(wi));
                 }
@@ -186,14 +193,8 @@ PixelStats MisPixels(const Scene &scene, const Vec3 &p, int spp, int lightSample
                                   : mis.GatherFactor(lightSamples, pl, dir));
             }
         }
-        pixel /= spp;
-        sum += pixel;
-        sum2 += pixel * pixel;
-    }
-    PixelStats out;
-    out.mean = sum / trials;
-    out.variance = (sum2 / trials - out.mean * out.mean) * trials / (trials - 1);
-    return out;
+        return pixel / spp;
+    });
 }
 
 // The power heuristic's weights add up to one (the closed form is kept, as with the balance

@@ -215,14 +215,20 @@ void GatherGuide::Plan(const std::vector<double> &usage) {
             });
         });
     };
-    std::vector<size_t> sample, rest;
+    // The guide judged first on the kJudgedAnchors planned anchors that the most rays will use
+    // (ties to the lower index): their fits' cuts, weighted by those rays, predict what guiding
+    // saves this render. Below minPredictedCut the guide is dropped, before the rest of its
+    // cost is paid. (Every k-th anchor instead gave the Cornell box 0.17–0.37 by image size:
+    // which anchors a stride picks moves with each anchor added to the plan.)
     const bool judge = options_.autoMix && options_.minPredictedCut > 0;
-    const size_t stride = std::max<size_t>(1, planned.size() / kJudgedAnchors);
-    for (size_t i = 0; i < planned.size(); ++i)
-        (judge && i % stride == stride / 2 ? sample : rest).push_back(i);
-    // The guide judged on a sample of the planned anchors first (every stride-th): their fits'
-    // cuts, weighted by the rays that will use them, predict what guiding saves this render.
-    // Below minPredictedCut the guide is dropped, before the rest of its cost is paid.
+    std::vector<size_t> byUse(planned.size());
+    for (size_t i = 0; i < planned.size(); ++i) byUse[i] = i;
+    std::stable_sort(byUse.begin(), byUse.end(), [&](size_t a, size_t b) {
+        return usage[planned[a]] > usage[planned[b]];
+    });
+    const size_t judged = judge ? std::min(kJudgedAnchors, byUse.size()) : 0;
+    const std::vector<size_t> sample(byUse.begin(), byUse.begin() + judged),
+        rest(byUse.begin() + judged, byUse.end());
     if (judge) {
         build(sample);
         double cut = 0, used = 0;

@@ -38,13 +38,13 @@ namespace mg {
 constexpr float kMinProbeCos = 1e-2f;
 
 // The least cut in gather variance that a guide must promise a render (GuideOptions::
-// minPredictedCut): below it the guide costs more than it saves. Predicted with 32 anchors
-// (two seeds; ALGORITHM.md §3), at 96² × 4 spp × 64 and at mg-run's sizes × 16 × 16: the modern
-// hall 0.005 / 0.01 and room-area 0 / 0.007, whose guides saved nothing, against the Cornell
-// box 0.37 / 0.17–0.18 (at 256² × 16 × 16 guided relMSE 1.07e-4 against cosine's 1.37e-4 for
-// 12.9 against 10.4 render CPU-s) and 0.42–0.70 elsewhere. 16 anchors gave the hall 0.13.
+// minPredictedCut): below it the guide costs more than it saves. Predicted from the 32 most
+// used anchors (two seeds each at 96² × 4 spp × 64 and at mg-run's sizes × 16 × 16; ALGORITHM.md
+// §3): the modern hall 0–0.024 and room-area 0, whose guides saved nothing, against the
+// Cornell box 0.26–0.27 (at 256² × 16 × 16 guided relMSE 1.07e-4 against cosine's 1.37e-4 for
+// 12.9 against 10.4 render CPU-s) and 0.37–0.71 elsewhere.
 constexpr float kMinPredictedCut = 0.1f;
-// Anchors Plan builds first to judge the guide by (all of them when there are fewer).
+// Anchors Plan builds first to judge the guide by, the most used (all when there are fewer).
 constexpr size_t kJudgedAnchors = 32;
 
 struct GuideOptions {
