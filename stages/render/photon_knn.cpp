@@ -90,10 +90,15 @@ PhotonKnn::Result PhotonKnn::Estimate(const Vec3 &p, const Vec3 &n, int k, float
         stack[top++] = nearSide;
     }
     if (heapSize == 0) return result;
+    // With k photons found the disc is the k-th distance, and the k-th photon (the heap's top)
+    // lies on its rim: the k - 1 inside it over its area are unbiased for an even density
+    // (E[(k - 1) / (pi r_k^2)] = the density of a Poisson process), where all k overstate it
+    // by k / (k - 1). With fewer, the cap's disc and every photon in it.
+    const bool rim = heapSize == kk || !std::isfinite(maxRadius);
     Vec3d sum;
-    for (int i = 0; i < heapSize; ++i) sum += Vec3d(photons_[heapStorage[i].index].power);
-    // With k photons found the disc is the k-th distance; with fewer, the cap.
-    float r2 = heapSize == kk || !std::isfinite(maxRadius) ? heapStorage[0].d2 : maxRadius * maxRadius;
+    for (int i = rim && heapSize > 1 ? 1 : 0; i < heapSize; ++i)
+        sum += Vec3d(photons_[heapStorage[i].index].power);
+    float r2 = rim ? heapStorage[0].d2 : maxRadius * maxRadius;
     result.found = heapSize;
     result.radius = std::sqrt(r2);
     if (r2 > 0) result.irradiance = Rgb(sum / (kPiD * double(r2)));

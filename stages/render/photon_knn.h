@@ -1,6 +1,9 @@
 #pragma once
 // "Normal" final gathering's density estimate (Jensen 1996): the k nearest photons with a
-// related normal arriving on the front side, E = sum(power) / (pi r_k^2), r_k capped. The
+// related normal arriving on the front side, E = sum(power of the k - 1 inside) / (pi r_k^2),
+// r_k the k-th photon's distance (the k-th sits on the rim: counting it overstates an even
+// density by k / (k - 1), +2 % at k = 50); with fewer than k within the cap, all of them over
+// the cap's disc. The
 // photons live in memory in a balanced kd-tree (median splits, stored implicitly as a
 // permuted array): this is the baseline the paper compares against, and the only mode that
 // reads the photon file.

@@ -374,8 +374,10 @@ void CheckUniformBox(const Rig &rig, bool paper, size_t storedPhotons) {
                 if (paper) lo = 0.85 * d0, hi = 1.15 * d0;
                 break;
             case GatherMode::kPhotons: {
-                const double edge = d0 * rk / r0, knnBias = 1.0 / (k - 1);
-                lo = edge * 0.75 - knnBias, hi = edge * 1.25 - knnBias;
+                // The rim photon left out (photon_knn.h): no k / (k - 1) excess, the disc's
+                // edge loss alone.
+                const double edge = d0 * rk / r0;
+                lo = edge * 0.75, hi = edge * 1.25;
                 break;
             }
             default:
