@@ -65,9 +65,9 @@ struct GuideOptions {
     // rays' weight with their density, and their variance ((f w)² / p grows as y³ / (1 + y²)²
     // up to y = √3): room-area, pair noise at 96², M 64: 2.5e-5 guided against 1.9e-5 cosine
     // with the share counted everywhere, 1.8e-5 for both with this rule; the modern hall, where
-    // gather rays carry the light of its large emitters, loses its guide's small gain without
-    // the emitter (8.5e-4 against cosine's 8.0–8.2e-4). (With the emitter counted whole, the
-    // Cornell box was guided 0.7× cosine's error at equal M.)
+    // gather rays carry the light of its large emitters, 8.6e-4 guided blind to them, 8.2e-4
+    // with the rule, 8.0–8.2e-4 cosine (and Plan drops its guide). (With the emitter counted
+    // whole, the Cornell box was guided 0.7× cosine's error at equal M.)
     const LightDistribution *lights = nullptr;
     int lightSamples = 0, gatherRays = 0;
     int level = -1;          // anchor layer; −1: the finest layer with at most maxAnchors

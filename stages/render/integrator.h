@@ -40,9 +40,8 @@ struct RenderOptions {
     int lightSamples = kDefaultLightSamples;  // emissive-area shadow rays per shading point
     // Direct light from emissive triangles by multiple importance sampling (power heuristic,
     // direct_mis.h) of the light samples with the M gather rays, which then count the emission
-    // they hit
-    // (mg-render's default; --no-direct-mis: light samples alone, the images of earlier
-    // versions). Points near a large emitter otherwise get its 1/d² speckle (docs/BIAS.md).
+    // they hit (mg-render's default; --no-direct-mis: light samples alone, the images of
+    // earlier versions). Points near a large emitter otherwise get its 1/d² speckle (docs/BIAS.md).
     bool directMis = true;
     // Camera samples of emission alone in the pixels near a visible emitter (EmitterPixels),
     // whose spp shaded samples then add only reflected light (emission_samples.h); 0: the

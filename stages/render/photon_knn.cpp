@@ -95,11 +95,11 @@ PhotonKnn::Result PhotonKnn::Estimate(const Vec3 &p, const Vec3 &n, int k, float
     // (E[(k - 1) / (pi r_k^2)] = the density of a Poisson process), where all k overstate it
     // by k / (k - 1). With fewer, the cap's disc and every photon in it.
     const bool rim = heapSize == kk || !std::isfinite(maxRadius);
+    const int first = rim && heapSize > 1 ? 1 : 0;  // the heap's top left out
     Vec3d sum;
-    for (int i = rim && heapSize > 1 ? 1 : 0; i < heapSize; ++i)
-        sum += Vec3d(photons_[heapStorage[i].index].power);
+    for (int i = first; i < heapSize; ++i) sum += Vec3d(photons_[heapStorage[i].index].power);
     float r2 = rim ? heapStorage[0].d2 : maxRadius * maxRadius;
-    result.found = heapSize;
+    result.found = heapSize - first;
     result.radius = std::sqrt(r2);
     if (r2 > 0) result.irradiance = Rgb(sum / (kPiD * double(r2)));
     return result;
