@@ -228,6 +228,66 @@ inline unsigned Distance2x4(const LayerEstimate *e, uint32_t n, const Vec3 &p, f
 }
 }  // namespace layer_detail
 
+namespace layer_detail {
+// Nearest's chunk: the squared distances of up to this many estimates of a cell at once.
+constexpr uint32_t kNearestChunk = 128;
+// The lane j < n of the least d2[j] (the lowest such j on ties; NaN lanes are skipped); false
+// when every lane is NaN or n is 0. LowestDistanceFrom folds lanes first..n-1 into
+// (*best, *lane, *found); the tail after the AVX2 part.
+inline void LowestDistanceFrom(const float *d2, uint32_t first, uint32_t n, float *best,
+                               uint32_t *lane, bool *found) {
+    for (uint32_t j = first; j < n; ++j)
+        if (d2[j] < *best || (!*found && d2[j] == d2[j])) {
+            *best = d2[j];
+            *lane = j;
+            *found = true;
+        }
+}
+#if defined(MG_AVX2_TARGET)
+// LowestDistance's first n - n % 8 lanes, eight at a time: each SIMD lane keeps the least of
+// its residue class (the earliest on ties), then the least of those, lowest index on ties.
+__attribute__((target("avx2"))) inline uint32_t LowestDistanceAvx2(const float *d2, uint32_t n,
+                                                                  float *best, uint32_t *lane,
+                                                                  bool *found) {
+    __m256 vmin = _mm256_set1_ps(INFINITY);
+    __m256i vidx = _mm256_set1_epi32(-1), idx = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    const __m256i none = _mm256_set1_epi32(-1), eight = _mm256_set1_epi32(8);
+    uint32_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+        const __m256 v = _mm256_loadu_ps(d2 + i);
+        const __m256 untaken = _mm256_castsi256_ps(_mm256_cmpeq_epi32(vidx, none));
+        const __m256 take = _mm256_or_ps(_mm256_cmp_ps(v, vmin, _CMP_LT_OQ),
+                                         _mm256_and_ps(untaken, _mm256_cmp_ps(v, v, _CMP_ORD_Q)));
+        vmin = _mm256_blendv_ps(vmin, v, take);
+        vidx = _mm256_castps_si256(
+            _mm256_blendv_ps(_mm256_castsi256_ps(vidx), _mm256_castsi256_ps(idx), take));
+        idx = _mm256_add_epi32(idx, eight);
+    }
+    alignas(32) float m[8];
+    alignas(32) int32_t k[8];
+    _mm256_store_ps(m, vmin);
+    _mm256_store_si256(reinterpret_cast<__m256i *>(k), vidx);
+    for (int l = 0; l < 8; ++l)
+        if (k[l] >= 0 && (!*found || m[l] < *best || (m[l] == *best && uint32_t(k[l]) < *lane))) {
+            *best = m[l];
+            *lane = uint32_t(k[l]);
+            *found = true;
+        }
+    return i;
+}
+#endif
+inline bool LowestDistance(const float *d2, uint32_t n, uint32_t *lane) {
+    float best = 0;
+    bool found = false;
+    uint32_t first = 0;
+#if defined(MG_AVX2_TARGET)
+    if (CpuHasAvx2()) first = LowestDistanceAvx2(d2, n, &best, lane, &found);
+#endif
+    LowestDistanceFrom(d2, first, n, &best, lane, &found);
+    return found;
+}
+}  // namespace layer_detail
+
 #if defined(MG_AVX2_TARGET)
 namespace layer_detail {
 // Distance2x4 on eight estimates e[0..7] with AVX2 (no FMA: every lane rounds as the scalar
@@ -414,35 +474,35 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
     if (header_.count == 0 || !(maxRadius >= 0) || !MakeBox(p, maxRadius, &box)) return -1;
     int64_t best = -1;
     float bestD2 = maxRadius * maxRadius;
-    // Squared distances four at a time (layer_detail::Distance2x4), then the rare candidates
-    // no farther than the best so far in index order: the same answer as one at a time.
-    // The lanes of one group (estimates e[i ..]) no farther than the best so far, in index
-    // order: bestD2 only shrinks, so a lane past the group's mask cannot win later in it.
-    auto candidates = [&](const Cell &cell, uint32_t i, unsigned m, const float *d2) {
-        const LayerEstimate *e = estimates_ + cell.begin;
-        for (; m; m &= m - 1) {
-            const uint32_t j = uint32_t(__builtin_ctz(m));
-            if (!(d2[j] <= bestD2)) continue;
-            const int64_t idx = int64_t(cell.begin) + i + j;
-            if ((d2[j] < bestD2 || best < 0 || idx < best) && pred(e[i + j])) {
-                best = idx;
-                bestD2 = d2[j];
-            }
-        }
-    };
+    // A cell's squared distances first (layer_detail::Distance2x4/x8, up to kNearestChunk at a
+    // time), then its estimates nearest first (ties: lowest index) until one passes pred: that
+    // one is the cell's best, and no other in the chunk can beat it. Usually one pred call per
+    // cell, and no branch per estimate. The same answer as one at a time in index order: the
+    // lowest (d2, index) among those within the radius that pass pred (pred is pure).
+    float d2[layer_detail::kNearestChunk];
     auto scan = [&](const Cell &cell) {
         const LayerEstimate *e = estimates_ + cell.begin;
-        uint32_t i = 0;
+        for (uint32_t start = 0; start < cell.count; start += layer_detail::kNearestChunk) {
+            const uint32_t n = std::min(layer_detail::kNearestChunk, cell.count - start);
+            uint32_t i = 0;
 #if defined(MG_AVX2_TARGET)
-        if (CpuHasAvx2())
-            for (float d2[8]; i + 8 <= cell.count; i += 8)
-                candidates(cell, i, layer_detail::Distance2x8(e + i, p, bestD2, d2), d2);
+            if (CpuHasAvx2())
+                for (; i + 8 <= n; i += 8) layer_detail::Distance2x8(e + start + i, p, 0, d2 + i);
 #endif
-        for (float d2[4]; i < cell.count; i += 4)
-            candidates(cell, i,
-                       layer_detail::Distance2x4(e + i, std::min<uint32_t>(4, cell.count - i), p,
-                                                 bestD2, d2),
-                       d2);
+            for (; i < n; i += 4)
+                layer_detail::Distance2x4(e + start + i, std::min<uint32_t>(4, n - i), p, 0,
+                                          d2 + i);
+            for (uint32_t j; layer_detail::LowestDistance(d2, n, &j);) {
+                if (!(d2[j] <= bestD2)) break;  // the rest are farther still
+                const int64_t idx = int64_t(cell.begin) + start + j;
+                if ((d2[j] < bestD2 || best < 0 || idx < best) && pred(e[start + j])) {
+                    best = idx;
+                    bestD2 = d2[j];
+                    break;
+                }
+                d2[j] = NAN;  // tried: LowestDistance skips it
+            }
+        }
     };
     // The search radius shrinks to the best distance found (grid units, padded as in MakeBox).
     auto searchRg2 = [&] {
