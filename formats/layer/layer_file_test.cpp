@@ -417,6 +417,29 @@ TEST(LayerQuery, NearestBreaksTiesByLowestIndex) {
     EXPECT_EQ(l.Nearest({0, 0, 0}, 0.99f, always), -1);
 }
 
+// Nearest's selection step against a plain scan: the least value, the lowest lane on ties,
+// NaN (an estimate already tried) skipped, for lengths around the eight-lane groups.
+TEST(LayerQuery, LowestDistanceIsTheFirstLeastNonNanLane) {
+    std::mt19937 rng(5);
+    for (uint32_t n = 0; n <= 37; ++n)
+        for (int trial = 0; trial < 200; ++trial) {
+            std::vector<float> d2(n);
+            // Few distinct values, so that ties are common; some NaN and some infinite.
+            for (float &v : d2) {
+                const uint32_t r = rng() % 8;
+                v = r == 0 ? NAN : (r == 1 ? INFINITY : float(rng() % 4));
+            }
+            int64_t expected = -1;
+            for (uint32_t j = 0; j < n; ++j)
+                if (!std::isnan(d2[j]) && (expected < 0 || d2[j] < d2[size_t(expected)]))
+                    expected = j;
+            uint32_t lane = 99;
+            const bool found = layer_detail::LowestDistance(d2.data(), n, &lane);
+            ASSERT_EQ(found, expected >= 0) << n;
+            if (found) ASSERT_EQ(int64_t(lane), expected) << n << " trial " << trial;
+        }
+}
+
 // ---- corrupt and foreign files ----
 
 std::string SmallLayer(const std::string &name, size_t n = 40) {
