@@ -86,6 +86,8 @@ const char kHelp[] =
     "  --guided-footprint G pdf|cosine (default: mg-render's)\n"
     "  --footprint-rays R pixel|hit (default: mg-render's)\n"
     "  --footprint-thinning F  mg-render's thinning of dense layers (default: mg-render's)\n"
+    "  --max-anisotropy A mg-render's cap on a footprint's major / minor axes (default:\n"
+    "                     mg-render's)\n"
     "  --gather-sampling S  cosine|guided (default: mg-render's: guided when it gets the\n"
     "                     layers, i.e. in the layer modes and photons mode)\n"
     "  --light-samples N  emissive-area shadow rays per shading point (default: mg-render's)\n"
@@ -124,7 +126,7 @@ int main(int argc, char **argv) {
                             photons = "1000000", seed = "1",
                             threads = "0", lightSamples, memory, gatherSampling, estimate,
                             layersFrom, camera, lightUnits, guidedFootprint,
-                            footprintRays, footprintThinning, adaptiveRadius, passes, timeBudget,
+                            footprintRays, footprintThinning, maxAnisotropy, adaptiveRadius, passes, timeBudget,
                             noiseTarget, emissionSamples;
         uint64_t photonCount = 1000000;
         int maxLevels = 16;
@@ -152,6 +154,7 @@ int main(int argc, char **argv) {
         args.AddOption("--guided-footprint", &guidedFootprint);
         args.AddOption("--footprint-rays", &footprintRays);
         args.AddOption("--footprint-thinning", &footprintThinning);
+        args.AddOption("--max-anisotropy", &maxAnisotropy);
         args.AddOption("--light-samples", &lightSamples);
         args.AddOption("--emission-samples", &emissionSamples);
         bool noDirectMis = false;
@@ -439,6 +442,8 @@ int main(int argc, char **argv) {
             render.insert(render.end(), {"--footprint-rays", footprintRays});
         if (!footprintThinning.empty())
             render.insert(render.end(), {"--footprint-thinning", footprintThinning});
+        if (!maxAnisotropy.empty())
+            render.insert(render.end(), {"--max-anisotropy", maxAnisotropy});
         if (rendersPhotons) render.insert(render.end(), {"--photons", photonFile});
         if (chainNeeded) {
             render.push_back("--layers");

@@ -11,7 +11,8 @@
 #               <= sigma^2 (1/8 - 1/16), the 8-pass render's, and one that did not stop is the
 #               full render's exactly (measured 4.7e-4 against 9.9e-4; passes_test.cpp checks
 #               the per-pixel bound against T).
-#   CASE run:   mg-run passes --passes, --noise and --time to mg-render (its stats show them);
+#   CASE run:   mg-run passes --passes, --noise, --time and --max-anisotropy to mg-render (its
+#               stats show them);
 #               a changed --passes redoes the render alone (the layers are skipped).
 #   CASE INT, TERM: --passes 100000 in the background, the signal once "pass 1 ... done" is on
 #               stderr: exit status 128 + signal, the EXR opens (mg-info --verify) with
@@ -120,6 +121,12 @@ run)
     run "$bin/mg-run" "${opts[@]}" --time 30 --passes 1
     expect_rc 0
     [ "$(json "$WORK/out/render.json" parameters.time_budget_s)" = 30 ] || fail "--time not passed"
+    # A footprint option the same way (the render redone, the layers kept).
+    run "$bin/mg-run" "${opts[@]}" --time 30 --passes 1 --max-anisotropy 2
+    expect_rc 0
+    expect_in "$LAST_ERR" "redoing mg-render: options changed"
+    [ "$(json "$WORK/out/render.json" parameters.max_anisotropy)" = 2 ] ||
+        fail "--max-anisotropy not passed"
     ;;
 *) fail "unknown case $case" ;;
 esac
