@@ -263,16 +263,22 @@ __attribute__((target("avx2"))) inline uint32_t LowestDistanceAvx2(const float *
             _mm256_blendv_ps(_mm256_castsi256_ps(vidx), _mm256_castsi256_ps(idx), take));
         idx = _mm256_add_epi32(idx, eight);
     }
-    alignas(32) float m[8];
+    // The least over the lanes, then the lowest index among the lanes that hold it.
+    __m256 m = _mm256_min_ps(vmin, _mm256_permute2f128_ps(vmin, vmin, 1));
+    m = _mm256_min_ps(m, _mm256_shuffle_ps(m, m, _MM_SHUFFLE(1, 0, 3, 2)));
+    m = _mm256_min_ps(m, _mm256_shuffle_ps(m, m, _MM_SHUFFLE(2, 3, 0, 1)));
+    const unsigned taken = unsigned(_mm256_movemask_ps(
+        _mm256_castsi256_ps(_mm256_cmpgt_epi32(vidx, none))));
+    unsigned atMin = unsigned(_mm256_movemask_ps(_mm256_cmp_ps(vmin, m, _CMP_EQ_OQ))) & taken;
+    if (!atMin) return i;  // no lane taken: every d2 so far NaN
     alignas(32) int32_t k[8];
-    _mm256_store_ps(m, vmin);
     _mm256_store_si256(reinterpret_cast<__m256i *>(k), vidx);
-    for (int l = 0; l < 8; ++l)
-        if (k[l] >= 0 && (!*found || m[l] < *best || (m[l] == *best && uint32_t(k[l]) < *lane))) {
-            *best = m[l];
-            *lane = uint32_t(k[l]);
-            *found = true;
-        }
+    uint32_t low = uint32_t(k[__builtin_ctz(atMin)]);
+    for (atMin &= atMin - 1; atMin; atMin &= atMin - 1)
+        low = std::min(low, uint32_t(k[__builtin_ctz(atMin)]));
+    *best = _mm256_cvtss_f32(m);
+    *lane = low;
+    *found = true;
     return i;
 }
 #endif
@@ -281,7 +287,8 @@ inline bool LowestDistance(const float *d2, uint32_t n, uint32_t *lane) {
     bool found = false;
     uint32_t first = 0;
 #if defined(MG_AVX2_TARGET)
-    if (CpuHasAvx2()) first = LowestDistanceAvx2(d2, n, &best, lane, &found);
+    // Short cells (the coarser layers' few estimates) are cheaper one at a time.
+    if (n >= 16 && CpuHasAvx2()) first = LowestDistanceAvx2(d2, n, &best, lane, &found);
 #endif
     LowestDistanceFrom(d2, first, n, &best, lane, &found);
     return found;

@@ -436,7 +436,9 @@ TEST(LayerQuery, LowestDistanceIsTheFirstLeastNonNanLane) {
             uint32_t lane = 99;
             const bool found = layer_detail::LowestDistance(d2.data(), n, &lane);
             ASSERT_EQ(found, expected >= 0) << n;
-            if (found) ASSERT_EQ(int64_t(lane), expected) << n << " trial " << trial;
+            if (found) {
+                ASSERT_EQ(int64_t(lane), expected) << n << " trial " << trial;
+            }
         }
 }
 
