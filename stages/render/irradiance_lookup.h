@@ -88,7 +88,8 @@ class IrradianceLookup {
 };
 
 // Area layers: the largest major / minor ratio of a footprint ellipse; beyond it the minor axis
-// is widened (pbrt's EWA rule). Measured in stages/render/README.md ("Layer choice").
+// is widened (pbrt's EWA rule). Why the minor axis: docs/BIAS.md, cause 3; caps of 1, 2 and 4
+// measured against 8 in docs/RESULTS.md (issue 15's section): faster renders, more tiles off.
 constexpr float kDefaultMaxAnisotropy = 8;
 
 // mg-render's default thinning of dense layers (LookupOptions::thinningSpacing): every layer is
