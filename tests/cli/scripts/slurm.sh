@@ -3,7 +3,9 @@
 # (munged, slurmctld -D, slurmd -D under a private directory) and stopped by its PIDs at the end.
 # Skipped (77) when Slurm is not installed (apt-get install slurm-wlm munge), not root, or the
 # cluster does not come up. Checks, on the bundled room with 4 shards and 4 tiles:
-#   - image.exr, image.png and every layer file equal mg-run's with the same options (cmp);
+#   - image.exr, image.png and every layer file equal mg-run's with the same options (cmp; they
+#     include --max-anisotropy 4, which changes this image, so a render option mg-slurm drops
+#     fails the test);
 #     summary.json has each stage's time, the scheduler's overhead and every stage's peak RSS;
 #   - a rerun submits nothing;
 #   - tile 2 killed by Slurm mid-run (MG_SLURM_TEST_KILL, tasks.sh): mg-slurm exits 1 naming the
@@ -30,7 +32,7 @@ expect_rc 0
 eval "$(cat "$LAST_OUT")"
 [ -n "${SLURM_CONF:-}" ] || fail "cluster.sh printed no SLURM_CONF"
 
-opts=(--photons 200000 --height 48 --spp 4 --fg-samples 8)
+opts=(--photons 200000 --height 48 --spp 4 --fg-samples 8 --max-anisotropy 4)
 "$bin/mg-run" "$scene" -o "$WORK/run" "${opts[@]}" --quiet >/dev/null || fail "mg-run"
 S() { run "$bin/mg-slurm" "$scene" "$@" "${opts[@]}"; }
 S -o "$WORK/slurm" --shards 4 --tiles 4
