@@ -487,6 +487,7 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
     // cell, and no branch per estimate. The same answer as one at a time in index order: the
     // lowest (d2, index) among those within the radius that pass pred (pred is pure).
     float d2[layer_detail::kNearestChunk];
+    constexpr uint32_t kNearestTries = 4;
     auto scan = [&](const Cell &cell) {
         const LayerEstimate *e = estimates_ + cell.begin;
         for (uint32_t start = 0; start < cell.count; start += layer_detail::kNearestChunk) {
@@ -499,7 +500,12 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
             for (; i < n; i += 4)
                 layer_detail::Distance2x4(e + start + i, std::min<uint32_t>(4, n - i), p, 0,
                                           d2 + i);
-            for (uint32_t j; layer_detail::LowestDistance(d2, n, &j);) {
+            // Each refused try costs another pass over the chunk; after a few (a cell mostly of
+            // another surface, behind a thin wall or across a corner) the rest are tried once
+            // each in index order instead, so a chunk costs O(n) at worst. Same answer.
+            uint32_t refused = 0;
+            for (uint32_t j; refused < kNearestTries && layer_detail::LowestDistance(d2, n, &j);
+                 ++refused) {
                 if (!(d2[j] <= bestD2)) break;  // the rest are farther still
                 const int64_t idx = int64_t(cell.begin) + start + j;
                 if ((d2[j] < bestD2 || best < 0 || idx < best) && pred(e[start + j])) {
@@ -508,6 +514,15 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
                     break;
                 }
                 d2[j] = NAN;  // tried: LowestDistance skips it
+            }
+            if (refused < kNearestTries) continue;
+            for (uint32_t j = 0; j < n; ++j) {
+                if (!(d2[j] <= bestD2)) continue;  // farther, or NaN: tried
+                const int64_t idx = int64_t(cell.begin) + start + j;
+                if ((d2[j] < bestD2 || best < 0 || idx < best) && pred(e[start + j])) {
+                    best = idx;
+                    bestD2 = d2[j];
+                }
             }
         }
     };

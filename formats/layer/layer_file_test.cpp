@@ -417,6 +417,32 @@ TEST(LayerQuery, NearestBreaksTiesByLowestIndex) {
     EXPECT_EQ(l.Nearest({0, 0, 0}, 0.99f, always), -1);
 }
 
+// Most of a cell refused by pred, nearest first (a thin wall's back, a corner): Nearest gives
+// up trying nearest first after a few and tries the rest in index order; the same answer.
+TEST(LayerQuery, NearestPastManyRefusedEstimatesMatchesBruteForce) {
+    std::mt19937 rng(9);
+    std::uniform_real_distribution<float> u(-1, 1);
+    for (int trial = 0; trial < 20; ++trial) {
+        std::vector<LayerEstimate> in;
+        // 60 refused ones close to the origin, 20 accepted farther out, all in one cell or two.
+        for (int i = 0; i < 80; ++i) {
+            const float reach = i < 60 ? 0.05f : 0.15f;
+            in.push_back(MakeEstimate({u(rng) * reach, u(rng) * reach, 0}, {0, 0, 1},
+                                      {1, 1, float(i < 60 ? 1 : 2)}, 0.2f));
+        }
+        std::string path = TempPath("refused.mglayer");
+        WriteLayerFile(path, MakeHeader(0.2f), in);
+        IrradianceLayer l(path);
+        auto accepted = [](const LayerEstimate &e) { return e.irradiance[2] == 2; };
+        for (int q = 0; q < 20; ++q) {
+            const Vec3 p(u(rng) * 0.05f, u(rng) * 0.05f, 0);
+            const int64_t i = l.Nearest(p, 0.2f, accepted);
+            ASSERT_EQ(i, BruteNearest(l, p, 0.2f, accepted)) << trial << " " << q;
+            ASSERT_GE(i, 0);
+        }
+    }
+}
+
 // Nearest's selection step against a plain scan: the least value, the lowest lane on ties,
 // NaN (an estimate already tried) skipped, for lengths around the eight-lane groups.
 TEST(LayerQuery, LowestDistanceIsTheFirstLeastNonNanLane) {
