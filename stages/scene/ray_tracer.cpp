@@ -155,6 +155,9 @@ bool RayTracer::Intersect(const Vec3 &org, const Vec3 &dir, float tmin, float tm
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     rtcIntersect1(impl_->rtcScene, &context, &rh);
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+    // Embree can report a hit at t = inf when tfar is inf (a triangle with coordinates near
+    // 1e16 seen from one of its vertices, found by fuzz_scene): no point to shade, so a miss.
+    if (!(rh.ray.tfar < INFINITY)) return false;
     hit->t = rh.ray.tfar;
     hit->triangle = impl_->triangles[rh.hit.geomID][rh.hit.primID];
     hit->u = rh.hit.u;
