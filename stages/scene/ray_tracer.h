@@ -23,7 +23,7 @@ class RayTracer {
     RayTracer(const RayTracer &) = delete;
     RayTracer &operator=(const RayTracer &) = delete;
 
-    // Closest hit with t in (tmin, tmax); false when nothing is hit.
+    // Closest hit with t in (tmin, tmax), t finite; false when nothing is hit.
     bool Intersect(const Vec3 &org, const Vec3 &dir, float tmin, float tmax, RayHit *hit) const;
     // True when anything blocks (tmin, tmax).
     bool Occluded(const Vec3 &org, const Vec3 &dir, float tmin, float tmax) const;
