@@ -133,8 +133,26 @@ RayTracer::RayTracer(const Scene &scene) : scene_(scene), impl_(new Impl) {
 
 RayTracer::~RayTracer() = default;
 
+namespace {
+
+// Embree asserts that a ray is valid (RayK::valid(): every origin and direction component
+// within +-1.844e18, tnear and tfar not NaN), and Debian's build keeps the assertion, so one
+// such ray aborts the process (fuzz_scene: a fuzzed scene whose geometry reaches past 1e18).
+// Such a ray is not traced: it hits nothing and is blocked.
+constexpr float kMaxRayComponent = 1.8e18f;
+
+bool TraceableRay(const Vec3 &org, const Vec3 &dir, float tmin, float tmax) {
+    for (int a = 0; a < 3; ++a)
+        if (!(std::fabs(org[a]) <= kMaxRayComponent && std::fabs(dir[a]) <= kMaxRayComponent))
+            return false;
+    return tmin == tmin && tmax == tmax;
+}
+
+}  // namespace
+
 bool RayTracer::Intersect(const Vec3 &org, const Vec3 &dir, float tmin, float tmax,
                           RayHit *hit) const {
+    if (!TraceableRay(org, dir, tmin, tmax)) return false;
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     RTCRayHit rh;
@@ -166,6 +184,7 @@ bool RayTracer::Intersect(const Vec3 &org, const Vec3 &dir, float tmin, float tm
 }
 
 bool RayTracer::Occluded(const Vec3 &org, const Vec3 &dir, float tmin, float tmax) const {
+    if (!TraceableRay(org, dir, tmin, tmax)) return true;
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     RTCRay ray;

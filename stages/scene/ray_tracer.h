@@ -23,9 +23,10 @@ class RayTracer {
     RayTracer(const RayTracer &) = delete;
     RayTracer &operator=(const RayTracer &) = delete;
 
-    // Closest hit with t in (tmin, tmax), t finite; false when nothing is hit.
+    // Closest hit with t in (tmin, tmax), t finite; false when nothing is hit. A ray Embree
+    // cannot trace (a component of org or dir beyond 1.8e18, NaN, or NaN bounds) hits nothing.
     bool Intersect(const Vec3 &org, const Vec3 &dir, float tmin, float tmax, RayHit *hit) const;
-    // True when anything blocks (tmin, tmax).
+    // True when anything blocks (tmin, tmax), and for a ray Embree cannot trace.
     bool Occluded(const Vec3 &org, const Vec3 &dir, float tmin, float tmax) const;
 
     const Scene &scene() const { return scene_; }
