@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <new>
 #include <fstream>
 #include <iterator>
 
@@ -617,11 +618,20 @@ Scene LoadScene(const std::string &path, const LoadOptions &options) {
     tinygltf::Model model;
     std::string err, warn;
     bool glb = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
-    bool ok = glb ? gltf.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
-                                              unsigned(bytes.size()), baseDir)
-                  : gltf.LoadASCIIFromString(&model, &err, &warn,
-                                             reinterpret_cast<const char *>(bytes.data()),
-                                             unsigned(bytes.size()), baseDir);
+    bool ok = false;
+    try {
+        ok = glb ? gltf.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
+                                             unsigned(bytes.size()), baseDir)
+                 : gltf.LoadASCIIFromString(&model, &err, &warn,
+                                            reinterpret_cast<const char *>(bytes.data()),
+                                            unsigned(bytes.size()), baseDir);
+    } catch (const std::bad_alloc &) {
+        throw;
+    } catch (const std::exception &e) {
+        // tinygltf can throw on malformed input (fuzz_scene: std::out_of_range from a GLB):
+        // the file's fault, so a format error like any other.
+        throw FormatError(path, FormatError::kNoOffset, "glTF: " + OneLine(e.what()));
+    }
     if (!ok) {
         std::string why = OneLine(err.empty() ? warn : err);
         bool json = why.find("json.exception") != std::string::npos;
