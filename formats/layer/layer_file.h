@@ -200,10 +200,8 @@ inline int64_t CellCoord(float v, double origin, double invCellSize, int64_t dim
 // ---- implementation of the template queries ----
 namespace layer_detail {
 // d2[j] = |e[j].position - p|^2 for j < n (n <= 4), computed as dx*dx + dy*dy + dz*dz in float
-// in that order, the queries' one distance; returns the mask of the lanes j < n with
-// d2[j] <= bound (bit j).
-inline unsigned Distance2x4(const LayerEstimate *e, uint32_t n, const Vec3 &p, float bound,
-                            float d2[4]) {
+// in that order, the queries' one distance.
+inline void Distance2x4(const LayerEstimate *e, uint32_t n, const Vec3 &p, float d2[4]) {
 #if defined(__SSE2__)
     if (n == 4) {
         __m128 x = _mm_loadu_ps(e[0].position), y = _mm_loadu_ps(e[1].position),
@@ -214,23 +212,22 @@ inline unsigned Distance2x4(const LayerEstimate *e, uint32_t n, const Vec3 &p, f
         const __m128 v = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)),
                                     _mm_mul_ps(dz, dz));
         _mm_storeu_ps(d2, v);
-        return unsigned(_mm_movemask_ps(_mm_cmple_ps(v, _mm_set1_ps(bound))));
+        return;
     }
 #endif
-    unsigned mask = 0;
     for (uint32_t j = 0; j < n; ++j) {
         const float dx = e[j].position[0] - p.x, dy = e[j].position[1] - p.y,
                     dz = e[j].position[2] - p.z;
         d2[j] = dx * dx + dy * dy + dz * dz;
-        if (d2[j] <= bound) mask |= 1u << j;
     }
-    return mask;
 }
 }  // namespace layer_detail
 
 namespace layer_detail {
 // Nearest's chunk: the squared distances of up to this many estimates of a cell at once.
 constexpr uint32_t kNearestChunk = 128;
+// Nearest's refused tries, nearest first, in a chunk before it tries the rest in index order.
+constexpr uint32_t kNearestTries = 4;
 // The lane j < n of the least d2[j] (the lowest such j on ties; NaN lanes are skipped); false
 // when every lane is NaN or n is 0. LowestDistanceFrom folds lanes first..n-1 into
 // (*best, *lane, *found); the tail after the AVX2 part.
@@ -298,10 +295,9 @@ inline bool LowestDistance(const float *d2, uint32_t n, uint32_t *lane) {
 #if defined(MG_AVX2_TARGET)
 namespace layer_detail {
 // Distance2x4 on eight estimates e[0..7] with AVX2 (no FMA: every lane rounds as the scalar
-// code does): bit j of the result for d2[j] <= bound. For CPUs where CpuHasAvx2().
-__attribute__((target("avx2"))) inline unsigned Distance2x8(const LayerEstimate *e,
-                                                            const Vec3 &p, float bound,
-                                                            float d2[8]) {
+// code does). For CPUs where CpuHasAvx2().
+__attribute__((target("avx2"))) inline void Distance2x8(const LayerEstimate *e, const Vec3 &p,
+                                                        float d2[8]) {
     // Estimates j and j + 4 in the low and high halves (no lambda: it would not be avx2 code).
 #define MG_PAIR(j)                                                                      \
     _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(e[j].position)),          \
@@ -317,7 +313,6 @@ __attribute__((target("avx2"))) inline unsigned Distance2x8(const LayerEstimate 
     const __m256 v = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
                                    _mm256_mul_ps(dz, dz));
     _mm256_storeu_ps(d2, v);
-    return unsigned(_mm256_movemask_ps(_mm256_cmp_ps(v, _mm256_set1_ps(bound), _CMP_LE_OQ)));
 }
 }  // namespace layer_detail
 #endif
@@ -487,7 +482,15 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
     // cell, and no branch per estimate. The same answer as one at a time in index order: the
     // lowest (d2, index) among those within the radius that pass pred (pred is pure).
     float d2[layer_detail::kNearestChunk];
-    constexpr uint32_t kNearestTries = 4;
+    // Lane j of the chunk at `first` (index first + j) becomes the best if it beats it: nearer,
+    // or as near with a lower index, and pred accepts it.
+    auto take = [&](uint64_t first, uint32_t j) {
+        const int64_t idx = int64_t(first) + j;
+        if (!((d2[j] < bestD2 || best < 0 || idx < best) && pred(estimates_[idx]))) return false;
+        best = idx;
+        bestD2 = d2[j];
+        return true;
+    };
     auto scan = [&](const Cell &cell) {
         const LayerEstimate *e = estimates_ + cell.begin;
         for (uint32_t start = 0; start < cell.count; start += layer_detail::kNearestChunk) {
@@ -495,35 +498,24 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
             uint32_t i = 0;
 #if defined(MG_AVX2_TARGET)
             if (CpuHasAvx2())
-                for (; i + 8 <= n; i += 8) layer_detail::Distance2x8(e + start + i, p, 0, d2 + i);
+                for (; i + 8 <= n; i += 8) layer_detail::Distance2x8(e + start + i, p, d2 + i);
 #endif
             for (; i < n; i += 4)
-                layer_detail::Distance2x4(e + start + i, std::min<uint32_t>(4, n - i), p, 0,
-                                          d2 + i);
+                layer_detail::Distance2x4(e + start + i, std::min<uint32_t>(4, n - i), p, d2 + i);
             // Each refused try costs another pass over the chunk; after a few (a cell mostly of
             // another surface, behind a thin wall or across a corner) the rest are tried once
             // each in index order instead, so a chunk costs O(n) at worst. Same answer.
+            const uint64_t first = uint64_t(cell.begin) + start;
             uint32_t refused = 0;
-            for (uint32_t j; refused < kNearestTries && layer_detail::LowestDistance(d2, n, &j);
+            for (uint32_t j;
+                 refused < layer_detail::kNearestTries && layer_detail::LowestDistance(d2, n, &j);
                  ++refused) {
-                if (!(d2[j] <= bestD2)) break;  // the rest are farther still
-                const int64_t idx = int64_t(cell.begin) + start + j;
-                if ((d2[j] < bestD2 || best < 0 || idx < best) && pred(e[start + j])) {
-                    best = idx;
-                    bestD2 = d2[j];
-                    break;
-                }
+                if (!(d2[j] <= bestD2) || take(first, j)) break;  // farther still, or the best
                 d2[j] = NAN;  // tried: LowestDistance skips it
             }
-            if (refused < kNearestTries) continue;
-            for (uint32_t j = 0; j < n; ++j) {
-                if (!(d2[j] <= bestD2)) continue;  // farther, or NaN: tried
-                const int64_t idx = int64_t(cell.begin) + start + j;
-                if ((d2[j] < bestD2 || best < 0 || idx < best) && pred(e[start + j])) {
-                    best = idx;
-                    bestD2 = d2[j];
-                }
-            }
+            if (refused < layer_detail::kNearestTries) continue;
+            for (uint32_t j = 0; j < n; ++j)
+                if (d2[j] <= bestD2) take(first, j);  // NaN: tried
         }
     };
     // The search radius shrinks to the best distance found (grid units, padded as in MakeBox).
