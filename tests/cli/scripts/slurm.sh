@@ -4,8 +4,8 @@
 # Skipped (77) when Slurm is not installed (apt-get install slurm-wlm munge), not root, or the
 # cluster does not come up. Checks, on the bundled room with 4 shards and 4 tiles:
 #   - image.exr, image.png and every layer file equal mg-run's with the same options (cmp; they
-#     include --max-anisotropy 4, which changes this image, so a render option mg-slurm drops
-#     fails the test);
+#     include --max-anisotropy 4 and --passes 2, which change this image, so a render option
+#     mg-slurm drops fails the test); --time is refused with what to give instead;
 #     summary.json has each stage's time, the scheduler's overhead and every stage's peak RSS;
 #   - a rerun submits nothing;
 #   - tile 2 killed by Slurm mid-run (MG_SLURM_TEST_KILL, tasks.sh): mg-slurm exits 1 naming the
@@ -32,9 +32,12 @@ expect_rc 0
 eval "$(cat "$LAST_OUT")"
 [ -n "${SLURM_CONF:-}" ] || fail "cluster.sh printed no SLURM_CONF"
 
-opts=(--photons 200000 --height 48 --spp 4 --fg-samples 8 --max-anisotropy 4)
+opts=(--photons 200000 --height 48 --spp 2 --fg-samples 8 --max-anisotropy 4 --passes 2)
 "$bin/mg-run" "$scene" -o "$WORK/run" "${opts[@]}" --quiet >/dev/null || fail "mg-run"
 S() { run "$bin/mg-slurm" "$scene" "$@" "${opts[@]}"; }
+S -o "$WORK/timed" --shards 4 --tiles 4 --time 5
+expect_rc 2
+expect_in "$LAST_ERR" "^mg-slurm: error: --time: .*give --passes N"
 S -o "$WORK/slurm" --shards 4 --tiles 4
 expect_rc 0
 for f in image.exr image.png "$WORK"/run/layer*.mglayer; do
