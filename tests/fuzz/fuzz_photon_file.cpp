@@ -129,10 +129,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     const std::string path = WriteTemp("input.mgph", file);
 
     // Streaming, with the trailer's totals checked against what was read.
-    bool streamOk = false;
+    bool streamOk = false, shard = false;
     uint64_t streamCount = 0;
     try {
         PhotonReader reader(path);
+        shard = reader.header().IsShard();
         FUZZ_CHECK(reader.header().powerScale > 0 && std::isfinite(reader.header().powerScale));
         std::vector<Photon> chunk;
         while (reader.NextChunk(&chunk)) {
@@ -151,13 +152,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         const PhotonTrailer &t = reader.trailer();
         FUZZ_CHECK(t.storedCount == streamCount);
         FUZZ_CHECK(t.sampleCount == sampleCount);
-        FUZZ_CHECK(t.pathCount == reader.header().emittedCount);
+        // A shard's chunks cover its own paths, a whole file's all of them (CoveredPaths).
+        FUZZ_CHECK(t.pathCount == reader.header().CoveredPaths());
         FUZZ_CHECK(t.fileSize == file.size());
         streamOk = true;
     } catch (const FormatError &) {
     }
 
-    // The whole-file helper must accept exactly what the streaming reader accepts.
+    // The whole-file helper must accept exactly what the streaming reader accepts, but for a
+    // shard (mg-layer reads a sharded emission's shards together, PhotonSet).
     bool allOk = false;
     try {
         PhotonHeader h;
@@ -168,7 +171,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         FUZZ_CHECK(all.size() == streamCount);
     } catch (const FormatError &) {
     }
-    FUZZ_CHECK(allOk == streamOk);
+    FUZZ_CHECK(allOk == (streamOk && !shard));
 
     // The peek checks less (no chunks, no content hash), so it accepts at least those files.
     try {
