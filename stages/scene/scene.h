@@ -81,6 +81,12 @@ class CameraRays {
     float tanY_, aspect_;
 };
 
+// The farthest a vertex, a punctual light or a camera may lie from the scene's centre along any
+// axis (the internal frame); the loader refuses a scene beyond it. Embree 3 traces only rays
+// whose components lie within +-1.8e18 (ray_tracer.cpp), and the default camera stands about
+// 2.6 bounding radii from the centre, so every ray of such a scene can be traced.
+constexpr float kMaxSceneCoordinate = 1e17f;
+
 struct Scene {
     std::string path;
     // What photon and layer files record and are checked against: SceneContentHash, the

@@ -3,6 +3,7 @@
 // node cycles, non-finite numbers) is checked here before use.
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -44,6 +45,25 @@ Vec3d TransformPoint(const Mat4 &m, const Vec3d &p) {
 Vec3d TransformVector(const Mat4 &m, const Vec3d &v) {
     return {m[0] * v.x + m[4] * v.y + m[8] * v.z, m[1] * v.x + m[5] * v.y + m[9] * v.z,
             m[2] * v.x + m[6] * v.y + m[10] * v.z};
+}
+
+// Within kMaxSceneCoordinate of the centre on every axis (false for NaN).
+bool Traceable(const Vec3 &v) {
+    for (int a = 0; a < 3; ++a)
+        if (!(std::fabs(v[a]) <= kMaxSceneCoordinate)) return false;
+    return true;
+}
+std::string Reach(double d) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3g", d);
+    return text;
+}
+// The largest |coordinate| of a box.
+std::string Reach(const Bounds3 &b) {
+    double m = 0;
+    for (int a = 0; a < 3; ++a)
+        m = std::max({m, std::fabs(double(b.lower[a])), std::fabs(double(b.upper[a]))});
+    return Reach(m);
 }
 
 double Determinant3(const Mat4 &m) {
@@ -460,6 +480,11 @@ void Loader::Finish() {
             reader_.Fail("POSITION: a vertex lies beyond float range of the scene centre");
     }
     for (uint32_t i : scene_.indices) scene_.bounds.Extend(scene_.positions[i]);
+    if (!scene_.bounds.Empty() &&
+        (!Traceable(scene_.bounds.lower) || !Traceable(scene_.bounds.upper)))
+        reader_.Fail("POSITION: the geometry reaches " + Reach(scene_.bounds) +
+                     " from the scene centre, beyond the " + Reach(kMaxSceneCoordinate) +
+                     " that can be ray traced (scale the scene down)");
     // Every stage scales offsets and the default camera by the diagonal: it must be a float.
     if (!std::isfinite(scene_.Diagonal()))
         reader_.Fail("POSITION: the scene's extent overflows float (bounding-box diagonal)");
@@ -468,14 +493,17 @@ void Loader::Finish() {
             scene_.emissiveTriangles.push_back(t);
     for (PendingLight &pl : lights_) {
         pl.light.position = Vec3(pl.position - scene_.origin);
-        if (!IsFinite(pl.light.position))
-            reader_.Fail("KHR_lights_punctual: a light lies beyond float range of the scene centre");
+        if (!Traceable(pl.light.position))
+            reader_.Fail("KHR_lights_punctual: a light lies beyond " + Reach(kMaxSceneCoordinate) +
+                         " of the scene centre (the range that can be ray traced)");
         scene_.lights.push_back(pl.light);
     }
     for (PendingCamera &pc : cameras_) {
         pc.camera.position = Vec3(pc.position - scene_.origin);
-        if (!IsFinite(pc.camera.position))
-            reader_.Fail("camera " + pc.camera.name + ": lies beyond float range of the scene centre");
+        if (!Traceable(pc.camera.position))
+            reader_.Fail("camera " + pc.camera.name + ": lies beyond " +
+                         Reach(kMaxSceneCoordinate) +
+                         " of the scene centre (the range that can be ray traced)");
         scene_.cameras.push_back(pc.camera);
     }
     DefaultCamera();

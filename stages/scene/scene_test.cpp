@@ -673,6 +673,37 @@ TEST(SceneLoaderErrors, InfPosition) {
                 HasSubstr("attributes.POSITION: element 2 is Inf"));
 }
 
+// Embree cannot trace rays past ~1.8e18 (ray_tracer.cpp): the loader refuses such scenes with
+// the reach, rather than rendering them empty. kMaxSceneCoordinate itself still loads.
+TEST(SceneLoaderErrors, GeometryLightsAndCamerasBeyondTheTraceableRange) {
+    TestGltf g;
+    const float far = 4 * kMaxSceneCoordinate;
+    int p = g.Floats({0, 0, 0, far, 0, 0, 0, 1, 0}, 3);
+    int q = g.Floats({0, 0, 0, 2 * kMaxSceneCoordinate * 0.99f, 0, 0, 0, 1, 0}, 3);
+    EXPECT_THAT(LoadError(g.Write(TestDir(), "geometry", OneMesh(p))),
+                HasSubstr("POSITION: the geometry reaches 2e+17 from the scene centre, beyond the "
+                          "1e+17 that can be ray traced"));
+    // Recentred, the triangle spanning 1.98e17 reaches 0.99e17 from its centre.
+    EXPECT_NO_THROW(LoadScene(g.Write(TestDir(), "edge", OneMesh(q)), Quiet()));
+    const std::string tri = OneMesh(q);
+    const std::string farNode = "{\"translation\":[0,0,2e17]";
+    const std::string light =
+        tri.substr(0, tri.find("\"nodes\"")) +
+        "\"extensions\":{\"KHR_lights_punctual\":{\"lights\":[{\"type\":\"point\","
+        "\"intensity\":1}]}},\"nodes\":[{\"mesh\":0}," + farNode +
+        ",\"extensions\":{\"KHR_lights_punctual\":{\"light\":0}}}],"
+        "\"scenes\":[{\"nodes\":[0,1]}],\"scene\":0,\"extensionsUsed\":[\"KHR_lights_punctual\"]";
+    EXPECT_THAT(LoadError(g.Write(TestDir(), "light", light)),
+                HasSubstr("KHR_lights_punctual: a light lies beyond 1e+17 of the scene centre"));
+    const std::string camera =
+        tri.substr(0, tri.find("\"nodes\"")) +
+        "\"cameras\":[{\"type\":\"perspective\",\"perspective\":{\"yfov\":0.8,\"znear\":0.1}}],"
+        "\"nodes\":[{\"mesh\":0}," + farNode + ",\"camera\":0}],"
+        "\"scenes\":[{\"nodes\":[0,1]}],\"scene\":0";
+    EXPECT_THAT(LoadError(g.Write(TestDir(), "camera", camera)),
+                HasSubstr(": lies beyond 1e+17 of the scene centre"));
+}
+
 TEST(SceneLoaderErrors, NodeCycle) {
     TestGltf g;
     int p = g.Floats(kTriangle, 3);
