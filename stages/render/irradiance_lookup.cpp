@@ -554,14 +554,19 @@ class FootprintLookup : public IrradianceLookup {
         uint64_t scanned = 0, cells = 0;
         layer.ForEachCellInBox(box.lo, box.hi, [&](const IrradianceLayer::CellRange &cell) {
             // Thinning: the estimates whose index in their cell is the lookup's phase mod
-            // stride (no division: strides are small).
-            for (uint32_t i = phase; i < cell.count; i += stride) {
+            // stride, appended a run at a time (the list flushed to the kernel when full).
+            for (uint64_t i = phase; i < cell.count;) {
                 if (list.size == EstimateList::kCapacity) {
                     sum(test, list, &acc);
                     list.size = 0;
                 }
-                list.e[list.size++] = cell.estimates + i;
-                ++scanned;
+                const uint32_t n = uint32_t(std::min<uint64_t>(
+                    (cell.count - 1 - i) / stride + 1, EstimateList::kCapacity - list.size));
+                const LayerEstimate *e = cell.estimates + i, **out = list.e + list.size;
+                for (uint32_t k = 0; k < n; ++k) out[k] = e + size_t(k) * stride;
+                list.size += n;
+                scanned += n;
+                i += uint64_t(n) * stride;
             }
             ++cells;
         });
