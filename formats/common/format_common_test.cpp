@@ -6,9 +6,11 @@
 #include <unistd.h>
 
 #include <climits>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <vector>
 #include <fstream>
 #include <string>
 #include <thread>
@@ -18,6 +20,7 @@
 #include "formats/common/content_hash.h"
 #include "formats/common/crc32c.h"
 #include "formats/common/format_error.h"
+#include "formats/common/math.h"
 #include "tests/support/scratch_dir.h"
 
 namespace mg {
@@ -234,6 +237,16 @@ TEST(ByteReader, ShortReadNamesOffset) {
         EXPECT_EQ(e.path(), "x.bin");
         EXPECT_NE(std::string(e.what()).find("x.bin: offset 4:"), std::string::npos);
     }
+}
+
+// FloorToInt is std::floor wherever the layer queries use it (|x| < 2^62, clamped first):
+// integers, halves, either side of zero, -0, doubles with no fraction bits, the clamp's ends.
+TEST(FloorToInt, EqualsStdFloor) {
+    std::vector<double> xs = {0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.999999, -2.999999, 1e-300,
+                              -1e-300, 4503599627370495.5, -4503599627370495.5, 9007199254740993.0,
+                              -4.0, 4e18, -4e18, 2097152.0, 2097151.9999999998};
+    for (double x = -5.0; x <= 5.0; x += 0.125) xs.push_back(x);
+    for (double x : xs) EXPECT_EQ(FloorToInt(x), int64_t(std::floor(x))) << x;
 }
 
 }  // namespace

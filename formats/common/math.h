@@ -62,6 +62,13 @@ template <typename T> inline bool IsFinite(const Vec3T<T> &v) {
     return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
+// floor(x) for |x| < 2^62 (callers clamp first), inline: std::floor is a libm call unless the
+// build targets SSE4.1, and the layer queries take several a lookup.
+inline int64_t FloorToInt(double x) {
+    const int64_t i = int64_t(x);  // toward zero
+    return i - int64_t(double(i) > x);
+}
+
 // Two unit vectors completing n to a right-handed orthonormal basis (Duff et al. 2017).
 inline void OrthonormalBasis(const Vec3 &n, Vec3 *t1, Vec3 *t2) {
     float sign = std::copysign(1.0f, n.z);

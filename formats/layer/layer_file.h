@@ -225,8 +225,8 @@ inline bool IrradianceLayer::MakeBox(const Vec3 &p, float radius, CellBox *box) 
         double lo = std::clamp(g - pad, -1.0, double(gridDims_[a]));
         double hi = std::clamp(g + pad, -1.0, double(gridDims_[a]));
         if (!(lo <= hi)) return false;  // NaN
-        box->lo[a] = std::max<int64_t>(0, int64_t(std::floor(lo)));
-        box->hi[a] = std::min<int64_t>(gridDims_[a] - 1, int64_t(std::floor(hi)));
+        box->lo[a] = std::max<int64_t>(0, FloorToInt(lo));
+        box->hi[a] = std::min<int64_t>(gridDims_[a] - 1, FloorToInt(hi));
         if (box->lo[a] > box->hi[a]) return false;
     }
     box->pad = 1e-9 * (std::fabs(box->g[0]) + std::fabs(box->g[1]) + std::fabs(box->g[2]) + 1);
@@ -391,7 +391,7 @@ int64_t IrradianceLayer::Nearest(const Vec3 &p, float maxRadius, Pred pred) cons
     // Rings of cells at growing Chebyshev distance k from p's cell (clamped into the grid).
     int64_t cc[3];
     for (int a = 0; a < 3; ++a)
-        cc[a] = std::clamp(int64_t(std::floor(std::clamp(box.g[a], -1.0, double(gridDims_[a])))),
+        cc[a] = std::clamp(FloorToInt(std::clamp(box.g[a], -1.0, double(gridDims_[a]))),
                            box.lo[a], box.hi[a]);
     for (int64_t k = 0;; ++k) {
         int64_t lo[3], hi[3];

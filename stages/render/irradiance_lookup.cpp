@@ -97,8 +97,8 @@ struct FootprintCells {
                          pad = 1e-9 * (std::fabs(g) + hg + 1);
             // The cells floor(g') of every g' within hg of g (the pad covers the rounding of
             // the writer's cell formula); clamped before the conversion.
-            lo[a] = int64_t(std::floor(std::clamp(g - hg - pad, -4.0, 4e18)));
-            hi[a] = int64_t(std::floor(std::clamp(g + hg + pad, -4.0, 4e18)));
+            lo[a] = FloorToInt(std::clamp(g - hg - pad, -4.0, 4e18));
+            hi[a] = FloorToInt(std::clamp(g + hg + pad, -4.0, 4e18));
         }
     }
     int64_t lo[3], hi[3];  // inclusive cell ranges (ForEachCellInBox clamps them to the grid)
