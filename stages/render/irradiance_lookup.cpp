@@ -175,6 +175,16 @@ struct EstimateList {
     static constexpr uint32_t kCapacity = 256;  // flushed to the kernel when full
     const LayerEstimate *e[kCapacity];
     uint32_t size = 0;
+    // Appends base + i, base + i + stride, ... below count until the list is full; returns the
+    // next i. Not inlined: inside the lookup's large loop the compiler spills this one's
+    // registers (13 instructions an estimate against 5 here).
+    __attribute__((noinline)) uint64_t Append(const LayerEstimate *base, uint64_t i,
+                                              uint64_t count, uint32_t stride) {
+        uint32_t n = size;
+        for (; i < count && n < kCapacity; i += stride) e[n++] = base + i;
+        size = n;
+        return i;
+    }
 };
 
 void SumScalar(const EllipseTest &t, const EstimateList &list, EllipseSums *s) {
@@ -554,19 +564,16 @@ class FootprintLookup : public IrradianceLookup {
         uint64_t scanned = 0, cells = 0;
         layer.ForEachCellInBox(box.lo, box.hi, [&](const IrradianceLayer::CellRange &cell) {
             // Thinning: the estimates whose index in their cell is the lookup's phase mod
-            // stride, appended a run at a time (the list flushed to the kernel when full).
+            // stride (no division: strides are small), the list's size kept in a register
+            // until the list is full or the cell done.
             for (uint64_t i = phase; i < cell.count;) {
                 if (list.size == EstimateList::kCapacity) {
                     sum(test, list, &acc);
                     list.size = 0;
                 }
-                const uint32_t n = uint32_t(std::min<uint64_t>(
-                    (cell.count - 1 - i) / stride + 1, EstimateList::kCapacity - list.size));
-                const LayerEstimate *e = cell.estimates + i, **out = list.e + list.size;
-                for (uint32_t k = 0; k < n; ++k) out[k] = e + size_t(k) * stride;
-                list.size += n;
-                scanned += n;
-                i += uint64_t(n) * stride;
+                const uint32_t before = list.size;
+                i = list.Append(cell.estimates, i, cell.count, stride);
+                scanned += list.size - before;
             }
             ++cells;
         });
