@@ -10,10 +10,10 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
-#include <vector>
 #include <fstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "formats/common/atomic_file.h"
 #include "formats/common/binary_io.h"

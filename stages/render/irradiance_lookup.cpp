@@ -564,8 +564,7 @@ class FootprintLookup : public IrradianceLookup {
         uint64_t scanned = 0, cells = 0;
         layer.ForEachCellInBox(box.lo, box.hi, [&](const IrradianceLayer::CellRange &cell) {
             // Thinning: the estimates whose index in their cell is the lookup's phase mod
-            // stride (no division: strides are small), the list's size kept in a register
-            // until the list is full or the cell done.
+            // stride, appended until the list is full (then summed) or the cell done.
             for (uint64_t i = phase; i < cell.count;) {
                 if (list.size == EstimateList::kCapacity) {
                     sum(test, list, &acc);

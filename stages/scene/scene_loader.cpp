@@ -8,9 +8,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <new>
 #include <fstream>
 #include <iterator>
+#include <new>
 
 #include "formats/common/content_hash.h"
 #include "formats/common/format_error.h"
@@ -480,14 +480,13 @@ void Loader::Finish() {
             reader_.Fail("POSITION: a vertex lies beyond float range of the scene centre");
     }
     for (uint32_t i : scene_.indices) scene_.bounds.Extend(scene_.positions[i]);
+    // Within the traceable range, so also a diagonal that fits a float (every stage scales
+    // offsets and the default camera by it).
     if (!scene_.bounds.Empty() &&
         (!Traceable(scene_.bounds.lower) || !Traceable(scene_.bounds.upper)))
         reader_.Fail("POSITION: the geometry reaches " + Reach(scene_.bounds) +
                      " from the scene centre, beyond the " + Reach(kMaxSceneCoordinate) +
                      " that can be ray traced (scale the scene down)");
-    // Every stage scales offsets and the default camera by the diagonal: it must be a float.
-    if (!std::isfinite(scene_.Diagonal()))
-        reader_.Fail("POSITION: the scene's extent overflows float (bounding-box diagonal)");
     for (uint32_t t = 0; t < scene_.TriangleCount(); ++t)
         if (scene_.materials[scene_.triangleMaterial[t]].IsEmissive() && scene_.TriangleArea(t) > 0)
             scene_.emissiveTriangles.push_back(t);
